@@ -1,0 +1,120 @@
+"""The ``gaitlab`` command line: a thin layer over the stage functions.
+
+Subcommands live in ``gaitlab/cli/<name>.py`` and are imported only when invoked, so
+``gaitlab --help`` stays fast (no numpy / pinocchio import).  Every user-input problem
+is reported as one line, ``gaitlab: error: FILE: what is wrong``, with exit code 3;
+usage errors exit 2; no traceback reaches the user.
+"""
+
+from __future__ import annotations
+
+import importlib
+import sys
+
+import click
+
+from gaitlab import __version__
+
+#: name -> (module, attribute, one-line help).  Help text is here so ``--help`` imports nothing.
+COMMANDS: dict[str, tuple[str, str, str]] = {
+    "info": ("gaitlab.cli.ingest", "info", "Summarise a recording (markers, rates, plates, events)."),
+    "ingest": ("gaitlab.cli.ingest", "ingest", "Read a recording into a gaitlab trial directory."),
+    "data": ("gaitlab.cli.data", "data", "List, locate, verify and fetch registry datasets."),
+    "id": ("gaitlab.cli.id", "id_cmd", "Sagittal 7-link inverse dynamics (Pinocchio)."),
+    "phases": ("gaitlab.cli.phases", "phases", "Gait events and CP / CD / PP / SW phases."),
+    "stiffness": ("gaitlab.cli.phases", "stiffness", "Ankle quasi-stiffness per phase."),
+    "echo": ("gaitlab.cli.echo", "echo", "Echo-control ANN: train, evaluate, predict."),
+    "prosthesis": ("gaitlab.cli.prosthesis", "prosthesis", "Prosthesis models: AVSPA, SEA, admittance."),
+    "stability": ("gaitlab.cli.stability", "stability", "Lyapunov exponents and margins of stability."),
+    "run": ("gaitlab.cli.pipeline", "run", "Run a pipeline TOML with caching."),
+    "batch": ("gaitlab.cli.pipeline", "batch", "Run a pipeline over many trials on Dask."),
+}
+
+
+class LazyGroup(click.Group):
+    """A click group whose subcommands are imported on first use."""
+
+    def list_commands(self, ctx: click.Context) -> list[str]:
+        return sorted(COMMANDS)
+
+    def get_command(self, ctx: click.Context, name: str) -> click.Command | None:
+        if name not in COMMANDS:
+            return None
+        module, attr, _ = COMMANDS[name]
+        try:
+            return getattr(importlib.import_module(module), attr)
+        except (ImportError, AttributeError) as exc:
+            help_text = COMMANDS[name][2]
+            reason = str(exc)
+
+            @click.command(name=name, help=help_text, context_settings={"ignore_unknown_options": True})
+            @click.argument("args", nargs=-1, type=click.UNPROCESSED)
+            def unavailable(args: tuple[str, ...]) -> None:
+                raise click.ClickException(f"'{name}' is not available in this build ({reason})")
+
+            return unavailable
+
+    def format_commands(self, ctx: click.Context, formatter: click.HelpFormatter) -> None:
+        rows = [(name, COMMANDS[name][2]) for name in self.list_commands(ctx)]
+        with formatter.section("Commands"):
+            formatter.write_dl(rows)
+
+
+@click.group(cls=LazyGroup, context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(__version__, prog_name="gaitlab")
+@click.option("-q", "--quiet", is_flag=True, help="No progress bars or log messages.")
+@click.option("-v", "--verbose", is_flag=True, help="Log each stage's inputs, outputs and time.")
+@click.pass_context
+def cli(ctx: click.Context, quiet: bool, verbose: bool) -> None:
+    """gaitlab: from raw gait recordings to design and stability figures."""
+    import logging
+
+    ctx.ensure_object(dict)
+    ctx.obj["quiet"] = quiet
+    ctx.obj["verbose"] = verbose
+    level = logging.WARNING if quiet else (logging.INFO if verbose else logging.WARNING)
+    logging.basicConfig(level=level, format="gaitlab: %(message)s", stream=sys.stderr)
+
+
+def fail(message: str, code: int = 3) -> None:
+    """Print one error line and exit."""
+    click.echo(f"gaitlab: error: {' '.join(str(message).split())}", err=True)
+    sys.exit(code)
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Console entry point: map every failure to one line and an exit code."""
+    from gaitlab.errors import DatasetMissing, GaitlabError, InputError
+
+    try:
+        cli.main(args=argv, prog_name="gaitlab", standalone_mode=False)
+    except click.exceptions.Exit as exc:
+        sys.exit(exc.exit_code)
+    except click.exceptions.Abort:
+        fail("aborted", 130)
+    except click.UsageError as exc:
+        hint = f"\nTry 'gaitlab {exc.ctx.command_path.split(' ', 1)[-1] if exc.ctx else ''} --help'." if exc.ctx else ""
+        click.echo(f"gaitlab: error: {exc.format_message()}{hint}", err=True)
+        sys.exit(2)
+    except click.ClickException as exc:
+        fail(exc.format_message(), 3 if isinstance(exc, click.FileError | click.BadParameter) else 2)
+    except InputError as exc:
+        fail(exc.one_line(), 3)
+    except DatasetMissing as exc:
+        fail(str(exc), 3)
+    except GaitlabError as exc:
+        fail(str(exc), 3)
+    except MemoryError:
+        fail("input needs more memory than allowed (a corrupt or absurdly large file?)", 3)
+    except KeyboardInterrupt:
+        fail("interrupted", 130)
+    except Exception as exc:  # noqa: BLE001 — last resort: never a traceback
+        import os
+
+        if os.environ.get("GAITLAB_DEBUG"):
+            raise
+        fail(f"internal error ({type(exc).__name__}: {exc}); rerun with GAITLAB_DEBUG=1 for details", 1)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()

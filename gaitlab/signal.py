@@ -1,0 +1,164 @@
+"""Signal processing: zero-lag Butterworth, Winter residual analysis, gaps, resampling, derivatives.
+
+All functions take arrays with time on axis 0 and return new arrays; nothing is modified
+in place.  Rates are in Hz, times in s.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import interpolate
+from scipy import signal as sps
+
+from gaitlab.errors import InputError
+
+
+def double_pass_correction(order: int) -> float:
+    """Cutoff correction factor for a forward-backward Butterworth of ``order`` per pass.
+
+    Running a Butterworth twice (filtfilt) squares its magnitude response, so the -3 dB
+    point moves down.  Designing each pass at ``fc / C`` with
+    ``C = (2**(1/n_pass) - 1)**(1/(2*order))`` for ``n_pass = 2`` restores the requested -3 dB cutoff
+    (Winter 2009, *Biomechanics and Motor Control of Human Movement*, §3.4.4.3; Robertson &
+    Dowling 2003).  For a 2nd-order filter ``C = 0.802``.
+    """
+    return (2.0 ** (1.0 / 2.0) - 1.0) ** (1.0 / (2.0 * order))
+
+
+def butter_lowpass(x: np.ndarray, rate: float, cutoff: float, order: int = 2,
+                   correct: bool = True, padlen: int | None = None) -> np.ndarray:
+    """Zero-lag low-pass Butterworth (forward-backward), along axis 0.
+
+    Parameters
+    ----------
+    x
+        Signal, time on axis 0 (any units).  Must be finite.
+    rate, cutoff
+        Sampling rate and the desired -3 dB cutoff of the *combined* two-pass filter (Hz).
+    order
+        Order of each pass (the combined filter has order ``2 * order``).
+    correct
+        Apply :func:`double_pass_correction` so ``cutoff`` is the -3 dB point after two
+        passes.  ``False`` reproduces ``scipy.signal.filtfilt`` with the cutoff as given
+        (what leg2d.m and most lab scripts do).
+    """
+    x = np.asarray(x, dtype=float)
+    if not 0 < cutoff < rate / 2:
+        raise ValueError(f"cutoff {cutoff} Hz must be in (0, {rate / 2}) for rate {rate} Hz")
+    wc = cutoff / double_pass_correction(order) if correct else cutoff
+    wc = min(wc, 0.99 * rate / 2)
+    sos = sps.butter(order, wc, btype="low", fs=rate, output="sos")
+    n = x.shape[0]
+    if padlen is None:
+        padlen = min(3 * (2 * order + 1) * 3, n - 1)
+    if n < 2:
+        return x.copy()
+    return sps.sosfiltfilt(sos, x, axis=0, padlen=max(0, min(padlen, n - 1)))
+
+
+def residual_analysis(x: np.ndarray, rate: float, cutoffs: np.ndarray | None = None,
+                      order: int = 2) -> tuple[float, np.ndarray, np.ndarray]:
+    """Winter's residual analysis: pick the cutoff where signal distortion meets noise.
+
+    The RMS residual between raw and filtered data is computed over a range of cutoffs;
+    a line is fitted to the high-frequency (noise-dominated) end of the curve, and the
+    chosen cutoff is where the residual curve falls to that line's intercept (Winter 2009,
+    §3.4.4.3).  For several columns the median of the per-column cutoffs is returned.
+
+    Returns
+    -------
+    cutoff, cutoffs, residuals
+        Chosen cutoff (Hz), the cutoffs tried (Hz), and the RMS residual (units of ``x``)
+        per cutoff and column.
+    """
+    x = np.asarray(x, dtype=float)
+    if x.ndim == 1:
+        x = x[:, None]
+    if cutoffs is None:
+        cutoffs = np.linspace(0.5, min(0.4 * rate, 25.0), 60)
+    cutoffs = np.asarray(cutoffs, dtype=float)
+    res = np.empty((cutoffs.size, x.shape[1]))
+    for i, fc in enumerate(cutoffs):
+        res[i] = np.sqrt(np.mean((x - butter_lowpass(x, rate, fc, order)) ** 2, axis=0))
+    tail = cutoffs >= cutoffs[0] + 0.6 * (cutoffs[-1] - cutoffs[0])
+    chosen = []
+    for j in range(x.shape[1]):
+        slope, intercept = np.polyfit(cutoffs[tail], res[tail, j], 1)
+        below = np.nonzero(res[:, j] <= intercept)[0]
+        chosen.append(cutoffs[below[0]] if below.size else cutoffs[-1])
+    return float(np.median(chosen)), cutoffs, res.squeeze()
+
+
+def find_gaps(valid: np.ndarray) -> list[tuple[int, int]]:
+    """Runs of ``False`` in a 1-D boolean array as (start, stop) index pairs (stop exclusive)."""
+    v = np.asarray(valid, dtype=bool)
+    d = np.diff(np.concatenate([[1], v.astype(np.int8), [1]]))
+    return list(zip(np.nonzero(d == -1)[0].tolist(), np.nonzero(d == 1)[0].tolist(), strict=True))
+
+
+def fill_gaps(x: np.ndarray, max_gap: int, name: str = "signal") -> tuple[np.ndarray, list[tuple[int, int]]]:
+    """Fill NaN gaps of at most ``max_gap`` samples by cubic spline along axis 0.
+
+    Gaps longer than ``max_gap``, and gaps at either end, are left NaN and returned so the
+    caller can refuse or report them.
+
+    Returns
+    -------
+    filled, unfilled
+        Filled copy, and the (start, stop) of gaps that were not filled.
+    """
+    x = np.array(x, dtype=float, copy=True)
+    flat = x.reshape(x.shape[0], -1)
+    valid_all = np.all(np.isfinite(flat), axis=1)
+    unfilled = []
+    t = np.arange(x.shape[0])
+    if valid_all.sum() < 4:
+        return x, find_gaps(valid_all)
+    spline = interpolate.CubicSpline(t[valid_all], flat[valid_all], axis=0)
+    for start, stop in find_gaps(valid_all):
+        if start == 0 or stop == x.shape[0] or stop - start > max_gap:
+            unfilled.append((start, stop))
+            continue
+        flat[start:stop] = spline(t[start:stop])
+    return flat.reshape(x.shape), unfilled
+
+
+def resample(t: np.ndarray, x: np.ndarray, t_new: np.ndarray, kind: str = "linear") -> np.ndarray:
+    """Resample ``x(t)`` (time on axis 0) at ``t_new`` by linear or cubic interpolation."""
+    t = np.asarray(t, dtype=float)
+    x = np.asarray(x, dtype=float)
+    if kind == "linear":
+        f = interpolate.interp1d(t, x, axis=0, bounds_error=False, fill_value=np.nan, assume_sorted=True)
+    else:
+        f = interpolate.CubicSpline(t, x, axis=0, extrapolate=False)
+    return f(np.asarray(t_new, dtype=float))
+
+
+def resample_rate(x: np.ndarray, rate: float, new_rate: float, kind: str = "linear") -> np.ndarray:
+    """Resample a uniformly sampled signal from ``rate`` to ``new_rate`` (same start time)."""
+    n = x.shape[0]
+    t = np.arange(n) / rate
+    n_new = int(np.floor((n - 1) / rate * new_rate)) + 1
+    return resample(t, x, np.arange(n_new) / new_rate, kind)
+
+
+def derivative(x: np.ndarray, rate: float, order: int = 1) -> np.ndarray:
+    """Numerical derivative along axis 0 by second-order central differences (one-sided at ends)."""
+    y = np.asarray(x, dtype=float)
+    for _ in range(order):
+        y = np.gradient(y, 1.0 / rate, axis=0, edge_order=2)
+    return y
+
+
+def time_normalise(t: np.ndarray, x: np.ndarray, t0: float, t1: float, n: int = 101) -> np.ndarray:
+    """Resample ``x`` between ``t0`` and ``t1`` to ``n`` points (0-100 % of a cycle)."""
+    return resample(t, x, np.linspace(t0, t1, n))
+
+
+def require_finite(x: np.ndarray, path: str | None, field: str) -> None:
+    """Raise :class:`InputError` if ``x`` has NaN / inf."""
+    bad = ~np.isfinite(np.asarray(x, dtype=float))
+    if bad.any():
+        idx = np.argwhere(bad)[0]
+        raise InputError(path, f"{int(bad.sum())} non-finite values (first at index {idx.tolist()}); "
+                         "expected finite numbers (fill gaps first)", field=field)

@@ -1,0 +1,37 @@
+"""Shared test fixtures: registry datasets resolved from GAITLAB_DATA, skipped when absent."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import matplotlib
+import pytest
+
+matplotlib.use("Agg")
+
+
+def shared_file(dataset: str, file: str) -> Path:
+    """Path of a registry file, or skip the test with the reason."""
+    from gaitlab import datasets
+
+    try:
+        return datasets.path(dataset, file)
+    except Exception as exc:  # DatasetMissing
+        pytest.skip(f"dataset {dataset}/{file} not available: {exc}")
+
+
+@pytest.fixture
+def shared():
+    """``shared("btkdata", "PiG/PiG_Motion3_FF.c3d")`` -> Path (skips if missing)."""
+    return shared_file
+
+
+@pytest.fixture(autouse=True)
+def _no_display(monkeypatch):
+    monkeypatch.setenv("MPLBACKEND", "Agg")
+    yield
+
+
+def pytest_report_header(config):
+    return f"GAITLAB_DATA={os.environ.get('GAITLAB_DATA', '(unset)')}"
