@@ -1,0 +1,137 @@
+"""Batch runs of one pipeline over many trials on Dask distributed.
+
+A LocalCluster by default; an existing cluster through its scheduler address (users who
+outgrow one machine change only that option — dask-jobqueue or Kubernetes deployments
+provide such clusters).  Each trial runs the whole pipeline in its own output folder
+``OUT/<trial>/`` with the pipeline's ``trial`` input replaced; a failing trial is recorded
+in the summary and does not stop the batch.
+"""
+
+from __future__ import annotations
+
+import glob
+import os
+import re
+from pathlib import Path
+from typing import Any
+
+from gaitlab.errors import InputError
+
+
+def expand_trials(spec: str) -> list[Path]:
+    """A glob, or a registry dataset name (all its recordings)."""
+    from gaitlab import datasets
+
+    if spec in datasets.registry():
+        base = datasets.path(spec)
+        exts = {".c3d", ".trc", ".mvnx", ".txt", ".csv", ".mot"}
+        files = [base / f.path for f in datasets.get(spec).files
+                 if Path(f.path).suffix.lower() in exts and "license" not in f.path.lower()
+                 and "readme" not in f.path.lower()]
+    else:
+        files = [Path(p) for p in sorted(glob.glob(spec, recursive=True))]
+    if not files:
+        raise InputError(None, f"--trials {spec!r} matched no recording")
+    return sorted(p.resolve() for p in files)
+
+
+def trial_folder_name(p: Path, taken: set[str]) -> str:
+    base = re.sub(r"[^A-Za-z0-9_-]+", "_", p.stem)[:48] or "trial"
+    name, i = base, 2
+    while name in taken:
+        name, i = f"{base}_{i}", i + 1
+    taken.add(name)
+    return name
+
+
+def run_one(pipeline: str, trial: str, out: str, input_name: str) -> dict[str, Any]:
+    """Run the pipeline on one trial; never raises (the error goes into the summary row)."""
+    import time
+
+    from gaitlab import pipeline as pl
+
+    t0 = time.perf_counter()
+    row: dict[str, Any] = {"trial": trial, "out": out}
+    try:
+        p = pl.load(pipeline, overrides={input_name: str(trial)})
+        res = pl.run(p, out)
+        row.update(status="ok", error="", seconds=time.perf_counter() - t0,
+                   stages_ran=sum(r.status == "ran" for r in res["stages"]))
+        row.update(headline(res["results"]))
+    except Exception as exc:  # noqa: BLE001 — a failing trial must not stop the batch
+        msg = exc.one_line() if hasattr(exc, "one_line") else f"{type(exc).__name__}: {exc}"
+        row.update(status="failed", error=" ".join(str(msg).split()), seconds=time.perf_counter() - t0)
+    return row
+
+
+def headline(results: dict[str, Any]) -> dict[str, Any]:
+    """Scalar numbers for the cross-trial summary: checks passed / failed, and top-level numbers."""
+    out: dict[str, Any] = {"checks_pass": 0, "checks_fail": 0}
+    for sname, res in results.get("stages", {}).items():
+        for c in res.get("checks", []) or []:
+            if c.get("pass") is True:
+                out["checks_pass"] += 1
+            elif c.get("pass") is False:
+                out["checks_fail"] += 1
+        for k, v in res.items():
+            if isinstance(v, int | float) and not isinstance(v, bool):
+                out[f"{sname}.{k}"] = v
+    return out
+
+
+def summary_path(out: str | os.PathLike) -> Path:
+    return Path(out) / "summary.csv"
+
+
+def run_batch(pipeline: str, trials: str, out: str | os.PathLike, *, input_name: str = "trial",
+              scheduler: str | None = None, workers: int = 2) -> list[dict[str, Any]]:
+    """Run ``pipeline`` for every trial on Dask; write ``OUT/summary.csv`` and ``OUT/batch.html``."""
+    import pandas as pd
+    from dask.distributed import Client, LocalCluster
+
+    files = expand_trials(trials)
+    out = Path(out).resolve()
+    out.mkdir(parents=True, exist_ok=True)
+    taken: set[str] = set()
+    jobs = [(str(f), str(out / trial_folder_name(f, taken))) for f in files]
+    pipeline = str(Path(pipeline).resolve())
+    cluster = None
+    if scheduler:
+        client = Client(scheduler)
+    else:
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                               dashboard_address=None, silence_logs=40)
+        client = Client(cluster)
+    try:
+        futures = [client.submit(run_one, pipeline, t, o, input_name, key=f"trial-{i}", pure=False,
+                                 retries=1) for i, (t, o) in enumerate(jobs)]
+        rows = []
+        for fut, (t, o) in zip(futures, jobs, strict=True):
+            try:
+                rows.append(fut.result())
+            except Exception as exc:  # noqa: BLE001 — a worker died twice on this trial
+                rows.append({"trial": t, "out": o, "status": "failed", "error": f"worker lost: {exc}"})
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    from gaitlab.io.atomic import atomic_write_text, write_csv
+
+    df = pd.DataFrame(rows)
+    write_csv(summary_path(out), df)
+    atomic_write_text(out / "batch.html", batch_html(df, pipeline))
+    return rows
+
+
+def batch_html(df, pipeline: str) -> str:
+    import html
+
+    from gaitlab.report.html import CSS
+
+    head = "".join(f"<th>{html.escape(str(c))}</th>" for c in df.columns)
+    body = "".join("<tr>" + "".join(f"<td>{html.escape(str(v))}</td>" for v in r) + "</tr>"
+                   for r in df.itertuples(index=False))
+    ok = int((df["status"] == "ok").sum()) if "status" in df else 0
+    return (f"<!DOCTYPE html><html><head><meta charset=utf-8><title>gaitlab batch</title><style>{CSS}</style>"
+            f"</head><body><header><h1>gaitlab batch</h1><p>{html.escape(pipeline)}: {ok}/{len(df)} trials ok"
+            f"</p></header><main><section><table><tr>{head}</tr>{body}</table></section></main></body></html>\n")

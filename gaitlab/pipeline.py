@@ -1,0 +1,344 @@
+"""Reproducible pipelines: a TOML file names inputs and stages; ``run`` executes them with caching.
+
+A pipeline file::
+
+    [pipeline]
+    name = "demo"
+
+    [subject]              # optional, passed to stages that take mass / height
+    mass = 70.0
+
+    [inputs]               # paths (relative to the TOML file) or registry datasets
+    trial = "../data/demo/walk.c3d"
+    pig = { dataset = "btkdata", file = "PiG/PiG_Motion3_FF.c3d" }
+    imu = { dataset = "xsens_opensense" }          # a whole dataset directory
+
+    [stages.id]            # section name = output folder; `stage` defaults to the name
+    input = "trial"        # an input name or an earlier stage's name
+    cutoff = 6.0           # any other key is an option of the stage function
+
+    [stages.stiffness_pig]
+    stage = "stiffness"
+    input = "id"
+    phases = "@phases"     # "@name": a path option resolved to an input / stage output
+
+Each stage is ``gaitlab.stages.<stage>.run(input, outdir, **options) -> dict``, the same
+function its CLI command calls.  Its output folder ``OUT/<name>/`` is built in a temporary
+sibling folder and renamed into place only when the stage has finished, so a killed run
+never leaves a partial folder under a final name.  A stage is skipped when its cache key —
+sha256 of its inputs (files, datasets, upstream keys), its options and the gaitlab version
+— matches the key recorded in its folder.  ``OUT/results.json`` gathers every stage's
+results (deterministic: sorted keys, fixed float format, no timestamps); run times and
+versions go to ``OUT/provenance.json``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib
+import inspect
+import json
+import logging
+import os
+import re
+import shutil
+import time
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from gaitlab import __version__
+from gaitlab.errors import DatasetMissing, InputError
+
+log = logging.getLogger("gaitlab.pipeline")
+
+#: Stage kinds in pipeline order (issue 8): the module ``gaitlab.stages.<kind>`` provides ``run``.
+STAGE_ORDER = ("ingest", "events", "id", "phases", "stiffness", "echo", "prosthesis", "stability", "report")
+MANIFEST = ".gaitlab-stage.json"
+_NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_-]{0,63}$")
+
+
+@dataclass
+class Stage:
+    name: str
+    kind: str
+    input: str | None
+    options: dict[str, Any]
+    refs: dict[str, str] = field(default_factory=dict)  # option -> referenced input / stage
+
+
+@dataclass
+class Pipeline:
+    path: Path
+    name: str
+    inputs: dict[str, Path]
+    subject: dict[str, Any]
+    stages: list[Stage]
+    raw: dict[str, Any]
+
+    def stage(self, name: str) -> Stage:
+        for s in self.stages:
+            if s.name == name:
+                return s
+        raise InputError(self.path, f"no stage named '{name}'; stages: {[s.name for s in self.stages]}",
+                         field="stages")
+
+
+# ---------------------------------------------------------------------------------- loading
+def _resolve_input(pfile: Path, key: str, spec: Any) -> Path:
+    from gaitlab import datasets
+
+    if isinstance(spec, str):
+        p = (pfile.parent / spec).resolve() if not Path(spec).is_absolute() else Path(spec)
+        if not p.exists():
+            raise InputError(pfile, f"input '{key}' -> {p} does not exist", field=f"inputs.{key}")
+        return p
+    if isinstance(spec, dict) and "dataset" in spec:
+        try:
+            return datasets.path(str(spec["dataset"]), spec.get("file"))
+        except DatasetMissing as exc:
+            raise DatasetMissing(f"{pfile}: inputs.{key}: {exc}") from None
+    raise InputError(pfile, f"input '{key}' must be a path string or {{dataset = ..., file = ...}}; got {spec!r}",
+                     field=f"inputs.{key}")
+
+
+def load(path: str | os.PathLike, overrides: dict[str, Any] | None = None) -> Pipeline:
+    """Parse and validate a pipeline TOML file.
+
+    Parameters
+    ----------
+    path
+        The pipeline file.
+    overrides
+        Replacement input specs by input name (used by ``gaitlab batch`` to swap the trial).
+    """
+    pfile = Path(path).resolve()
+    try:
+        raw = tomllib.loads(pfile.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise InputError(pfile, "pipeline file not found") from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise InputError(pfile, f"not valid TOML ({exc})") from None
+    if not isinstance(raw.get("stages"), dict) or not raw["stages"]:
+        raise InputError(pfile, "no [stages.*] sections; expected at least one stage", field="stages")
+    name = str(raw.get("pipeline", {}).get("name", pfile.stem))
+    specs = dict(raw.get("inputs", {}))
+    specs.update(overrides or {})
+    inputs = {k: _resolve_input(pfile, k, v) for k, v in specs.items()}
+    subject = dict(raw.get("subject", {}))
+    stages: list[Stage] = []
+    known = set(inputs)
+    for sname, sect in raw["stages"].items():
+        if not _NAME_RE.match(sname):
+            raise InputError(pfile, f"stage name '{sname}' must be letters, digits, _ or - (it names a folder)",
+                             field=f"stages.{sname}")
+        if not isinstance(sect, dict):
+            raise InputError(pfile, "expected a table of options", field=f"stages.{sname}")
+        opts = dict(sect)
+        kind = str(opts.pop("stage", sname))
+        if kind not in STAGE_ORDER:
+            raise InputError(pfile, f"unknown stage kind '{kind}'; expected one of {list(STAGE_ORDER)}",
+                             field=f"stages.{sname}.stage")
+        inp = opts.pop("input", None)
+        if inp is not None and inp not in known:
+            raise InputError(pfile, f"input '{inp}' is neither an input nor an earlier stage",
+                             field=f"stages.{sname}.input")
+        refs = {}
+        for k, v in opts.items():
+            if isinstance(v, str) and v.startswith("@"):
+                if v[1:] not in known:
+                    raise InputError(pfile, f"reference {v} is neither an input nor an earlier stage",
+                                     field=f"stages.{sname}.{k}")
+                refs[k] = v[1:]
+        if sname in known:
+            raise InputError(pfile, f"name '{sname}' used twice", field=f"stages.{sname}")
+        stages.append(Stage(sname, kind, inp, opts, refs))
+        known.add(sname)
+    return Pipeline(pfile, name, inputs, subject, stages, raw)
+
+
+# ---------------------------------------------------------------------------------- hashing
+def _hash_path(p: Path, memo: dict[Path, str]) -> str:
+    from gaitlab.datasets import sha256_file
+
+    if p in memo:
+        return memo[p]
+    if p.is_file():
+        h = sha256_file(p)
+    else:
+        hh = hashlib.sha256()
+        for f in sorted(q for q in p.rglob("*") if q.is_file() and not q.name.startswith(".")):
+            hh.update(str(f.relative_to(p)).encode())
+            hh.update(sha256_file(f).encode())
+        h = hh.hexdigest()
+    memo[p] = h
+    return h
+
+
+def _canonical(obj: Any) -> str:
+    return json.dumps(obj, sort_keys=True, separators=(",", ":"), default=str)
+
+
+def stage_function(kind: str):
+    """The ``run`` function of a stage kind."""
+    try:
+        mod = importlib.import_module(f"gaitlab.stages.{kind}")
+    except ImportError as exc:
+        raise InputError(None, f"stage '{kind}' is not available in this build ({exc})") from None
+    return mod.run
+
+
+def _call_options(fn, stage: Stage, subject: dict[str, Any], paths: dict[str, Path], pfile: Path) -> dict:
+    params = inspect.signature(fn).parameters
+    accepts_any = any(p.kind == p.VAR_KEYWORD for p in params.values())
+    opts: dict[str, Any] = {}
+    for k, v in subject.items():
+        if k in params:
+            opts[k] = v
+    for k, v in stage.options.items():
+        if k not in params and not accepts_any:
+            allowed = [n for n in params if n not in ("input", "outdir")]
+            raise InputError(pfile, f"unknown option '{k}' for stage '{stage.kind}'; expected one of {allowed}",
+                             field=f"stages.{stage.name}.{k}")
+        opts[k] = paths[stage.refs[k]] if k in stage.refs else v
+    return opts
+
+
+# ---------------------------------------------------------------------------------- running
+@dataclass
+class StageReport:
+    name: str
+    kind: str
+    status: str  # "ran" | "cached"
+    seconds: float
+    key: str
+
+
+def _swap_into_place(tmp: Path, final: Path) -> None:
+    """Replace ``final`` by the finished ``tmp`` folder (never a partial folder under ``final``)."""
+    trash = final.with_name(f".{final.name}.old-{os.getpid()}")
+    if final.exists():
+        os.replace(final, trash)
+    os.replace(tmp, final)
+    shutil.rmtree(trash, ignore_errors=True)
+
+
+def run(pipeline: Pipeline | str | os.PathLike, out: str | os.PathLike, *, only: str | None = None,
+        force: bool = False, progress: bool = False) -> dict[str, Any]:
+    """Run a pipeline into ``out``; returns ``{"stages": [StageReport...], "results": {...}}``."""
+    pl = pipeline if isinstance(pipeline, Pipeline) else load(pipeline)
+    out = Path(out).resolve()
+    out.mkdir(parents=True, exist_ok=True)
+    for stale in out.glob(".*.tmp-*"):  # leftovers of a killed run: never visible as final outputs
+        shutil.rmtree(stale, ignore_errors=True)
+    memo: dict[Path, str] = {}
+    keys: dict[str, str] = {k: _hash_path(p, memo) for k, p in pl.inputs.items()}
+    paths: dict[str, Path] = dict(pl.inputs)
+    reports: list[StageReport] = []
+    results: dict[str, Any] = {}
+    wanted = None
+    if only is not None:
+        pl.stage(only)
+        wanted = {only}
+    stages = pl.stages
+    bar = None
+    if progress:
+        import click
+
+        bar = click.progressbar(length=len(stages), label="gaitlab run", file=None)
+        bar.__enter__()
+    try:
+        for st in stages:
+            final = out / st.name
+            deps = [st.input] if st.input else []
+            deps += list(st.refs.values())
+            fn = stage_function(st.kind)
+            opts = _call_options(fn, st, pl.subject, paths, pl.path)
+            key_src = {
+                "kind": st.kind,
+                "gaitlab": __version__,
+                "options": {k: (f"@{st.refs[k]}" if k in st.refs else v) for k, v in opts.items()},
+                "deps": {d: keys[d] for d in deps},
+            }
+            if st.kind == "report":
+                key_src["deps"] = {s.name: keys[s.name] for s in stages if s.name in keys}
+            key = hashlib.sha256(_canonical(key_src).encode()).hexdigest()
+            keys[st.name] = key
+            paths[st.name] = final
+            manifest = final / MANIFEST
+            cached = False
+            if manifest.is_file() and not (force and (wanted is None or st.name in wanted)):
+                try:
+                    cached = json.loads(manifest.read_text())["key"] == key
+                except (json.JSONDecodeError, KeyError, OSError):
+                    cached = False
+            skip = wanted is not None and st.name not in wanted
+            if cached or (skip and manifest.is_file()):
+                reports.append(StageReport(st.name, st.kind, "cached", 0.0, key))
+                log.info("%s: cached (key %s)", st.name, key[:12])
+            elif skip:
+                raise InputError(pl.path, f"--only {only}: upstream stage '{st.name}' has no output yet; "
+                                 "run the whole pipeline first", field="stages")
+            else:
+                tmp = out / f".{st.name}.tmp-{os.getpid()}"
+                shutil.rmtree(tmp, ignore_errors=True)
+                tmp.mkdir(parents=True)
+                t0 = time.perf_counter()
+                inp = paths[st.input] if st.input else None
+                if st.kind == "report":
+                    opts = dict(opts, stage_dirs={s.name: str(paths[s.name]) for s in stages
+                                                  if s.name != st.name and s.name in paths},
+                                pipeline_name=pl.name, pipeline_file=str(pl.path))
+                log.info("%s: running %s on %s with %s", st.name, st.kind, inp, opts)
+                try:
+                    fn(inp, tmp, **opts)
+                except BaseException:
+                    shutil.rmtree(tmp, ignore_errors=True)
+                    raise
+                dt = time.perf_counter() - t0
+                from gaitlab.io.atomic import write_json
+
+                write_json(tmp / MANIFEST, {"key": key, "stage": st.kind, "name": st.name, "source": key_src})
+                _swap_into_place(tmp, final)
+                reports.append(StageReport(st.name, st.kind, "ran", dt, key))
+                log.info("%s: done in %.2f s", st.name, dt)
+            rj = final / "results.json"
+            if rj.is_file():
+                results[st.name] = json.loads(rj.read_text())
+            if bar is not None:
+                bar.update(1)
+    finally:
+        if bar is not None:
+            bar.__exit__(None, None, None)
+    from gaitlab.io.atomic import to_json, write_json
+
+    combined = {"pipeline": pl.name, "gaitlab_version": __version__, "stages": results}
+    text = to_json(combined)
+    rpath = out / "results.json"
+    if not rpath.is_file() or rpath.read_text() != text:
+        write_json(rpath, combined)
+    write_json(out / "provenance.json", provenance(pl, reports, keys))
+    return {"stages": reports, "results": combined}
+
+
+def provenance(pl: Pipeline, reports: list[StageReport], keys: dict[str, str]) -> dict[str, Any]:
+    """Timestamps, versions and input hashes of a run (kept out of results.json)."""
+    import platform
+    from importlib import metadata
+
+    versions = {}
+    for pkg in ("numpy", "scipy", "pandas", "ezc3d", "nolds", "click", "matplotlib", "pin"):
+        try:
+            versions[pkg] = metadata.version(pkg)
+        except metadata.PackageNotFoundError:
+            versions[pkg] = None
+    return {
+        "pipeline_file": str(pl.path),
+        "inputs": {k: {"path": str(p), "sha256": keys[k]} for k, p in pl.inputs.items()},
+        "stages": [r.__dict__ for r in reports],
+        "gaitlab_version": __version__,
+        "python": platform.python_version(),
+        "dependencies": versions,
+        "finished": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+    }

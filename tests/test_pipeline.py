@@ -1,0 +1,162 @@
+"""Pipeline frame: loading / validation, caching, partial reruns, atomic stage folders."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from gaitlab import pipeline as pl
+from gaitlab.errors import InputError
+from gaitlab.io.atomic import write_json
+
+CALLS: list[str] = []
+
+
+def _fake_stage(kind: str):
+    def run(input, outdir, *, scale: float = 1.0, other=None, fail: bool = False, mass=None):
+        CALLS.append(kind)
+        if fail:
+            (Path(outdir) / "partial.txt").write_text("half")
+            raise RuntimeError("boom")
+        src = Path(input)
+        text = src.read_text() if src.is_file() else (src / "value.txt").read_text()
+        value = float(text) * scale
+        (Path(outdir) / "value.txt").write_text(f"{value}")
+        res = {"value": value, "checks": [{"name": "v", "measured": value, "published": 2.0, "pass": value == 2.0}],
+               "warnings": [], "figures": [], "other": str(other) if other else None}
+        write_json(Path(outdir) / "results.json", res)
+        return res
+
+    return run
+
+
+@pytest.fixture
+def fake(monkeypatch):
+    CALLS.clear()
+    real = pl.stage_function
+
+    def patched(kind):
+        return real(kind) if kind == "report" else _fake_stage(kind)
+
+    monkeypatch.setattr(pl, "stage_function", patched)
+    return CALLS
+
+
+def write_pipeline(tmp_path: Path, body: str) -> Path:
+    (tmp_path / "x.txt").write_text("1.0")
+    p = tmp_path / "p.toml"
+    p.write_text(body)
+    return p
+
+
+BASIC = """
+[pipeline]
+name = "t"
+[inputs]
+x = "x.txt"
+[stages.ingest]
+input = "x"
+scale = 2.0
+[stages.id]
+input = "ingest"
+[stages.phases]
+input = "id"
+other = "@ingest"
+[stages.report]
+"""
+
+
+def test_cache_and_partial_rerun(tmp_path, fake):
+    p = write_pipeline(tmp_path, BASIC)
+    out = tmp_path / "out"
+    r1 = pl.run(p, out)
+    assert [s.status for s in r1["stages"]] == ["ran"] * 4
+    assert fake == ["ingest", "id", "phases"]
+    first = (out / "results.json").read_bytes()
+    fake.clear()
+    r2 = pl.run(p, out)
+    assert [s.status for s in r2["stages"]] == ["cached"] * 4
+    assert fake == []
+    assert (out / "results.json").read_bytes() == first
+    # change an option of the middle stage: it and what depends on it rerun, not upstream
+    p.write_text(BASIC.replace('[stages.id]\ninput = "ingest"', '[stages.id]\ninput = "ingest"\nscale = 3.0'))
+    fake.clear()
+    r3 = pl.run(p, out)
+    assert {s.name: s.status for s in r3["stages"]} == {"ingest": "cached", "id": "ran", "phases": "ran",
+                                                        "report": "ran"}
+    assert json.loads((out / "id" / "results.json").read_text())["value"] == 6.0
+
+
+def test_input_change_invalidates(tmp_path, fake):
+    p = write_pipeline(tmp_path, BASIC)
+    out = tmp_path / "out"
+    pl.run(p, out)
+    (tmp_path / "x.txt").write_text("2.0")
+    fake.clear()
+    r = pl.run(p, out)
+    assert all(s.status == "ran" for s in r["stages"])
+
+
+def test_failed_stage_leaves_no_partial_folder(tmp_path, fake):
+    body = BASIC.replace('[stages.id]\ninput = "ingest"', '[stages.id]\ninput = "ingest"\nfail = true')
+    p = write_pipeline(tmp_path, body)
+    out = tmp_path / "out"
+    with pytest.raises(RuntimeError):
+        pl.run(p, out)
+    assert (out / "ingest" / "results.json").is_file()
+    assert not (out / "id").exists()
+    assert not list(out.glob(".*tmp*"))
+
+
+def test_only_and_force(tmp_path, fake):
+    p = write_pipeline(tmp_path, BASIC)
+    out = tmp_path / "out"
+    with pytest.raises(InputError, match="upstream"):
+        pl.run(p, out, only="id")
+    pl.run(p, out)
+    fake.clear()
+    r = pl.run(p, out, only="id", force=True)
+    assert {s.name: s.status for s in r["stages"]}["id"] == "ran"
+    assert fake == ["id"]
+
+
+@pytest.mark.parametrize("body, field", [
+    ("[stages.nope]\n", "stages.nope.stage"),
+    ("[inputs]\nx = 'x.txt'\n[stages.id]\ninput = 'y'\n", "stages.id.input"),
+    ("[inputs]\nx = 'x.txt'\n[stages.id]\ninput = 'x'\nother = '@zz'\n", "stages.id.other"),
+    ("[inputs]\nx = 'missing.txt'\n[stages.id]\ninput = 'x'\n", "inputs.x"),
+    ("[stages.'../evil']\nstage = 'id'\n", "stages.../evil"),
+    ("[pipeline]\nname = 'x'\n", "stages"),
+    ("not toml = = =", None),
+])
+def test_bad_pipeline_files(tmp_path, body, field):
+    p = write_pipeline(tmp_path, body)
+    with pytest.raises(InputError) as ei:
+        pl.load(p)
+    if field:
+        assert ei.value.field == field
+    assert str(p) in ei.value.one_line()
+
+
+def test_unknown_option_named(tmp_path, fake):
+    p = write_pipeline(tmp_path, BASIC.replace("scale = 2.0", "scael = 2.0"))
+    with pytest.raises(InputError) as ei:
+        pl.run(p, tmp_path / "out")
+    assert ei.value.field == "stages.ingest.scael" and "scale" in ei.value.message
+
+
+def test_report_is_self_contained_and_escaped(tmp_path, fake):
+    p = write_pipeline(tmp_path, BASIC)
+    out = tmp_path / "out"
+    pl.run(p, out)
+    # a label from an input file that tries to inject script
+    res = json.loads((out / "id" / "results.json").read_text())
+    res["warnings"] = ["marker <script>alert(1)</script> has gaps"]
+    write_json(out / "id" / "results.json", res)
+    pl.run(p, out, only="report", force=True)
+    html = (out / "report" / "report.html").read_text()
+    assert "<script>" not in html and "&lt;script&gt;alert(1)&lt;/script&gt;" in html
+    assert "http://" not in html and "https://" not in html
+    assert html.count("class=pass>pass") == 3  # the three fake checks, each reproduced
