@@ -46,7 +46,7 @@ out/%/results.json: pipelines/%.toml $(VENV)/.stamp $(shell find gaitlab -name '
 	$(VENV)/bin/gaitlab run $< -o out/$*
 
 docs: setup
-	$(PY) -m gaitlab.docs_cli docs/cli.md
+	$(PY) -m gaitlab.cli.reference docs/cli.md
 
 clean:
 	rm -rf out .gaitlab-cache
