@@ -1,0 +1,569 @@
+"""Gait events: heel strike (HS) and toe off (TO) from force plates, markers, foot IMUs or the file.
+
+Every detector returns one **event table**: a :class:`pandas.DataFrame` with columns
+``time`` (s from the first frame of the recording), ``side`` (``"left"`` / ``"right"``),
+``label`` (``"HS"`` / ``"TO"``) and ``method`` (``"file"``, ``"forceplates"``, ``"zeni"``,
+``"oconnor"``, ``"imu"``), sorted by time.  :func:`agreement` compares two tables event by event
+(ms).
+
+Frames and units: positions are (n, 3) arrays in m in the gaitlab lab frame (X = progression,
+Y = left, Z = up); forces N (force applied to the body, +Z up); angular velocity rad/s; times s.
+
+Methods
+-------
+* Force plates: Schmitt trigger on the vertical force — contact starts when Fz rises to
+  ``threshold`` (default 20 N) and ends when it falls below ``threshold - hysteresis``; crossing
+  times are interpolated linearly between samples.  A contact is given to the foot whose markers
+  are nearest to the contact's mean centre of pressure, or, when no foot markers are available, to
+  the side of the nearest file event (the C3D ``EVENT:CONTEXTS``).
+* Zeni et al. 2008 (Gait Posture 27:710-714): HS at the maxima and TO at the minima of the
+  antero-posterior heel / toe position relative to the pelvis.
+* O'Connor et al. 2007 (Gait Posture 25:469-474), foot-velocity algorithm: the foot centre is
+  the heel-toe midpoint; HS at the minimum of its vertical velocity and TO at the maximum, each
+  searched on the proper side of the mid-swing peak of its forward velocity.
+* Foot IMU (gyroscope about the medio-lateral axis), after the Rampp et al. 2014 event
+  definitions (IEEE TBME 62:1089-1097) and Aminian et al. 2002 (J Biomech 35:689-699): mid-swing
+  is the large peak of toe-up pitch velocity; TO is the peak of toe-down pitch velocity (the end
+  of push-off) before it; HS is the first zero crossing from toe-up to toe-down pitch after it.
+  Differences to the original: Rampp et al. refine HS on the antero-posterior acceleration and
+  place TO at the zero crossing of the gyroscope; here only the gyroscope is used and TO is its
+  push-off peak (mocap-derived TC in gaitmap's sample coincide with that peak, see tests).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+
+import numpy as np
+import pandas as pd
+from scipy.signal import find_peaks
+
+from gaitlab.errors import InputError
+from gaitlab.trial import Event, ForcePlate, Trial
+
+EVENT_COLUMNS = ("time", "side", "label", "method")
+SIDES = ("left", "right")
+METHODS = ("file", "forceplates", "zeni", "oconnor", "imu")
+
+#: O'Connor et al. 2007 (Gait Posture 25:469-474), foot-velocity algorithm vs force plate,
+#: heel strike: mean ± SD error, ms.
+FVA_HS_ERROR_MS = (16.0, 15.0)
+#: O'Connor et al. 2007, foot-velocity algorithm, toe off: mean ± SD error, ms.
+FVA_TO_ERROR_MS = (9.0, 15.0)
+#: Issue 4 §1 acceptance: median absolute event error, ms.
+MEDIAN_ERROR_TARGET_MS = 20.0
+
+#: Default vertical-force threshold for contact, N (issue 4 §1).
+FORCE_THRESHOLD_N = 20.0
+
+#: File event labels (case-insensitive) -> gaitlab label.
+FILE_LABELS = {
+    "foot strike": "HS", "heel strike": "HS", "hs": "HS", "ic": "HS", "fs": "HS", "initial contact": "HS",
+    "foot off": "TO", "toe off": "TO", "to": "TO", "tc": "TO", "fo": "TO", "terminal contact": "TO",
+}
+
+#: Marker name candidates ("{s}" = L / R) for the heel, the toe and the pelvis.
+HEEL_MARKERS = ("{s}HEE", "{s}HEEL", "{s}_HEE", "{s}_FCC", "{s}FCC", "{s}CAL", "{s}CA")
+TOE_MARKERS = ("{s}TOE", "{s}_TOE", "{s}MT2", "{s}TOE2", "{s}MT1", "{s}MT5", "{s}_FM5")
+PELVIS_MARKERS = ("LASI", "RASI", "LPSI", "RPSI", "SACR", "L_ASIS", "R_ASIS", "L_PSIS", "R_PSIS", "LIAS", "RIAS",
+                  "LIPS", "RIPS")
+
+
+# ================================================================================ tables
+def event_table(rows: Iterable[dict] | None = None) -> pd.DataFrame:
+    """An event table from dicts with keys ``time, side, label, method`` (sorted by time, side)."""
+    df = pd.DataFrame(list(rows or []), columns=list(EVENT_COLUMNS))
+    df["time"] = df["time"].astype(float)
+    df = df.sort_values(["time", "side", "label"], kind="stable").reset_index(drop=True)
+    return df
+
+
+def _rows(times: Iterable[float], side: str, label: str, method: str) -> list[dict]:
+    return [{"time": float(t), "side": side, "label": label, "method": method} for t in times if np.isfinite(t)]
+
+
+def from_file_events(events: Sequence[Event], path: object = None) -> pd.DataFrame:
+    """Event table from the events stored in a recording (C3D ``EVENT`` section, gaitlab ``events.csv``).
+
+    Labels are mapped with :data:`FILE_LABELS`; sides must be left/right (case-insensitive).
+    Unknown labels (e.g. ``"General"`` events) are ignored; an event with a known label but no
+    side raises :class:`InputError`.
+    """
+    rows = []
+    for e in events:
+        label = FILE_LABELS.get(str(e.label).strip().lower())
+        if label is None:
+            continue
+        side = str(e.side).strip().lower()
+        side = {"l": "left", "r": "right"}.get(side, side)
+        if side not in SIDES:
+            raise InputError(path, f"event '{e.label}' at {e.time} s has side {e.side!r}; expected left or right",
+                             field="events.side")
+        if not np.isfinite(e.time):
+            raise InputError(path, f"event '{e.label}' has time {e.time}; expected a finite time in s",
+                             field="events.time")
+        rows.append({"time": float(e.time), "side": side, "label": label, "method": "file"})
+    return event_table(rows)
+
+
+# ================================================================================ force plates
+def contacts(fz: np.ndarray, rate: float, threshold: float = FORCE_THRESHOLD_N, hysteresis: float = 10.0,
+             min_contact: float = 0.1) -> list[tuple[float, float]]:
+    """Foot contacts on one plate from its vertical force (Schmitt trigger).
+
+    Parameters
+    ----------
+    fz
+        (n,) vertical force applied to the body, N (+ up).  NaN samples count as unloaded.
+    rate
+        Sampling rate, Hz.
+    threshold, hysteresis
+        Contact starts when ``fz`` rises to ``threshold`` and ends when it falls below
+        ``threshold - hysteresis`` (N).
+    min_contact
+        Contacts shorter than this (s) are discarded as spikes.
+
+    Returns
+    -------
+    list of (t_on, t_off)
+        Times in s from the first sample, interpolated between samples.  ``t_on`` is NaN when the
+        plate is already loaded at the first sample, ``t_off`` NaN when still loaded at the last.
+    """
+    f = np.nan_to_num(np.asarray(fz, dtype=float), nan=0.0)
+    if f.ndim != 1 or f.size < 2:
+        raise ValueError("fz must be a 1-D array of at least 2 samples")
+    if not 0 <= hysteresis < threshold:
+        raise ValueError(f"hysteresis {hysteresis} N must be in [0, threshold={threshold})")
+    off_level = threshold - hysteresis
+    out: list[tuple[float, float]] = []
+    loaded = f[0] >= threshold
+    t_on = np.nan if loaded else None
+    for i in range(1, f.size):
+        if not loaded and f[i] >= threshold:
+            loaded = True
+            t_on = (i - 1 + (threshold - f[i - 1]) / (f[i] - f[i - 1])) / rate
+        elif loaded and f[i] < off_level:
+            loaded = False
+            t_off = (i - 1 + (f[i - 1] - off_level) / (f[i - 1] - f[i])) / rate
+            out.append((t_on, t_off))
+            t_on = None
+    if loaded:
+        out.append((t_on, np.nan))
+    return [(a, b) for a, b in out
+            if not (np.isfinite(a) and np.isfinite(b) and b - a < min_contact)]
+
+
+def _foot_points(trial: Trial) -> dict[str, np.ndarray]:
+    """Per side: (n, 3) m, mean of the side's heel and toe markers (those present)."""
+    out = {}
+    for side, s in (("left", "L"), ("right", "R")):
+        pts = []
+        for cands in (HEEL_MARKERS, TOE_MARKERS):
+            names = [c.format(s=s) for c in cands]
+            if trial.has_marker(*names):
+                pts.append(trial.marker(*names))
+        if pts:
+            with np.errstate(invalid="ignore"):
+                out[side] = np.nanmean(np.stack(pts), axis=0) if len(pts) > 1 else pts[0]
+    return out
+
+
+def forceplate_events(plates: Sequence[ForcePlate], foot_points: dict[str, np.ndarray] | None = None,
+                      point_rate: float | None = None, context: pd.DataFrame | None = None,
+                      threshold: float = FORCE_THRESHOLD_N, hysteresis: float = 10.0, max_distance: float = 0.3,
+                      path: object = None) -> tuple[pd.DataFrame, list[str]]:
+    """HS / TO from force plates; each contact is assigned to a foot.
+
+    Parameters
+    ----------
+    plates
+        Force plates at their analog rate (force applied to the body, N; COP, m; lab frame).
+    foot_points
+        Per side, (n_frames, 3) m, a foot point (heel-toe mean) at ``point_rate``.  The contact goes
+        to the side whose foot point is nearest (horizontally) to the contact's mean COP, if it is
+        within ``max_distance`` (m) and nearer than the other foot.
+    context
+        Fallback when foot points are missing: an event table (the file's events); the contact goes
+        to the side of the file HS nearest to its onset.
+    threshold, hysteresis
+        See :func:`contacts` (N).
+
+    Returns
+    -------
+    table, warnings
+        The event table (method ``"forceplates"``) and a list of warnings (unassigned contacts).
+    """
+    rows: list[dict] = []
+    warnings: list[str] = []
+    for k, fp in enumerate(plates):
+        fz = np.asarray(fp.force, dtype=float)[:, 2]
+        loaded = fz[np.isfinite(fz) & (np.abs(fz) >= threshold)]
+        if loaded.size and np.median(loaded) < 0:
+            raise InputError(path, f"plate {k}: vertical force is negative while loaded (median "
+                             f"{np.median(loaded):.0f} N); expected the force applied to the body, +Z up",
+                             field=f"force_plates[{k}].force")
+        for t_on, t_off in contacts(fz, fp.rate, threshold, hysteresis):
+            side = None
+            t0 = t_on if np.isfinite(t_on) else 0.0
+            t1 = t_off if np.isfinite(t_off) else (fz.size - 1) / fp.rate
+            if foot_points and point_rate:
+                a, b = int(np.ceil(t0 * fp.rate)), int(np.floor(t1 * fp.rate)) + 1
+                with np.errstate(invalid="ignore"):
+                    import warnings as _w
+
+                    with _w.catch_warnings():
+                        _w.simplefilter("ignore", RuntimeWarning)
+                        cop = np.nanmean(np.asarray(fp.cop, dtype=float)[a:b, :2], axis=0)
+                        dist = {}
+                        for s, pts in foot_points.items():
+                            i0, i1 = int(np.ceil(t0 * point_rate)), int(np.floor(t1 * point_rate)) + 1
+                            p = np.nanmean(pts[i0:i1, :2], axis=0)
+                            dist[s] = float(np.hypot(*(p - cop)))
+                dist = {s: d for s, d in dist.items() if np.isfinite(d)}
+                if dist:
+                    best = min(dist, key=dist.get)
+                    others = [d for s, d in dist.items() if s != best]
+                    if dist[best] <= max_distance and all(dist[best] < 0.7 * d for d in others):
+                        side = best
+                    else:
+                        warnings.append(f"plate {k} contact at {t0:.3f}-{t1:.3f} s: foot markers "
+                                        f"{ {s: round(d, 3) for s, d in dist.items()} } m from the COP; "
+                                        "not assigned")
+                        continue
+            if side is None and context is not None and len(context):
+                hs = context[context["label"] == "HS"]
+                if len(hs):
+                    side = str(hs.iloc[int(np.argmin(np.abs(hs["time"].to_numpy() - t0)))]["side"])
+            if side is None:
+                warnings.append(f"plate {k} contact at {t0:.3f}-{t1:.3f} s: no foot markers or file events to "
+                                "assign a side; not used")
+                continue
+            rows += _rows([t_on], side, "HS", "forceplates") + _rows([t_off], side, "TO", "forceplates")
+    return event_table(rows), warnings
+
+
+# ================================================================================ markers
+def _progression_sign(pelvis: np.ndarray) -> float:
+    x = pelvis[:, 0]
+    ok = np.isfinite(x)
+    if ok.sum() < 2:
+        return 1.0
+    d = x[ok][-1] - x[ok][0]
+    return -1.0 if d < 0 else 1.0
+
+
+def _extrema(x: np.ndarray, rate: float, min_interval: float, maxima: bool) -> np.ndarray:
+    """Indices of interior extrema of a 1-D signal (NaN-safe), at least ``min_interval`` s apart."""
+    y = np.asarray(x, dtype=float) * (1.0 if maxima else -1.0)
+    ok = np.isfinite(y)
+    if ok.sum() < 3:
+        return np.array([], dtype=int)
+    yy = np.where(ok, y, np.nanmin(y) - 1.0)
+    rng = np.nanmax(y) - np.nanmin(y)
+    idx, _ = find_peaks(yy, distance=max(1, int(min_interval * rate)), prominence=0.2 * rng)
+    # an extremum next to a gap is not trusted
+    return np.array([i for i in idx if ok[max(0, i - 1): i + 2].all()], dtype=int)
+
+
+def zeni_events(heel: np.ndarray, toe: np.ndarray, pelvis: np.ndarray, rate: float, side: str,
+                min_interval: float = 0.5) -> pd.DataFrame:
+    """Zeni et al. 2008 coordinate-based events for one foot.
+
+    Parameters
+    ----------
+    heel, toe, pelvis
+        (n, 3) m, lab frame; ``pelvis`` is the pelvis centre (mean of the pelvis markers) or the
+        sacrum.  Walking direction is taken from the sign of the pelvis X displacement.
+    rate
+        Marker rate, Hz.
+    side
+        ``"left"`` / ``"right"``.
+    min_interval
+        Minimum time between two events of the same kind, s.
+
+    Returns
+    -------
+    Event table, method ``"zeni"``: HS at the maxima of (heel − pelvis)·X, TO at the minima of
+    (toe − pelvis)·X; times at the sample (resolution 1 / rate).
+    """
+    sgn = _progression_sign(pelvis)
+    h = sgn * (heel[:, 0] - pelvis[:, 0])
+    t = sgn * (toe[:, 0] - pelvis[:, 0])
+    hs = _extrema(h, rate, min_interval, maxima=True) / rate
+    to = _extrema(t, rate, min_interval, maxima=False) / rate
+    return event_table(_rows(hs, side, "HS", "zeni") + _rows(to, side, "TO", "zeni"))
+
+
+def oconnor_events(heel: np.ndarray, toe: np.ndarray, rate: float, side: str, cutoff: float = 7.0,
+                   min_interval: float = 0.5, stop_fraction: float = 0.05) -> pd.DataFrame:
+    """O'Connor et al. 2007 foot-velocity algorithm for one foot.
+
+    Parameters
+    ----------
+    heel, toe
+        (n, 3) m, lab frame (Z up).  Gaps of up to 10 samples are filled by spline.
+    rate
+        Marker rate, Hz.
+    cutoff
+        Low-pass cutoff applied to the foot centre before differentiation, Hz (O'Connor et al.
+        filtered at 7 Hz).
+    min_interval
+        Minimum time between two mid-swing peaks, s.
+    stop_fraction
+        The foot counts as on the ground while its forward velocity is below this fraction of the
+        mid-swing peak; it bounds the search windows.
+
+    Returns
+    -------
+    Event table, method ``"oconnor"``.  For each mid-swing peak of the forward velocity of the foot
+    centre (heel-toe midpoint): TO = the highest local maximum of its vertical velocity between
+    the last "on the ground" sample and the peak, HS = the lowest local minimum of its vertical
+    velocity between the peak and the next "on the ground" sample.  Times at the sample.
+    """
+    from gaitlab.signal import butter_lowpass, derivative, fill_gaps
+
+    centre, unfilled = fill_gaps(0.5 * (np.asarray(heel, float) + np.asarray(toe, float)), max_gap=10)
+    ok = np.all(np.isfinite(centre), axis=1)
+    rows: list[dict] = []
+    # process each finite run separately
+    from gaitlab.signal import find_gaps
+
+    bounds = [(a, b) for a, b in find_gaps(~ok)]  # runs of valid samples
+    for a, b in bounds:
+        if b - a < max(12, int(0.6 * rate)):
+            continue
+        seg = centre[a:b]
+        if cutoff < rate / 2:
+            seg = butter_lowpass(seg, rate, cutoff, order=2, correct=False)
+        v = derivative(seg, rate)
+        sgn = 1.0 if np.nanmedian(v[:, 0]) >= 0 else -1.0
+        vx, vz = sgn * v[:, 0], v[:, 2]
+        peak_h = 0.5 * np.nanmax(vx)
+        mids, _ = find_peaks(vx, height=peak_h, distance=max(1, int(min_interval * rate)))
+        for m in mids:
+            slow = vx < stop_fraction * vx[m]
+            before = np.nonzero(slow[:m])[0]
+            after = np.nonzero(slow[m:])[0]
+            if before.size:  # TO: the highest local maximum of vz between foot lift and mid-swing
+                a0 = int(before[-1])
+                pk, _ = find_peaks(vz[a0:m + 1])
+                if pk.size:
+                    rows += _rows([(a + a0 + pk[np.argmax(vz[a0 + pk])]) / rate], side, "TO", "oconnor")
+            if after.size:  # HS: the lowest local minimum of vz between mid-swing and foot stop
+                b0 = m + int(after[0])
+                tr, _ = find_peaks(-vz[m:b0 + 1])
+                if tr.size:
+                    rows += _rows([(a + m + tr[np.argmin(vz[m + tr])]) / rate], side, "HS", "oconnor")
+    return event_table(rows)
+
+
+def pelvis_centre(trial: Trial) -> np.ndarray:
+    """(n, 3) m: mean of the pelvis markers present (ASIS / PSIS / sacrum)."""
+    pts = [trial.markers[k] for k in trial.markers if k.upper() in PELVIS_MARKERS]
+    if not pts:
+        raise InputError(trial.provenance.get("source"), f"no pelvis markers; expected some of {PELVIS_MARKERS}",
+                         field="markers")
+    with np.errstate(invalid="ignore"):
+        import warnings as _w
+
+        with _w.catch_warnings():
+            _w.simplefilter("ignore", RuntimeWarning)
+            return np.nanmean(np.stack(pts), axis=0)
+
+
+def _foot_markers(trial: Trial, side: str) -> tuple[np.ndarray, np.ndarray]:
+    s = "L" if side == "left" else "R"
+    heel = [c.format(s=s) for c in HEEL_MARKERS]
+    toe = [c.format(s=s) for c in TOE_MARKERS]
+    return trial.marker(*heel), trial.marker(*toe)
+
+
+def marker_events(trial: Trial, method: str = "zeni", sides: Sequence[str] = SIDES) -> pd.DataFrame:
+    """Zeni or O'Connor events for the sides of ``trial`` that have heel and toe markers."""
+    tables = []
+    for side in sides:
+        s = "L" if side == "left" else "R"
+        if not (trial.has_marker(*[c.format(s=s) for c in HEEL_MARKERS])
+                and trial.has_marker(*[c.format(s=s) for c in TOE_MARKERS])):
+            continue
+        heel, toe = _foot_markers(trial, side)
+        if method == "zeni":
+            tables.append(zeni_events(heel, toe, pelvis_centre(trial), trial.point_rate, side))
+        elif method == "oconnor":
+            tables.append(oconnor_events(heel, toe, trial.point_rate, side))
+        else:
+            raise ValueError(f"unknown marker method {method!r}")
+    if not tables:
+        raise InputError(trial.provenance.get("source"), "no side has both heel and toe markers; expected e.g. "
+                         "LHEE + LTOE", field="markers")
+    return event_table(pd.concat(tables).to_dict("records"))
+
+
+# ================================================================================ IMU
+def imu_events(gyr_ml: np.ndarray, rate: float, side: str, swing_threshold: float = 2.0,
+               min_interval: float = 0.6, cutoff: float | None = None) -> pd.DataFrame:
+    """HS / TO from the angular velocity of a foot-worn IMU about the medio-lateral axis.
+
+    Parameters
+    ----------
+    gyr_ml
+        (n,) rad/s, foot angular velocity about the axis pointing to the subject's left (lab +Y),
+        i.e. **positive = toe-down pitch** (push-off, heel strike to foot flat), negative = toe-up
+        pitch (swing).  For gaitmap's ``imu_sample.csv`` this is ``gyr_y`` (deg/s -> rad/s) of both
+        sensors.
+    rate
+        Sampling rate, Hz.
+    side
+        ``"left"`` / ``"right"``.
+    swing_threshold
+        Minimum toe-up pitch velocity (and prominence) of a mid-swing peak, rad/s.
+    min_interval
+        Minimum time between two mid-swing peaks, s.
+    cutoff
+        Optional low-pass cutoff, Hz (None: raw signal, as in the validation).
+
+    Returns
+    -------
+    Event table, method ``"imu"``.  Per mid-swing peak (minimum of ``gyr_ml``): TO = maximum of
+    ``gyr_ml`` (push-off peak) in the 0.4 s before it, kept if above 0.5 rad/s; HS = first
+    upward zero crossing after it within 0.5 s (linearly interpolated).
+    """
+    g = np.asarray(gyr_ml, dtype=float)
+    if g.ndim != 1 or g.size < 3:
+        raise ValueError("gyr_ml must be a 1-D array")
+    if not np.all(np.isfinite(g)):
+        raise ValueError("gyr_ml has NaN / inf samples")
+    if cutoff is not None:
+        from gaitlab.signal import butter_lowpass
+
+        g = butter_lowpass(g, rate, cutoff, order=2)
+    mids, _ = find_peaks(-g, height=swing_threshold, distance=max(1, int(min_interval * rate)),
+                         prominence=swing_threshold)
+    hs, to = [], []
+    w_to, w_hs = int(round(0.4 * rate)), int(round(0.5 * rate))
+    for m in mids:
+        a = max(0, m - w_to)
+        if m - a > 1:
+            k = a + int(np.argmax(g[a:m]))
+            if g[k] > 0.5 and k > a:
+                to.append(k / rate)
+        s = g[m:min(g.size, m + w_hs)]
+        idx = np.nonzero((s[:-1] < 0) & (s[1:] >= 0))[0]
+        if idx.size:
+            i = m + int(idx[0])
+            hs.append((i + (-g[i]) / (g[i + 1] - g[i])) / rate)
+    return event_table(_rows(hs, side, "HS", "imu") + _rows(to, side, "TO", "imu"))
+
+
+# ================================================================================ agreement
+def agreement(reference: pd.DataFrame, other: pd.DataFrame, max_dt: float = 0.15) -> dict:
+    """Event-by-event agreement of ``other`` with ``reference`` (ms).
+
+    Each reference event is matched to the nearest event of ``other`` with the same side and
+    label within ``max_dt`` (s).  Errors are ``other - reference``.
+
+    Returns
+    -------
+    dict
+        Per label (``"HS"``, ``"TO"``) and ``"all"``: ``n_reference``, ``n_other``, ``n_matched``,
+        ``median_abs_ms``, ``mean_ms``, ``sd_ms``, ``max_abs_ms`` (None when nothing matched).
+    """
+    out: dict = {}
+    all_err: list[float] = []
+    for label in ("HS", "TO"):
+        errs: list[float] = []
+        n_ref = n_oth = 0
+        for side in SIDES:
+            r = reference[(reference["label"] == label) & (reference["side"] == side)]["time"].to_numpy()
+            o = other[(other["label"] == label) & (other["side"] == side)]["time"].to_numpy()
+            n_ref += r.size
+            n_oth += o.size
+            if not o.size:
+                continue
+            for t in r:
+                j = int(np.argmin(np.abs(o - t)))
+                if abs(o[j] - t) <= max_dt:
+                    errs.append(1000.0 * (o[j] - t))
+        out[label] = _err_stats(errs, n_ref, n_oth)
+        all_err += errs
+    out["all"] = _err_stats(all_err, out["HS"]["n_reference"] + out["TO"]["n_reference"],
+                            out["HS"]["n_other"] + out["TO"]["n_other"])
+    return out
+
+
+def _err_stats(errs: list[float], n_ref: int, n_oth: int) -> dict:
+    e = np.asarray(errs, dtype=float)
+    if not e.size:
+        return {"n_reference": n_ref, "n_other": n_oth, "n_matched": 0, "median_abs_ms": None,
+                "mean_ms": None, "sd_ms": None, "max_abs_ms": None}
+    return {"n_reference": n_ref, "n_other": n_oth, "n_matched": int(e.size),
+            "median_abs_ms": float(np.median(np.abs(e))), "mean_ms": float(e.mean()),
+            "sd_ms": float(e.std(ddof=1)) if e.size > 1 else 0.0, "max_abs_ms": float(np.max(np.abs(e)))}
+
+
+# ================================================================================ dispatch
+def trial_events(trial: Trial, method: str = "auto") -> tuple[pd.DataFrame, str, list[str]]:
+    """Events of a trial by ``method`` (``auto|file|forceplates|markers|zeni|oconnor``).
+
+    ``auto``: the file's events if it has HS/TO events, else force plates, else markers (Zeni).
+    ``markers`` means Zeni.  Returns ``(table, method_used, warnings)``.
+    """
+    src = trial.provenance.get("source")
+    file_tab = from_file_events(trial.events, src)
+    if method == "auto":
+        if len(file_tab):
+            return file_tab, "file", []
+        if trial.force_plates:
+            tab, warns = forceplate_events(trial.force_plates, _foot_points(trial), trial.point_rate, None,
+                                           path=src)
+            if len(tab):
+                return tab, "forceplates", warns
+        return marker_events(trial, "zeni"), "zeni", []
+    if method == "file":
+        if not len(file_tab):
+            raise InputError(src, "no HS / TO events in the file; expected Foot Strike / Foot Off events "
+                             "(use --events-from forceplates or markers)", field="events")
+        return file_tab, "file", []
+    if method == "forceplates":
+        if not trial.force_plates:
+            raise InputError(src, "no force plates in the recording; expected at least one", field="force_plates")
+        tab, warns = forceplate_events(trial.force_plates, _foot_points(trial), trial.point_rate,
+                                       file_tab if len(file_tab) else None, path=src)
+        return tab, "forceplates", warns
+    if method in ("markers", "zeni"):
+        return marker_events(trial, "zeni"), "zeni", []
+    if method == "oconnor":
+        return marker_events(trial, "oconnor"), "oconnor", []
+    raise InputError(src, f"events method {method!r}; expected auto, file, forceplates, markers, zeni, oconnor "
+                     "(imu needs an IMU recording)", field="events_from")
+
+
+def all_agreements(trial: Trial) -> dict:
+    """Agreement (ms) of every applicable method with the best available reference.
+
+    Reference: the file's events if any, else the force plates.  Returns ``{method: agreement}``
+    plus ``"reference"``.
+    """
+    src = trial.provenance.get("source")
+    tables: dict[str, pd.DataFrame] = {}
+    file_tab = from_file_events(trial.events, src)
+    if len(file_tab):
+        tables["file"] = file_tab
+    if trial.force_plates:
+        tab, _ = forceplate_events(trial.force_plates, _foot_points(trial), trial.point_rate,
+                                   file_tab if len(file_tab) else None, path=src)
+        if len(tab):
+            tables["forceplates"] = tab
+    for m in ("zeni", "oconnor"):
+        try:
+            tables[m] = marker_events(trial, m)
+        except InputError:
+            pass
+    if not tables:
+        return {}
+    ref = "file" if "file" in tables else next(iter(tables))
+    out: dict = {"reference": ref}
+    for m, tab in tables.items():
+        if m != ref:
+            out[m] = agreement(tables[ref], tab)
+    return out
