@@ -16,6 +16,7 @@ Formats, frames, units and gotchas are described in ``docs/io_text_formats.md``.
 
 from __future__ import annotations
 
+import json
 import math
 from collections.abc import Sequence
 from pathlib import Path
@@ -24,7 +25,7 @@ import numpy as np
 import pandas as pd
 
 from gaitlab.errors import InputError
-from gaitlab.trial import ForcePlate, Subject, Trial, make_provenance
+from gaitlab.trial import Event, ForcePlate, Subject, Trial, make_provenance
 
 #: Largest text file any reader accepts (bytes).  The biggest real file used here is 1.8 MB.
 MAX_TEXT_BYTES = 256 * 1024 * 1024
@@ -447,3 +448,458 @@ def read_winter(path: str | Path, mass: float | None = None) -> Trial:
     return Trial(point_rate=1.0 / WINTER_DT_S, markers=markers, subject=Subject(mass=_mass_check(p, mass)),
                  lab_rotation=R_YUP_XFWD.copy(), start_time=float(t[0]),
                  provenance=make_provenance(p, "gaitlab.io.tables.read_winter", fmt, notes))
+
+
+# ============================================================================ CSV helper
+def _csv(path: Path, text: str, sep: str = ",") -> list[tuple[int, list[str]]]:
+    """Non-blank lines of a simple (unquoted) delimited file split into stripped cells."""
+    return [(i, split_row(ln, sep)) for i, ln in _data_lines(text)]
+
+
+def _index_column(path: Path, idx: np.ndarray, field: str) -> None:
+    if np.any(np.isnan(idx)) or np.any(np.diff(idx) != 1):
+        raise InputError(path, "index column is not consecutive integers; expected 0, 1, 2, ...", field=field)
+
+
+# ============================================================================ gaitmap
+#: Sampling rates of the gaitmap example data (mad-lab-fau/gaitmap example scripts and
+#: ``gaitmap.example_data``): foot IMUs of the healthy 2x20 m walk, MS-patient foot IMUs, mocap.
+GAITMAP_IMU_RATE_HZ = 204.8
+GAITMAP_MS_IMU_RATE_HZ = 102.4
+GAITMAP_MOCAP_RATE_HZ = 100.0
+
+
+def read_gaitmap_mocap(path: str | Path, rate: float = GAITMAP_MOCAP_RATE_HZ) -> Trial:
+    """Read gaitmap's ``mocap_sample.csv`` (2-row header: marker, axis; first column the frame index).
+
+    Parameters
+    ----------
+    path
+        The CSV file: header rows ``,L_TOE,L_TOE,L_TOE,...`` and ``,x,y,z,...``; coordinates in mm
+        in the lab frame (Z up, large x/y offsets of the lab origin).
+    rate
+        Hz; the file does not store it (gaitmap's example mocap is 100 Hz).
+
+    Returns
+    -------
+    Trial
+        ``markers`` named as in the file (L/R_TOE, L/R_FCC heel, L/R_FM5 5th metatarsal), (n, 3) m,
+        lab frame unchanged (Z up, right-handed; identity ``lab_rotation``).  The subject walks
+        20 m along -X, turns and walks back along +X, so there is no single progression direction
+        to rotate to; the lab offsets are kept.
+    """
+    p = Path(path)
+    rate = check_rate(p, rate)
+    rows = _csv(p, read_text(p))
+    if len(rows) < 4:
+        raise InputError(p, "fewer than 4 lines; expected 2 header rows and data", field="header")
+    names, axes = rows[0][1], rows[1][1]
+    if len(names) != len(axes) or len(names) < 4 or (len(names) - 1) % 3:
+        raise InputError(p, f"header rows have {len(names)} and {len(axes)} cells; expected 1 + 3 per marker",
+                         field="header")
+    markers_order: list[str] = []
+    for k in range(1, len(names), 3):
+        trip = names[k:k + 3]
+        if len(set(trip)) != 1 or not trip[0] or axes[k:k + 3] != ["x", "y", "z"]:
+            raise InputError(p, f"columns {k}-{k + 2} are {trip} / {axes[k:k + 3]}; expected one marker name "
+                             "over x, y, z", field="header")
+        markers_order.append(trip[0])
+    cols = ["index"] + [f"{m}.{a}" for m in markers_order for a in "xyz"]
+    data = parse_numeric(p, rows[2:], cols, empty_is_nan=True, min_rows=2)
+    _index_column(p, data[:, 0], "index")
+    require_finite_columns(p, data, cols)
+    markers = {m: data[:, 1 + 3 * k: 4 + 3 * k] * 1e-3 for k, m in enumerate(markers_order)}
+    notes = ["mm converted to m; lab frame kept (Z up); walk out along -X and back along +X",
+             f"rate {rate} Hz from the caller (not stored in the file)"]
+    return Trial(point_rate=rate, markers=markers, lab_rotation=np.eye(3),
+                 provenance=make_provenance(p, "gaitlab.io.tables.read_gaitmap_mocap", "gaitmap_mocap", notes))
+
+
+_IMU_COLUMNS = ("acc_x", "acc_y", "acc_z", "gyr_x", "gyr_y", "gyr_z")
+
+
+def read_gaitmap_imu(path: str | Path, rate: float | None = None) -> dict[str, pd.DataFrame]:
+    """Read a gaitmap foot-IMU CSV: ``imu_sample.csv`` (2-row header) or ``imu_sample_ms_*.csv``.
+
+    Parameters
+    ----------
+    path
+        ``imu_sample.csv``: header rows ``sensor,left_sensor,right_sensor,...`` and
+        ``axis,acc_x,acc_x,...``; ``imu_sample_ms_left/right.csv``: one header row
+        ``,index,acc_x,...,gyr_z``.  Accelerations m/s², angular rates deg/s.
+    rate
+        Hz.  Default: 204.8 for the 2-row-header layout (:data:`GAITMAP_IMU_RATE_HZ`) and 102.4 for
+        the single-sensor MS layout (:data:`GAITMAP_MS_IMU_RATE_HZ`) — the files do not store it.
+
+    Returns
+    -------
+    dict
+        Sensor name (``left_sensor``, ``right_sensor``; for the MS files ``left_sensor`` or
+        ``right_sensor`` from the file name, else ``sensor``) -> DataFrame with ``time`` (s from
+        the first sample), ``acc_x/y/z`` (m/s²) and ``gyr_x/y/z`` (**rad/s**, converted from deg/s),
+        in the gaitmap sensor frame (data already aligned by gaitmap; not rotated here).  MS files
+        also keep ``sample`` (the recording's sample index).  ``df.attrs`` holds ``rate``,
+        ``units``, ``frame`` and ``source``.
+    """
+    p = Path(path)
+    rows = _csv(p, read_text(p))
+    if len(rows) < 3:
+        raise InputError(p, "fewer than 3 lines; expected header(s) and data", field="header")
+    out: dict[str, pd.DataFrame] = {}
+    if rows[0][1][0] == "sensor":
+        rate = check_rate(p, GAITMAP_IMU_RATE_HZ if rate is None else rate)
+        sensors, axes = rows[0][1], rows[1][1]
+        if rows[1][1][0] != "axis" or len(sensors) != len(axes):
+            raise InputError(p, "second header row must start with 'axis' and match the first", field="header")
+        cols = [f"{s}.{a}" for s, a in zip(sensors[1:], axes[1:], strict=True)]
+        data = parse_numeric(p, rows[2:], ["index", *cols], min_rows=2)
+        _index_column(p, data[:, 0], "index")
+        for s in dict.fromkeys(sensors[1:]):
+            block = {}
+            for a in _IMU_COLUMNS:
+                key = f"{s}.{a}"
+                if key not in cols:
+                    raise InputError(p, f"sensor {s!r} has no {a} column; expected {list(_IMU_COLUMNS)}",
+                                     field=key)
+                block[a] = data[:, 1 + cols.index(key)]
+            out[s] = _imu_frame(p, block, rate, sample=None)
+    else:
+        rate = check_rate(p, GAITMAP_MS_IMU_RATE_HZ if rate is None else rate)
+        header = rows[0][1]
+        expected = ["", "index", *_IMU_COLUMNS]
+        if header != expected:
+            raise InputError(p, f"header {header}; expected {expected} (or the 2-row sensor/axis header)",
+                             field="header")
+        data = parse_numeric(p, rows[1:], ["row", *expected[1:]], min_rows=2)
+        _index_column(p, data[:, 0], "row")
+        _index_column(p, data[:, 1], "index")
+        stem = p.stem.lower()
+        name = "left_sensor" if stem.endswith("left") else "right_sensor" if stem.endswith("right") else "sensor"
+        out[name] = _imu_frame(p, {a: data[:, 2 + k] for k, a in enumerate(_IMU_COLUMNS)}, rate,
+                               sample=data[:, 1].astype(np.int64))
+    return out
+
+
+def _imu_frame(path: Path, block: dict[str, np.ndarray], rate: float, sample: np.ndarray | None) -> pd.DataFrame:
+    n = len(block["acc_x"])
+    df = pd.DataFrame({"time": np.arange(n) / rate})
+    if sample is not None:
+        df["sample"] = sample
+    for a in _IMU_COLUMNS:
+        df[a] = np.deg2rad(block[a]) if a.startswith("gyr") else block[a]
+    require_finite_columns(path, df.to_numpy(dtype=float), list(df.columns))
+    df.attrs.update(rate=rate, source=str(path), frame="gaitmap sensor frame (as stored; not rotated)",
+                    units={"time": "s", **{a: "m/s^2" if a.startswith("acc") else "rad/s" for a in _IMU_COLUMNS}})
+    return df
+
+
+def read_gaitmap_events(path: str | Path, rate: float = GAITMAP_IMU_RATE_HZ) -> pd.DataFrame:
+    """Read gaitmap stride lists: ``stride_events_sample.csv`` or ``stride_borders_sample.csv``.
+
+    Parameters
+    ----------
+    path
+        CSV with a header ``s_id,foot,start,end,...``; every column but ``foot`` holds sample
+        indices of ``imu_sample.csv`` (``ic`` initial contact, ``tc`` terminal contact, ``min_vel``,
+        ``pre_ic``; ``gsd_id`` is a gait-sequence id, not a sample).
+    rate
+        Hz of the IMU data the indices refer to (default 204.8).
+
+    Returns
+    -------
+    pandas.DataFrame
+        The file's columns (indices as int64, ``foot`` as ``left``/``right``) plus, for each
+        sample-index column, ``<column>_s`` = index / rate (s from the IMU recording's first sample).
+    """
+    p = Path(path)
+    rate = check_rate(p, rate)
+    rows = _csv(p, read_text(p))
+    header = rows[0][1]
+    for req in ("s_id", "foot", "start", "end"):
+        if req not in header:
+            raise InputError(p, f"header {header}; expected columns s_id, foot, start, end", field=req)
+    if len(rows) < 2:
+        raise InputError(p, "no strides; expected at least one data row", field="data")
+    fi = header.index("foot")
+    feet = []
+    numeric_rows = []
+    for lineno, cells in rows[1:]:
+        if len(cells) != len(header):
+            raise InputError(p, f"line {lineno} has {len(cells)} cells; expected {len(header)}", field="data")
+        if cells[fi] not in SIDES_GAITMAP:
+            raise InputError(p, f"line {lineno}: foot {cells[fi]!r}; expected 'left' or 'right'", field="foot")
+        feet.append(cells[fi])
+        numeric_rows.append((lineno, cells[:fi] + cells[fi + 1:]))
+    num_cols = header[:fi] + header[fi + 1:]
+    data = parse_numeric(p, numeric_rows, num_cols)
+    require_finite_columns(p, data, num_cols)
+    df = pd.DataFrame({"foot": feet})
+    for j, c in enumerate(num_cols):
+        col = data[:, j]
+        if np.any(np.isnan(col)) or np.any(col != np.round(col)) or np.any(col < 0):
+            raise InputError(p, "expected non-negative whole sample numbers", field=c)
+        df[c] = col.astype(np.int64)
+    for c in num_cols:
+        if c not in ("s_id", "gsd_id"):
+            df[f"{c}_s"] = df[c] / rate
+    df = df[list(header) + [c for c in df.columns if c not in header]]
+    df.attrs.update(rate=rate, source=str(p), units={f"{c}_s": "s" for c in num_cols})
+    return df
+
+
+SIDES_GAITMAP = ("left", "right")
+
+
+# ============================================================================ BiomecII
+#: Sampling rate of the BiomecII2018 gait files (demotu/BMC data; dt 1/150 s, times printed to ms).
+BIOMEC_RATE_HZ = 150.0
+#: BiomecII marker labels: femoral head, lateral / medial femoral epicondyle, head of fibula,
+#: tibial tuberosity, lateral / medial malleolus, calcaneus, 1st and 5th metatarsal heads.
+BIOMEC_MARKERS = ("FH", "LE", "ME", "HF", "TT", "LM", "MM", "CA", "FM", "VM")
+_BIOMEC_FP = ("Fx", "Fy", "Fz", "COPx", "COPy", "COPz", "My")
+
+
+def read_biomec(path: str | Path, rate: float = BIOMEC_RATE_HZ, threshold: float = COP_THRESHOLD_N) -> Trial:
+    """Read ``BiomecII2018_gait_n.txt`` / ``_d.txt`` (demotu/BMC): shank and foot markers + one force plate.
+
+    Tab-separated, one header row ``Time FHx FHy FHz ... VMz Fx Fy Fz COPx COPy COPz My``.  Frame:
+    X forward, **Y up**, Z to the right (lateral malleolus at +Z of the medial one: a right leg in a
+    right-handed lab).  Markers and COP in mm, forces in N (ground reaction on the body: Fy > 0),
+    My the free moment about the vertical in N·mm (inferred from its magnitude, ±3.4e3: N·m would be
+    a physically impossible free moment).
+
+    Returns
+    -------
+    Trial
+        ``markers`` :data:`BIOMEC_MARKERS`, (n, 3) m, gaitlab frame; one ForcePlate at the point rate
+        (force N, COP m with NaN where |Fz| < ``threshold``, free moment (0, 0, My) N·m).
+    """
+    p = Path(path)
+    rate = check_rate(p, rate)
+    rows = _csv(p, read_text(p), sep="\t")
+    expected = ["Time"] + [f"{m}{a}" for m in BIOMEC_MARKERS for a in "xyz"] + list(_BIOMEC_FP)
+    header = rows[0][1]
+    if header != expected:
+        missing = [c for c in expected if c not in header]
+        raise InputError(p, f"header {header[:8]}...; expected {expected[:4]}... {expected[-7:]}"
+                         + (f" (missing {missing})" if missing else ""), field="header")
+    data = parse_numeric(p, rows[1:], expected, min_rows=2)
+    require_finite_columns(p, data, expected)
+    if np.isnan(data).any():
+        raise InputError(p, "missing values; expected a complete table", field="data")
+    t = data[:, 0]
+    rate_from_time(p, t, field="Time", rel_tol=0.2)
+    span = (len(t) - 1) / rate
+    if abs((t[-1] - t[0]) - span) > 0.002 + 0.002 * span:
+        raise InputError(p, f"time spans {t[-1] - t[0]:.4f} s over {len(t)} rows; expected {span:.4f} s at "
+                         f"{rate} Hz", field="Time")
+    R = R_YUP_XFWD
+    markers = {m: data[:, 1 + 3 * k: 4 + 3 * k] @ R.T * 1e-3 for k, m in enumerate(BIOMEC_MARKERS)}
+    fp = data[:, 31:]
+    force = fp[:, 0:3] @ R.T
+    cop = fp[:, 3:6] @ R.T * 1e-3
+    cop[np.abs(force[:, 2]) < threshold] = np.nan
+    free = np.column_stack([np.zeros(len(t)), fp[:, 6], np.zeros(len(t))]) @ R.T * 1e-3
+    plate = ForcePlate(force=force, cop=cop, free_moment=free, corners=np.full((4, 3), np.nan), rate=rate,
+                       name="FP")
+    notes = ["Y-up file frame rotated to Z-up (X forward, Z right -> Y left)", "mm -> m; My N.mm -> N.m",
+             f"rate {rate} Hz (not stored; time column printed to ms)",
+             f"COP NaN where |Fz| < {threshold} N"]
+    return Trial(point_rate=rate, markers=markers, analog_rate=rate, force_plates=[plate],
+                 lab_rotation=R.copy(), start_time=float(t[0]),
+                 provenance=make_provenance(p, "gaitlab.io.tables.read_biomec", "biomec", notes))
+
+
+# ============================================================================ Bruijn CoP
+#: Sampling rate of SjoerdBruijn/GaitEvents ExampleData/ExampleCoP.csv (treadmill CoP), Hz.
+BRUIJN_COP_RATE_HZ = 200.0
+
+
+def read_bruijn_cop(path: str | Path, rate: float = BRUIJN_COP_RATE_HZ) -> pd.DataFrame:
+    """Read a treadmill centre-of-pressure CSV (``ExampleCoP.csv``: ML (+right), AP (+forward), zeros; m).
+
+    Returns
+    -------
+    pandas.DataFrame
+        ``time`` (s), ``cop_x`` (m, anterior-posterior, +forward = gaitlab X), ``cop_y`` (m,
+        mediolateral, **+left** = gaitlab Y, i.e. the negated file ML column).  ``attrs``: rate, units.
+    """
+    p = Path(path)
+    rate = check_rate(p, rate)
+    rows = _csv(p, read_text(p))
+    ncol = len(rows[0][1])
+    if ncol not in (2, 3):
+        raise InputError(p, f"{ncol} columns; expected ML, AP (and a zero column)", field="data")
+    cols = ["ML", "AP", "zero"][:ncol]
+    data = parse_numeric(p, rows, cols, min_rows=2)
+    require_finite_columns(p, data, cols)
+    if ncol == 3 and np.nanmax(np.abs(data[:, 2])) > 0:
+        raise InputError(p, "third column is not all zeros; expected the ExampleCoP layout ML, AP, 0", field="zero")
+    if np.isnan(data[:, :2]).any():
+        raise InputError(p, "missing values; expected a complete CoP series", field="data")
+    if np.nanmax(np.abs(data[:, :2])) > 10.0:
+        raise InputError(p, f"|CoP| up to {np.nanmax(np.abs(data[:, :2])):g}; expected metres (< 10)", field="AP")
+    df = pd.DataFrame({"time": np.arange(len(data)) / rate, "cop_x": data[:, 1], "cop_y": -data[:, 0]})
+    df.attrs.update(rate=rate, source=str(p), units={"time": "s", "cop_x": "m", "cop_y": "m"},
+                    frame="gaitlab: X forward (file AP), Y left (file -ML)")
+    return df
+
+
+# ============================================================================ D-Flow vertical GRF
+def read_vertical_grf(path: str | Path, rate: float | None = None, max_gap_factor: float = 5.0) -> pd.DataFrame:
+    """Read a D-Flow vertical GRF CSV (``example_vertical_grf.csv``: time s, Fz N; no header).
+
+    D-Flow time stamps are irregular (measured on the example: steps 8.7-11.2 ms around 10 ms), so
+    the force is **linearly resampled to a uniform rate** starting at the first time stamp.
+
+    Parameters
+    ----------
+    rate
+        Hz of the uniform output; default the mean rate of the time stamps rounded to the nearest
+        whole Hz (100 Hz for the example).
+    max_gap_factor
+        A time step longer than this many median steps is a dropout and is refused.
+
+    Returns
+    -------
+    pandas.DataFrame
+        ``time`` (s, the file's clock, uniform) and ``fz`` (N, vertical ground reaction on the body).
+        ``attrs``: ``rate``, ``resampled`` (True), ``original_rate_mean`` and the min/max original
+        step (s), ``units``.
+    """
+    p = Path(path)
+    rows = _csv(p, read_text(p))
+    data = parse_numeric(p, rows, ["time", "fz"], min_rows=2)
+    require_finite_columns(p, data, ["time", "fz"])
+    if np.isnan(data).any():
+        raise InputError(p, "missing values; expected complete time, Fz pairs", field="data")
+    t, fz = data[:, 0], data[:, 1]
+    dt = np.diff(t)
+    if np.any(dt <= 0):
+        k = int(np.flatnonzero(dt <= 0)[0])
+        raise InputError(p, f"time not increasing at row {k + 2}; expected increasing time stamps", field="time")
+    med = float(np.median(dt))
+    if dt.max() > max_gap_factor * med:
+        k = int(np.argmax(dt))
+        raise InputError(p, f"gap of {dt[k]:.4g} s at t = {t[k]:.4f} s ({dt[k] / med:.1f} median steps); expected "
+                         "no dropouts", field="time")
+    mean_rate = (len(t) - 1) / (t[-1] - t[0])
+    rate = check_rate(p, float(round(mean_rate)) if rate is None else rate)
+    n = int(np.floor((t[-1] - t[0]) * rate + 1e-9)) + 1
+    t_new = t[0] + np.arange(n) / rate
+    df = pd.DataFrame({"time": t_new, "fz": np.interp(t_new, t, fz)})
+    df.attrs.update(rate=rate, resampled=True, original_rate_mean=mean_rate, original_step_min=float(dt.min()),
+                    original_step_max=float(dt.max()), source=str(p), units={"time": "s", "fz": "N"},
+                    note="irregular D-Flow time stamps linearly resampled to a uniform rate")
+    return df
+
+
+# ============================================================================ gaitkit JSON
+#: Same-side events of one kind closer than this (s) are flagged as likely duplicate annotations
+#: (a walking stride lasts well over 0.6 s).
+MIN_SAME_EVENT_INTERVAL_S = 0.4
+_GAITKIT_ANGLES = {"left_hip_angle": "LHipAngles", "right_hip_angle": "RHipAngles",
+                   "left_knee_angle": "LKneeAngles", "right_knee_angle": "RKneeAngles",
+                   "left_ankle_angle": "LAnkleAngles", "right_ankle_angle": "RAnkleAngles",
+                   "trunk_angle": "TrunkAngles", "pelvis_tilt": "PelvisAngles"}
+
+
+def read_gaitkit_json(path: str | Path, max_bytes: int = 64 * 1024 * 1024) -> Trial:
+    """Read a gaitkit example JSON (``example_healthy.json``, Fukuchi et al. 2018 trial).
+
+    Layout: ``fps``, ``n_frames``, ``angle_frames`` (per frame: ``frame_index``, sagittal angles in
+    degrees ``left_hip_angle`` ..., ``landmark_positions`` {name: [x, y, z] mm}, ``is_valid``) and
+    ``ground_truth`` (``hs_frames`` / ``to_frames`` per side).  Landmark frame: X forward, Y up,
+    Z right (rotated to gaitlab's).
+
+    Returns
+    -------
+    Trial
+        ``markers``: the landmarks under gaitkit's names (``left_hip`` ... ``right_toe``), (n, 3) m;
+        landmarks that are exactly zero in every frame (the example's shoulders) are dropped with a
+        note.  ``model_outputs``: ``LHipAngles`` ... ``RAnkleAngles`` (n, 3) **rad**, the sagittal
+        angle in component 0 as stored by gaitkit (its convention, not re-zeroed; components 1-2
+        NaN); all-zero angle channels (trunk, pelvis in the example) dropped with a note.  Frames
+        with ``is_valid`` 0 are NaN.  ``events``: Foot Strike / Foot Off from the ground truth
+        (time = frame / fps, source ``gaitkit ground_truth``); same-side same-kind events closer
+        than :data:`MIN_SAME_EVENT_INTERVAL_S` are kept but listed in the provenance notes.
+    """
+    p = Path(path)
+    text = read_text(p, max_bytes=max_bytes)
+    try:
+        doc = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise InputError(p, f"invalid JSON ({exc.msg} at line {exc.lineno})") from None
+    if not isinstance(doc, dict):
+        raise InputError(p, "top level is not an object; expected gaitkit trial JSON")
+    for key in ("fps", "angle_frames"):
+        if key not in doc:
+            raise InputError(p, "missing; expected gaitkit trial JSON", field=key)
+    try:
+        fps = check_rate(p, float(doc["fps"]), field="fps")
+    except (TypeError, ValueError):
+        raise InputError(p, f"fps {doc['fps']!r}; expected a number", field="fps") from None
+    frames = doc["angle_frames"]
+    if not isinstance(frames, list) or len(frames) < 2:
+        raise InputError(p, "expected a list of at least 2 frames", field="angle_frames")
+    if "n_frames" in doc and doc["n_frames"] != len(frames):
+        raise InputError(p, f"n_frames {doc['n_frames']} but {len(frames)} angle_frames", field="n_frames")
+    n = len(frames)
+    lm_names = list(frames[0].get("landmark_positions", {}) or {})
+    angles = {k: np.full(n, np.nan) for k in _GAITKIT_ANGLES}
+    lms = {k: np.full((n, 3), np.nan) for k in lm_names}
+    for i, fr in enumerate(frames):
+        if not isinstance(fr, dict) or fr.get("frame_index") != i:
+            raise InputError(p, f"frame {i}: frame_index {fr.get('frame_index') if isinstance(fr, dict) else fr!r}; "
+                             f"expected {i}", field="angle_frames")
+        if not fr.get("is_valid", 1):
+            continue
+        for k in angles:
+            if k in fr:
+                angles[k][i] = _num(p, fr[k], f"angle_frames[{i}].{k}")
+        pos = fr.get("landmark_positions") or {}
+        for k in lm_names:
+            v = pos.get(k)
+            if not (isinstance(v, list) and len(v) == 3):
+                raise InputError(p, f"{v!r}; expected [x, y, z] in mm", field=f"angle_frames[{i}].{k}")
+            lms[k][i] = [_num(p, c, f"angle_frames[{i}].{k}") for c in v]
+    notes = ["landmarks mm -> m, frame X forward / Y up / Z right rotated to gaitlab", "angles deg -> rad"]
+    markers = {}
+    for k, v in lms.items():
+        if np.all(v[np.isfinite(v)] == 0):
+            notes.append(f"landmark {k} is zero in every frame (not recorded): dropped")
+            continue
+        markers[k] = v @ R_YUP_XFWD.T * 1e-3
+    model, units = {}, {}
+    for k, v in angles.items():
+        if not np.isfinite(v).any() or np.all(v[np.isfinite(v)] == 0):
+            notes.append(f"angle {k} missing or zero in every frame (not recorded): dropped")
+            continue
+        name = _GAITKIT_ANGLES[k]
+        model[name] = np.column_stack([np.deg2rad(v), np.full(n, np.nan), np.full(n, np.nan)])
+        units[name] = "rad"
+    events = []
+    gt = doc.get("ground_truth") or {}
+    for key, label in (("hs_frames", "Foot Strike"), ("to_frames", "Foot Off")):
+        for side, idx in (gt.get(key) or {}).items():
+            if side not in ("left", "right"):
+                raise InputError(p, f"side {side!r}; expected left/right", field=f"ground_truth.{key}")
+            fr_idx = sorted(int(_num(p, f, f"ground_truth.{key}.{side}")) for f in idx)
+            if any(f < 0 or f >= n for f in fr_idx):
+                raise InputError(p, f"frames {fr_idx}; expected 0..{n - 1}", field=f"ground_truth.{key}.{side}")
+            events += [Event(label, side, f / fps, source="gaitkit ground_truth") for f in fr_idx]
+            for a, b in zip(fr_idx, fr_idx[1:], strict=False):
+                if (b - a) / fps >= MIN_SAME_EVENT_INTERVAL_S:
+                    continue
+                notes.append(f"suspicious ground truth: {side} {label} at frames {a} and {b} only "
+                             f"{(b - a) / fps:.3f} s apart (< {MIN_SAME_EVENT_INTERVAL_S} s)")
+    events.sort(key=lambda e: e.time)
+    return Trial(point_rate=fps, markers=markers, model_outputs=model, model_units=units, events=events,
+                 lab_rotation=R_YUP_XFWD.copy(),
+                 provenance=make_provenance(p, "gaitlab.io.tables.read_gaitkit_json", "gaitkit_json", notes))
+
+
+def _num(path: Path, v: object, field: str) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        raise InputError(path, f"{v!r}; expected a finite number", field=field)
+    return float(v)
