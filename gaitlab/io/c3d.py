@@ -1,0 +1,766 @@
+"""C3D reader and writer (ezc3d), hardened against corrupt files.
+
+Reading happens in three steps:
+
+1. :func:`gaitlab.io.c3d_guard.inspect_c3d` validates the raw header and every
+   parameter record in pure Python and refuses a file whose size cannot hold the data it
+   declares (ezc3d would silently truncate it).
+2. ezc3d reads the file in a **child process** under an address-space limit
+   (:data:`CHILD_MEMORY_BYTES` above the child's starting size) and a timeout, so a file
+   that still fools ezc3d costs bounded time and memory.
+3. The raw arrays are converted to a :class:`~gaitlab.trial.Trial`: SI units, the
+   gaitlab lab frame (X progression, Y left, Z up), force *on the body*, COP masked where
+   the plate is unloaded, unloaded-plate baselines removed, events re-based to the
+   file's first frame, Plug-in Gait outputs separated from markers.
+
+Conventions measured on the real files in ``GAITLAB_DATA`` (ezc3d 1.7.2):
+
+* ``extract_forceplat_data=True`` returns, in the file's lab frame, a force whose vertical
+  component is positive during stance and whose horizontal component opposes
+  progression in early stance (braking) in all seven C3D files: it is already the force
+  applied *to the body*.  The moment is about the plate centre (mean of the corners),
+  N·mm, consistent with that force (COP = centre + (-My/Fz, Mx/Fz) reproduces ezc3d's COP
+  to < 0.2 mm).  The reader still checks the vertical sign on every file and flips it
+  (with a note) if a plate reads negative when loaded.
+* COP and free moment are recomputed here from the (baseline-corrected) force and moment
+  so that the baseline correction reaches them.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+import resource
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from gaitlab.errors import InputError
+from gaitlab.io.c3d_guard import C3DLayout, inspect_c3d
+from gaitlab.trial import Event, ForcePlate, Subject, Trial, make_provenance, progression_rotation
+
+#: Extra address space allowed to the ezc3d child process beyond its size at fork (bytes).
+CHILD_MEMORY_BYTES = 1 << 30
+#: Base time allowed to the ezc3d child (s); plus :data:`CHILD_SECONDS_PER_MB` per MB of file.
+CHILD_TIMEOUT_S = 2.0
+CHILD_SECONDS_PER_MB = 0.5
+#: Largest plausible marker coordinate after unit conversion (m); beyond it the data block is corrupt.
+MAX_COORDINATE_M = 100.0
+#: Largest plausible analog value in file units after ezc3d scaling (a 16-bit ADC times any sane scale).
+MAX_ANALOG_VALUE = 1e9
+#: Unloaded-plate baseline detection: window length (s), max std of Fz in a quiet window (N),
+#: max |Fz| an unloaded plate may read (N), min total quiet duration (s).
+BASELINE_WINDOW_S = 0.05
+BASELINE_QUIET_STD_N = 3.0
+BASELINE_MAX_FZ_N = 60.0
+BASELINE_MIN_QUIET_S = 0.1
+
+POINT_UNITS = {"mm": 1e-3, "cm": 1e-2, "dm": 0.1, "m": 1.0, "in": 0.0254, "inch": 0.0254, "ft": 0.3048}
+PIG_GROUPS = ("ANGLES", "FORCES", "MOMENTS", "POWERS", "SCALARS")
+_PIG_SUFFIX = re.compile(r"(Angles?|Moment|Power|Force|GRF|CentreOfMass\w*|COM\w*)V?$")
+#: Plug-in Gait virtual segment points: <side><segment><O|A|L|P> (origin and axis ends).
+_VIRTUAL = re.compile(r"^[LR]?(PEL|FE|TI|FO|TO|HU|RA|HN|HED|HE|TRX|CSP|SKU)[OAPL]$")
+_UNLABELLED = re.compile(r"^\*\d+$")
+
+
+# ============================================================================ child read
+def _limit_memory(extra: int) -> None:
+    """Cap this process's address space at its current size plus ``extra`` bytes."""
+    try:
+        with open("/proc/self/status", encoding="ascii") as fh:
+            vm = next(int(line.split()[1]) * 1024 for line in fh if line.startswith("VmSize:"))
+    except (OSError, StopIteration, ValueError):
+        vm = 0
+    limit = vm + extra
+    soft, hard = resource.getrlimit(resource.RLIMIT_AS)
+    if hard != resource.RLIM_INFINITY:
+        limit = min(limit, hard)
+    resource.setrlimit(resource.RLIMIT_AS, (limit, hard))
+
+
+def _ezc3d_payload(path: str, extract_plates: bool) -> dict[str, Any]:
+    """Read with ezc3d and copy what gaitlab needs into plain numpy / python objects."""
+    import ezc3d
+
+    try:
+        c = ezc3d.c3d(path, extract_forceplat_data=extract_plates)
+    except (RuntimeError, ValueError, IndexError) as exc:
+        if not extract_plates:
+            raise
+        c = ezc3d.c3d(path)
+        plates_error = str(exc)
+    else:
+        plates_error = None
+    params: dict[str, dict[str, Any]] = {}
+    for g, grp in c["parameters"].items():
+        if g == "__METADATA__":
+            continue
+        params[g] = {}
+        for n, par in grp.items():
+            if n == "__METADATA__":
+                continue
+            v = par["value"]
+            params[g][n] = np.array(v) if isinstance(v, np.ndarray) else list(v) if isinstance(v, list) else v
+    plates = []
+    if extract_plates and plates_error is None:
+        for pl in c["data"]["platform"]:
+            plates.append({k: np.array(pl[k]) for k in ("force", "moment", "corners", "origin")}
+                          | {"unit_force": pl["unit_force"], "unit_moment": pl["unit_moment"],
+                             "unit_position": pl["unit_position"]})
+    return {
+        "header": {"points": dict(c["header"]["points"]), "analogs": dict(c["header"]["analogs"])},
+        "parameters": params,
+        "points": np.array(c["data"]["points"], dtype=float),
+        "residuals": np.array(c["data"]["meta_points"]["residuals"], dtype=float),
+        "analogs": np.array(c["data"]["analogs"], dtype=float),
+        "platforms": plates,
+        "plates_error": plates_error,
+    }
+
+
+def _child(path: str, extract_plates: bool, conn: Any, extra: int) -> None:  # pragma: no cover - child
+    try:
+        _limit_memory(extra)
+        conn.send(("ok", _ezc3d_payload(path, extract_plates)))
+    except MemoryError:
+        conn.send(("error", "memory", f"ezc3d needed more than {extra >> 20} MB"))
+    except BaseException as exc:  # noqa: BLE001 - everything goes back to the parent as text
+        conn.send(("error", type(exc).__name__, str(exc)))
+    finally:
+        conn.close()
+
+
+def read_raw(path: str | os.PathLike, *, extract_plates: bool = True, isolate: bool = True,
+             layout: C3DLayout | None = None) -> dict[str, Any]:
+    """Validate a C3D file, then read it with ezc3d in a memory- and time-limited child.
+
+    Parameters
+    ----------
+    path
+        ``.c3d`` file.
+    extract_plates
+        Run ezc3d's force-platform extraction (types 2, 3, 4).
+    isolate
+        Read in a child process (default).  ``False`` reads in this process (after the
+        same structural validation) — only for benchmarks.
+
+    Returns
+    -------
+    dict with ``header``, ``parameters`` (group -> name -> value), ``points`` (4, n_points,
+    n_frames) in file units, ``residuals`` (1, n_points, n_frames), ``analogs``
+    (1, n_channels, n_samples) in file units, ``platforms`` (ezc3d dicts in N, N·mm, mm,
+    file lab frame), ``plates_error`` and ``layout`` (:class:`C3DLayout`).
+    """
+    p = Path(path)
+    layout = layout or inspect_c3d(p)
+    if not isolate:
+        payload = _ezc3d_payload(str(p), extract_plates)
+    else:
+        payload = _read_isolated(p, extract_plates)
+    payload["layout"] = layout
+    got = payload["points"].shape[2] if payload["points"].ndim == 3 else 0
+    if layout.header_points and got != layout.frames:
+        raise InputError(p, f"ezc3d read {got} frames but the file declares {layout.frames}; "
+                         "expected every declared frame (corrupt data block?)", field="data")
+    return payload
+
+
+def _read_isolated(p: Path, extract_plates: bool) -> dict[str, Any]:
+    import multiprocessing as mp
+    import warnings
+
+    timeout = CHILD_TIMEOUT_S + CHILD_SECONDS_PER_MB * p.stat().st_size / 1e6
+    ctx = mp.get_context("fork")
+    recv, send = ctx.Pipe(duplex=False)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)  # fork with threads: the child only reads a file
+        proc = ctx.Process(target=_child, args=(str(p), extract_plates, send, CHILD_MEMORY_BYTES), daemon=True)
+        proc.start()
+    send.close()
+    t0 = time.monotonic()
+    try:
+        if not recv.poll(timeout):
+            raise InputError(p, f"ezc3d did not finish within {timeout:.1f} s; expected a readable C3D "
+                             "(corrupt file?)", field="data")
+        try:
+            status, *rest = recv.recv()
+        except EOFError:
+            proc.join(1.0)
+            raise InputError(p, f"ezc3d crashed while reading (exit code {proc.exitcode}); expected a "
+                             "readable C3D (corrupt file?)", field="data") from None
+    finally:
+        if proc.is_alive():
+            proc.join(max(0.1, min(1.0, timeout - (time.monotonic() - t0))))
+        if proc.is_alive():
+            proc.kill()
+            proc.join()
+        recv.close()
+    if status != "ok":
+        kind, msg = rest
+        if kind == "memory":
+            raise InputError(p, f"reading needs more than {CHILD_MEMORY_BYTES >> 20} MB; expected a sane "
+                             "C3D (corrupt declared sizes?)", field="data")
+        raise InputError(p, f"ezc3d cannot read the file ({kind}: {msg}); expected a valid C3D", field="data")
+    return rest[0]
+
+
+# ============================================================================ pure helpers
+def _param(params: dict, group: str, name: str, default: Any = None) -> Any:
+    v = params.get(group, {}).get(name)
+    return default if v is None else v
+
+
+def _first(params: dict, group: str, name: str, default: Any = None) -> Any:
+    v = _param(params, group, name)
+    if v is None:
+        return default
+    if isinstance(v, str):
+        return v
+    arr = np.asarray(v).ravel()
+    return arr[0].item() if arr.size else default
+
+
+def _labels(params: dict, group: str, key: str, n: int | None) -> list[str]:
+    """LABELS, LABELS2, ... concatenated and cut (or padded) to ``n`` entries (all when ``None``)."""
+    out: list[str] = []
+    k = 1
+    while True:
+        name = key if k == 1 else f"{key}{k}"
+        v = _param(params, group, name)
+        if v is None:
+            break
+        out.extend(str(s).strip() for s in (v if isinstance(v, list) else [v]))
+        k += 1
+    if n is None:
+        return out
+    return out[:n] + [""] * max(0, n - len(out))
+
+
+def _unique(names: Sequence[str], prefix: str, notes: list[str], what: str) -> list[str]:
+    seen: dict[str, int] = {}
+    out = []
+    for i, nm in enumerate(names):
+        nm = nm or f"{prefix}{i + 1}"
+        if nm in seen:
+            seen[nm] += 1
+            new = f"{nm}_{seen[nm]}"
+            notes.append(f"duplicate {what} label '{nm}' (index {i}) renamed '{new}'")
+            nm = new
+        else:
+            seen[nm] = 1
+        out.append(nm)
+    return out
+
+
+def rotation_to_z_up(up_axis: int, up_sign: float) -> np.ndarray:
+    """Proper rotation taking the file's vertical axis (``up_sign`` * e_axis) to +Z.
+
+    Returns
+    -------
+    (3, 3) ``R`` with ``x_new = R @ x``; identity for a Z-up file.
+    """
+    if up_axis == 2 and up_sign > 0:
+        return np.eye(3)
+    up = np.zeros(3)
+    up[up_axis] = np.sign(up_sign)
+    # keep the horizontal axis that is "most X" as X (progression is fixed later)
+    fwd = np.zeros(3)
+    fwd[0 if up_axis != 0 else 1] = 1.0
+    left = np.cross(up, fwd)
+    return np.vstack([fwd, left, up])
+
+
+def detect_vertical(corners: Sequence[np.ndarray], marker_xyz: np.ndarray) -> tuple[int, float, str]:
+    """The file's vertical axis and its upward sign.
+
+    Parameters
+    ----------
+    corners
+        Force-plate corners, each (3, 4) in the file frame (any length unit).
+    marker_xyz
+        (n_markers, 3, n_frames) marker positions in the file frame (NaN allowed), same unit.
+
+    Returns
+    -------
+    axis, sign, method
+        Index of the vertical axis (0, 1, 2), +1 or -1 for up, and how it was found.
+        With plates: the plate normal, up towards the markers.  Without: the axis along
+        which markers spread most at any instant (the body is taller than it is wide or
+        long), up where the median marker lies relative to the lowest one.
+    """
+    normals = []
+    for c in corners:
+        c = np.asarray(c, dtype=float)
+        if c.shape != (3, 4) or not np.all(np.isfinite(c)):
+            continue
+        nrm = np.cross(c[:, 1] - c[:, 0], c[:, 2] - c[:, 1])
+        if np.linalg.norm(nrm) > 0:
+            normals.append(np.abs(nrm) / np.linalg.norm(nrm))
+    m = np.asarray(marker_xyz, dtype=float)
+    finite = np.isfinite(m).all(axis=1)
+    if normals:
+        axis = int(np.argmax(np.mean(normals, axis=0)))
+        method = "force-plate normal"
+    else:
+        if not finite.any():
+            return 2, 1.0, "default (no plates, no markers)"
+        with np.errstate(invalid="ignore"):
+            import warnings
+
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)
+                spread = np.nanmedian(np.nanmax(m, axis=0) - np.nanmin(m, axis=0), axis=1)
+        axis = int(np.nanargmax(spread))
+        method = "largest instantaneous marker spread"
+    vals = m[:, axis, :][finite]
+    if vals.size == 0:
+        return axis, 1.0, method
+    floor = np.mean([np.mean(c[axis]) for c in corners if np.asarray(c).shape == (3, 4)]) if normals \
+        else np.nanmin(vals)
+    sign = 1.0 if np.nanmedian(vals) - floor >= 0 else -1.0
+    return axis, sign, method
+
+
+def is_virtual_point(name: str, labels: set[str]) -> bool:
+    """Plug-in Gait virtual segment point: ``<side><segment><O|A|L|P>`` with all four siblings present."""
+    if not _VIRTUAL.match(name):
+        return False
+    stem = name[:-1]
+    return all(stem + s in labels for s in "OAPL")
+
+
+PELVIS_MARKERS = ("LASI", "RASI", "LPSI", "RPSI", "SACR", "VSAC", "L_IAS", "R_IAS", "L_IPS", "R_IPS",
+                  "LASIS", "RASIS", "PV1", "PV2", "PV3")
+
+
+def trunk_trajectory(markers: dict[str, np.ndarray]) -> np.ndarray:
+    """Mean of the pelvis markers present (else the median of all markers), (n, 3), same frame."""
+    lut = {k.upper(): v for k, v in markers.items()}
+    chosen = [lut[k] for k in PELVIS_MARKERS if k in lut]
+    stack = np.stack(chosen or list(markers.values()))
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        return np.nanmean(stack, axis=0) if chosen else np.nanmedian(stack, axis=0)
+
+
+def unloaded_baseline(force: np.ndarray, moment: np.ndarray, rate: float, *,
+                      window_s: float = BASELINE_WINDOW_S, quiet_std: float = BASELINE_QUIET_STD_N,
+                      max_fz: float = BASELINE_MAX_FZ_N, min_quiet_s: float = BASELINE_MIN_QUIET_S,
+                      ) -> tuple[np.ndarray, np.ndarray, float] | None:
+    """Offset of an unloaded plate from its quiet, lowest-load periods.
+
+    Parameters
+    ----------
+    force, moment
+        (n, 3) force (N) and moment (any unit) of one plate, Z up.
+    rate
+        Sampling rate (Hz).
+
+    Returns
+    -------
+    (force_offset (3,), moment_offset (3,), quiet_seconds) or ``None`` when no quiet
+    period at an unloaded level exists (the plate is loaded the whole time, or too noisy).
+
+    Notes
+    -----
+    The trial is cut into windows of ``window_s``; a window is quiet when the std of Fz is
+    below ``quiet_std``.  Unloaded windows are the quiet ones whose mean Fz is within
+    ``quiet_std`` of the lowest quiet mean and below ``max_fz`` in magnitude.  The offset is
+    the median of those samples.
+    """
+    f = np.asarray(force, dtype=float)
+    mo = np.asarray(moment, dtype=float)
+    w = max(2, int(round(window_s * rate)))
+    nw = f.shape[0] // w
+    if nw == 0:
+        return None
+    fz = f[: nw * w, 2].reshape(nw, w)
+    ok = np.all(np.isfinite(fz), axis=1)
+    std = np.where(ok, np.std(fz, axis=1), np.inf)
+    mean = np.where(ok, np.mean(fz, axis=1), np.inf)
+    quiet = std < quiet_std
+    if not quiet.any():
+        return None
+    low = mean[quiet].min()
+    sel = quiet & (mean <= low + quiet_std) & (np.abs(mean) < max_fz)
+    if sel.sum() * w / rate < min_quiet_s:
+        return None
+    idx = (np.nonzero(sel)[0][:, None] * w + np.arange(w)[None, :]).ravel()
+    return np.median(f[idx], axis=0), np.median(mo[idx], axis=0), float(idx.size / rate)
+
+
+def cop_and_free_moment(force: np.ndarray, moment: np.ndarray, centre: np.ndarray,
+                        fz_threshold: float) -> tuple[np.ndarray, np.ndarray]:
+    """Centre of pressure and free moment from a plate's force and moment about its centre.
+
+    Parameters
+    ----------
+    force
+        (n, 3) force on the body, N, lab frame with Z up.
+    moment
+        (n, 3) moment of that force about the plate surface centre, N·m, lab frame.
+    centre
+        (3,) plate surface centre, m, lab frame.
+    fz_threshold
+        COP and free moment are NaN where ``|Fz| < fz_threshold`` (N).
+
+    Returns
+    -------
+    cop (n, 3) m, free_moment (n, 3) N·m (x, y = 0; z = moment about the vertical through the COP).
+
+    Notes
+    -----
+    With the force applied at ``p = c + d`` on the surface (``d_z = 0``) plus a free moment
+    ``Tz`` about the vertical: ``M = d x F + Tz e_z`` gives ``d_x = -M_y / F_z``,
+    ``d_y = M_x / F_z`` and ``Tz = M_z - (d_x F_y - d_y F_x)``.
+    """
+    f = np.asarray(force, dtype=float)
+    m = np.asarray(moment, dtype=float)
+    loaded = np.abs(f[:, 2]) >= fz_threshold
+    fz = np.where(loaded, f[:, 2], np.nan)
+    dx = -m[:, 1] / fz
+    dy = m[:, 0] / fz
+    cop = np.column_stack([centre[0] + dx, centre[1] + dy, np.full(f.shape[0], centre[2])])
+    cop[~loaded] = np.nan
+    tz = m[:, 2] - (dx * f[:, 1] - dy * f[:, 0])
+    free = np.column_stack([np.zeros(f.shape[0]), np.zeros(f.shape[0]), tz])
+    free[~loaded] = np.nan
+    return cop, free
+
+
+_STRIKE = {"foot strike", "heel strike", "fs", "hs", "ic", "initial contact", "foot contact"}
+_OFF = {"foot off", "toe off", "fo", "to", "tc", "final contact"}
+
+
+def parse_event(label: str, context: str) -> tuple[str, str]:
+    """Normalised (label, side) of a C3D event: 'Foot Strike'/'Foot Off' where recognised."""
+    lab = label.strip()
+    ctx = context.strip().lower()
+    side = "left" if ctx.startswith("l") else "right" if ctx.startswith("r") else "general"
+    core = lab.lower()
+    if side == "general" and len(core) >= 3 and core[0] in "lr" and core[1:] in _STRIKE | _OFF:
+        side = "left" if core[0] == "l" else "right"
+        core = core[1:]
+    if core in _STRIKE:
+        return "Foot Strike", side
+    if core in _OFF:
+        return "Foot Off", side
+    return lab, side
+
+
+# ============================================================================ read
+def read_c3d(path: str | os.PathLike, *, fz_threshold: float = 20.0, subtract_baseline: bool | str = "auto",
+             rotate_to_lab: bool = True, isolate: bool = True) -> Trial:
+    """Read a C3D file into a :class:`~gaitlab.trial.Trial` (SI units, gaitlab lab frame).
+
+    Parameters
+    ----------
+    path
+        The ``.c3d`` file.
+    fz_threshold
+        COP and free moment are NaN where the plate's ``|Fz|`` is below this (N).
+    subtract_baseline
+        ``"auto"``: subtract each plate's unloaded offset when a quiet unloaded period is
+        found (:func:`unloaded_baseline`); ``True``: required (InputError if a plate has
+        none); ``False``: never.
+    rotate_to_lab
+        Rotate into the gaitlab frame (X progression, Y left, Z up; the rotation is in
+        ``trial.lab_rotation``).  ``False`` keeps the file's axes.
+    isolate
+        Read with ezc3d in a memory/time-limited child process (default).
+
+    Returns
+    -------
+    Trial
+        markers (n, 3) m; analogs in file units (``analog_units``); force plates at the
+        analog rate (force on the body N, COP m, free moment N·m, corners m); events in s
+        from the file's first frame; subject mass (kg) / height (m) from PROCESSING;
+        Plug-in Gait outputs in ``model_outputs`` with ``model_units``.
+
+    Raises
+    ------
+    InputError
+        Any structural problem (see :func:`gaitlab.io.c3d_guard.inspect_c3d`), ezc3d
+        failure, unknown POINT:UNITS, implausible data.
+    """
+    p = Path(path)
+    if not (isinstance(fz_threshold, int | float) and math.isfinite(fz_threshold) and fz_threshold >= 0):
+        raise InputError(p, f"fz_threshold {fz_threshold!r}; expected a finite number >= 0 N", field="fz_threshold")
+    if subtract_baseline not in ("auto", True, False):
+        raise InputError(p, f"subtract_baseline {subtract_baseline!r}; expected 'auto', True or False",
+                         field="subtract_baseline")
+    raw = read_raw(p, isolate=isolate)
+    return trial_from_raw(p, raw, fz_threshold=fz_threshold, subtract_baseline=subtract_baseline,
+                          rotate_to_lab=rotate_to_lab)
+
+
+def trial_from_raw(p: Path, raw: dict[str, Any], *, fz_threshold: float = 20.0,
+                   subtract_baseline: bool | str = "auto", rotate_to_lab: bool = True) -> Trial:
+    """Convert :func:`read_raw` output into a Trial (see :func:`read_c3d`)."""
+    import ezc3d
+
+    notes: list[str] = []
+    params = raw["parameters"]
+    layout: C3DLayout = raw["layout"]
+    pts = raw["points"]
+    res = raw["residuals"]
+    n_points, n_frames = pts.shape[1], pts.shape[2]
+
+    rate = float(_first(params, "POINT", "RATE", raw["header"]["points"]["frame_rate"]))
+    if not (math.isfinite(rate) and rate > 0):
+        raise InputError(p, f"{rate!r}; expected a point rate > 0 Hz", field="POINT:RATE")
+    unit = str(_first(params, "POINT", "UNITS", "mm") or "mm").strip().lower()
+    if unit not in POINT_UNITS:
+        raise InputError(p, f"'{unit}'; expected one of {sorted(POINT_UNITS)}", field="POINT:UNITS")
+    to_m = POINT_UNITS[unit]
+
+    n_labels = len(_labels(params, "POINT", "LABELS", None))
+    labels = _labels(params, "POINT", "LABELS", n_points)
+    if n_labels > n_points:
+        notes.append(f"POINT:LABELS has {n_labels} entries but the data hold {n_points} points; "
+                     f"used the first {n_points}")
+    elif n_labels < n_points:
+        notes.append(f"POINT:LABELS has {n_labels} entries for {n_points} points; unnamed points numbered")
+    labels = _unique(labels, "POINT", notes, "point")
+
+    pig: dict[str, str] = {}
+    for grp in PIG_GROUPS:
+        for name in _labels(params, "POINT", grp, None):
+            if name:
+                pig[name] = grp
+
+    xyz = np.transpose(pts[:3], (1, 2, 0)).astype(float)  # (points, frames, 3)
+    invalid = res[0] < 0
+    xyz[invalid] = np.nan
+    markers_raw: dict[str, np.ndarray] = {}
+    model_raw: dict[str, tuple[str, np.ndarray]] = {}
+    dropped_virtual, dropped_unlabelled = [], []
+    label_set = set(labels)
+    for i, name in enumerate(labels):
+        virtual = is_virtual_point(name, label_set)
+        grp = pig.get(name) or pig.get(name.rstrip("V") if name.endswith("V") else name)
+        if grp is None and _PIG_SUFFIX.search(name) and not virtual:
+            grp = _suffix_group(name)
+        if grp is not None:
+            model_raw[name] = (grp, xyz[i])
+        elif virtual:
+            dropped_virtual.append(name)
+        elif _UNLABELLED.match(name):
+            dropped_unlabelled.append(name)
+        else:
+            m = xyz[i] * to_m
+            zero = np.all(m == 0.0, axis=1)
+            if zero.any():
+                m[zero] = np.nan
+                notes.append(f"marker {name}: {int(zero.sum())} frames at exactly (0, 0, 0) treated as missing")
+            markers_raw[name] = m
+    if dropped_virtual:
+        notes.append(f"{len(dropped_virtual)} Plug-in Gait virtual segment points dropped "
+                     f"({', '.join(dropped_virtual[:8])}{', ...' if len(dropped_virtual) > 8 else ''})")
+    if dropped_unlabelled:
+        notes.append(f"{len(dropped_unlabelled)} unlabelled trajectories dropped ({', '.join(dropped_unlabelled)})")
+    for name, m in markers_raw.items():
+        big = np.nanmax(np.abs(m)) if np.isfinite(m).any() else 0.0
+        if big > MAX_COORDINATE_M:
+            raise InputError(p, f"marker {name} reaches {big:.3g} m; expected |coordinate| < "
+                             f"{MAX_COORDINATE_M:g} m (corrupt data block?)", field="POINT:DATA")
+
+    # ------------------------------------------------------------------ analogs
+    an = raw["analogs"]
+    n_ch = an.shape[1] if an.ndim == 3 else 0
+    analog_rate = _first(params, "ANALOG", "RATE", raw["header"]["analogs"]["frame_rate"]) if n_ch else None
+    analog_rate = float(analog_rate) if analog_rate else None
+    analogs: dict[str, np.ndarray] = {}
+    analog_units: dict[str, str] = {}
+    if n_ch:
+        if not np.all(np.isfinite(an)):
+            raise InputError(p, "non-finite analog samples; expected finite numbers (corrupt data block?)",
+                             field="ANALOG:DATA")
+        big = float(np.max(np.abs(an))) if an.size else 0.0
+        if big > MAX_ANALOG_VALUE:
+            raise InputError(p, f"analog value {big:.3g}; expected |value| < {MAX_ANALOG_VALUE:g} "
+                             "(corrupt data block?)", field="ANALOG:DATA")
+        alabels = _unique(_labels(params, "ANALOG", "LABELS", n_ch), "CH", notes, "analog")
+        aunits = _labels(params, "ANALOG", "UNITS", n_ch)
+        for j, name in enumerate(alabels):
+            analogs[name] = an[0, j].astype(float)
+            analog_units[name] = aunits[j]
+
+    # ------------------------------------------------------------------ frame
+    plates_raw = raw["platforms"]
+    if raw.get("plates_error"):
+        notes.append(f"force platforms not extracted (ezc3d: {raw['plates_error']})")
+    corners_file = [np.asarray(pl["corners"], dtype=float) * POINT_UNITS.get(str(pl["unit_position"]).lower(), 1e-3)
+                    for pl in plates_raw]  # m, like the markers
+    marker_stack = np.stack([m.T for m in markers_raw.values()]) if markers_raw else np.empty((0, 3, n_frames))
+    if rotate_to_lab:
+        up_axis, up_sign, method = detect_vertical(corners_file, marker_stack)
+        r_up = rotation_to_z_up(up_axis, up_sign)
+        if markers_raw:
+            trunk = trunk_trajectory(markers_raw) @ r_up.T
+            r_prog = progression_rotation(trunk)
+        else:
+            r_prog = np.eye(3)
+        rot = (r_prog @ r_up).round(12)
+        notes.append(f"vertical axis {'+-'[up_sign < 0]}{'XYZ'[up_axis]} ({method}); "
+                     f"lab_rotation {rot.astype(int).tolist() if np.allclose(rot, rot.round()) else rot.tolist()}")
+    else:
+        rot = np.eye(3)
+    markers = {k: v @ rot.T for k, v in markers_raw.items()}
+
+    # ------------------------------------------------------------------ force plates
+    plates: list[ForcePlate] = []
+    for k, pl in enumerate(plates_raw):
+        plates.append(_plate(p, k, pl, rot, analog_rate or rate, fz_threshold, subtract_baseline, notes))
+
+    # ------------------------------------------------------------------ model outputs
+    model_outputs: dict[str, np.ndarray] = {}
+    model_units: dict[str, str] = {}
+    for name, (grp, arr) in model_raw.items():
+        val, unit_out = _pig_units(name, grp, arr, params, to_m)
+        model_outputs[name] = val
+        model_units[name] = unit_out
+    if any(g == "MOMENTS" for g, _ in model_raw.values()):
+        mu = str(_first(params, "POINT", "MOMENT_UNITS", "Nmm"))
+        notes.append(f"Plug-in Gait moments labelled '{mu}' are body-mass normalised by Nexus: converted "
+                     "N.mm/kg -> N.m/kg")
+
+    # ------------------------------------------------------------------ events, subject
+    first_frame = layout.first_frame - 1 if layout.first_frame >= 1 else 0
+    start_time = first_frame / rate
+    events = _events(params, start_time, notes)
+    subject = _subject(params, notes)
+    prov = make_provenance(p, f"gaitlab.io.c3d (ezc3d {getattr(ezc3d, '__version__', '?')})", "c3d", notes)
+    prov.update({"processor": layout.processor, "data_format": "float" if layout.is_float else "int16",
+                 "point_units": unit, "first_frame": first_frame})
+    return Trial(point_rate=rate, markers=markers, analog_rate=analog_rate, analogs=analogs,
+                 analog_units=analog_units, force_plates=plates, events=events, subject=subject,
+                 model_outputs=model_outputs, model_units=model_units, lab_rotation=rot, provenance=prov,
+                 start_time=start_time)
+
+
+def _suffix_group(name: str) -> str:
+    base = name[:-1] if name.endswith("V") else name
+    if base.endswith(("Angles", "Angle")):
+        return "ANGLES"
+    if base.endswith("Moment"):
+        return "MOMENTS"
+    if base.endswith("Power"):
+        return "POWERS"
+    if base.endswith(("Force", "GRF")):
+        return "FORCES"
+    return "SCALARS"
+
+
+def _pig_units(name: str, grp: str, arr: np.ndarray, params: dict, to_m: float) -> tuple[np.ndarray, str]:
+    """Convert a Plug-in Gait output to SI (per kg where Nexus normalises)."""
+    a = np.array(arr, dtype=float)
+    if grp == "ANGLES":
+        au = str(_first(params, "POINT", "ANGLE_UNITS", "deg")).lower()
+        return (np.deg2rad(a), "rad") if au.startswith("deg") else (a, "rad")
+    if grp == "MOMENTS":
+        mu = str(_first(params, "POINT", "MOMENT_UNITS", "Nmm")).lower().replace(" ", "")
+        return (a / 1000.0, "N.m/kg") if mu in ("nmm", "n.mm", "n*mm") else (a, "N.m/kg")
+    if grp == "POWERS":
+        return a, "W/kg"
+    if grp == "FORCES":
+        if "Normalised" in name:
+            return a, "%BW"
+        return a, "N/kg"
+    su = str(_first(params, "POINT", "SCALAR_UNITS", "") or "")
+    if su.lower() in POINT_UNITS:
+        return a * POINT_UNITS[su.lower()], "m"
+    return a, su or "as stored"
+
+
+def _plate(p: Path, k: int, pl: dict, rot: np.ndarray, rate: float, fz_threshold: float,
+           subtract_baseline: bool | str, notes: list[str]) -> ForcePlate:
+    f_scale = 1.0 if str(pl["unit_force"]).upper() == "N" else 1.0
+    m_unit = str(pl["unit_moment"]).lower()
+    m_scale = 1e-3 if m_unit in ("nmm", "n.mm") else 1.0
+    pos_scale = POINT_UNITS.get(str(pl["unit_position"]).lower(), 1e-3)
+    force = (np.asarray(pl["force"], dtype=float).T * f_scale) @ rot.T
+    moment = (np.asarray(pl["moment"], dtype=float).T * m_scale) @ rot.T
+    corners = (np.asarray(pl["corners"], dtype=float).T * pos_scale) @ rot.T
+    if not (np.all(np.isfinite(force)) and np.all(np.isfinite(moment))):
+        raise InputError(p, f"force platform {k + 1}: non-finite force/moment samples; expected finite",
+                         field="FORCE_PLATFORM")
+    loaded = np.abs(force[:, 2]) > max(fz_threshold, 50.0)
+    if loaded.any() and np.median(force[loaded, 2]) < 0:
+        force, moment = -force, -moment
+        notes.append(f"force platform {k + 1}: vertical force negative under load; negated to force on the body")
+    if subtract_baseline:
+        base = unloaded_baseline(force, moment, rate)
+        if base is None:
+            if subtract_baseline is True:
+                raise InputError(p, f"force platform {k + 1}: no quiet unloaded period found; expected at least "
+                                 f"{BASELINE_MIN_QUIET_S} s with |Fz| < {BASELINE_MAX_FZ_N} N to subtract a "
+                                 "baseline", field="FORCE_PLATFORM")
+            notes.append(f"force platform {k + 1}: no quiet unloaded period; baseline not subtracted")
+        else:
+            f0, m0, quiet = base
+            force = force - f0
+            moment = moment - m0
+            if np.abs(f0).max() >= 0.5:
+                notes.append(f"force platform {k + 1}: unloaded baseline subtracted, F0 = "
+                             f"({f0[0]:.2f}, {f0[1]:.2f}, {f0[2]:.2f}) N from {quiet:.2f} s quiet")
+    centre = corners.mean(axis=0)
+    cop, free = cop_and_free_moment(force, moment, centre, fz_threshold)
+    return ForcePlate(force=force, cop=cop, free_moment=free, corners=corners, rate=rate, name=f"FP{k + 1}")
+
+
+def _events(params: dict, start_time: float, notes: list[str]) -> list[Event]:
+    ev = params.get("EVENT")
+    if not ev:
+        return []
+    times = np.asarray(ev.get("TIMES", np.empty((2, 0))), dtype=float)
+    if times.ndim == 1:
+        times = times.reshape(2, -1) if times.size % 2 == 0 else times[None, :]
+    n = times.shape[1] if times.size else 0
+    used = ev.get("USED")
+    if used is not None and np.asarray(used).size:
+        n = min(n, int(np.asarray(used).ravel()[0]))
+    labels = [str(s) for s in ev.get("LABELS", [])] + [""] * n
+    contexts = [str(s) for s in ev.get("CONTEXTS", [])] + [""] * n
+    out = []
+    empty = 0
+    for i in range(n):
+        t = times[0, i] * 60.0 + times[1, i] if times.shape[0] >= 2 else times[0, i]
+        if not math.isfinite(t):
+            notes.append(f"event {i} has a non-finite time; skipped")
+            continue
+        label, side = parse_event(labels[i], contexts[i])
+        if not label:
+            empty += 1
+        out.append(Event(label=label, side=side, time=float(t - start_time)))
+    if empty:
+        notes.append(f"{empty} events with empty labels kept")
+    if start_time:
+        notes.append(f"event times re-based by -{start_time:.4f} s (first frame of the file)")
+    return sorted(out, key=lambda e: e.time)
+
+
+def _subject(params: dict, notes: list[str]) -> Subject:
+    proc = params.get("PROCESSING", {})
+    mass = height = None
+    if "Bodymass" in proc:
+        v = float(np.asarray(proc["Bodymass"]).ravel()[0])
+        mass = v if math.isfinite(v) and v > 0 else None
+    if "Height" in proc:
+        v = float(np.asarray(proc["Height"]).ravel()[0])
+        if math.isfinite(v) and v > 0:
+            height = v / 1000.0 if v > 3.0 else v
+            if v > 3.0:
+                notes.append("PROCESSING:Height in mm converted to m")
+    name = ""
+    subj = params.get("SUBJECTS", {})
+    if subj.get("NAMES"):
+        names = subj["NAMES"]
+        name = str(names[0] if isinstance(names, list) else names).strip()
+    return Subject(mass=mass, height=height, name=name)
