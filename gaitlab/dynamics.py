@@ -1,0 +1,484 @@
+"""Sagittal inverse dynamics of the 7-link model (Robotica 2023 §6), batched over frames.
+
+Public API
+----------
+* :class:`FootLoad` — planar external load on one foot: force ``(Fx, Fz)`` N and moment about
+  the lab +Y axis through the lab origin, N·m (build it with :meth:`FootLoad.from_cop` from a
+  force plate's force / COP / free moment).
+* :func:`inverse_dynamics` ``(model, q, qd, qdd, loads, *, time=None, method="batch")`` ->
+  :class:`IDResult` — joint moments (internal, extensor +), powers, base residual.
+* :func:`assign_loads` — split force-plate contacts onto the left / right foot.
+* :func:`joint_work`, :func:`time_normalise_cycles`, :func:`peak` — summaries.
+* :func:`leg2d_filter` — the leg2d preset's filter-with-derivatives (van den Bogert's
+  ``myfiltfilt.m`` method).
+
+Method
+------
+``tau = RNEA(q, v, a) - sum_feet J_foot(q)^T w_foot``.  The inertial part is Pinocchio's
+``rneaInParallel`` on the whole batch (one thread by default), the external part is the
+vectorised planar Jacobian-transpose of :meth:`SagittalModel.generalized_load` (equal to
+Pinocchio's ``fext`` route to ~1e-13, tested).  RNEA's backward pass gives each leg joint the
+wrench of its own subtree, i.e. the leg moments are the classic bottom-up Newton–Euler solution
+from the foot (Robotica eq. 15–18); the generalised forces of the floating base are what the
+kinematics need beyond the measured loads — the residual force and moment at the pelvis
+(top-down vs bottom-up mismatch).
+
+Conventions
+-----------
+* Moments: internal joint moments, **extensor +** (hip extension, knee extension, ankle
+  plantarflexion), N·m.  With the model's joint axes (hip, ankle along -Y, knee along +Y, so
+  that q is flexion / dorsiflexion +) the moment is ``M = -tau``.
+* Power: ``P = M · ω`` with ω the velocity in the moment's positive direction, ``= tau · qd``, W.
+* Base residual: ``(Fx, Fz)`` N and ``My`` N·m about the pelvis point, lab frame; the load the
+  ground would have to add to make the motion consistent (zero for perfect data).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from gaitlab.errors import InputError
+from gaitlab.model.sagittal import JOINTS, SagittalModel
+
+#: |Fz| below which a plate is treated as unloaded, N (COP undefined there).
+CONTACT_THRESHOLD_N = 20.0
+
+
+@dataclass(frozen=True)
+class FootLoad:
+    """Planar external load on one foot, lab frame.
+
+    Attributes
+    ----------
+    force : (n, 2) N, ``(Fx, Fz)`` applied to the foot.
+    moment : (n,) N·m, moment of the load about the lab +Y axis through the lab origin.
+    """
+
+    force: np.ndarray
+    moment: np.ndarray
+
+    @classmethod
+    def from_cop(cls, force: np.ndarray, cop: np.ndarray, free_moment: np.ndarray | None = None,
+                 threshold: float = CONTACT_THRESHOLD_N, path: str | None = None,
+                 name: str = "force plate") -> FootLoad:
+        """From force, centre of pressure and free moment.
+
+        Parameters
+        ----------
+        force
+            (n, 3) N lab ``(Fx, Fy, Fz)`` or (n, 2) ``(Fx, Fz)``, applied to the foot.
+        cop
+            (n, 3) m lab ``(x, y, z)`` or (n, 2) ``(x, z)``; may be NaN where ``|Fz| < threshold``.
+        free_moment
+            Optional: (n, 3) N·m (only the Y component enters the sagittal plane; a force plate's
+            free moment is vertical, so it is normally 0) or (n,) Y component.
+        threshold
+            N: samples with ``|Fz| < threshold`` become zero load.
+        """
+        F = np.asarray(force, dtype=float)
+        C = np.asarray(cop, dtype=float)
+        if F.ndim != 2 or F.shape[1] not in (2, 3) or C.shape != F.shape:
+            raise InputError(path, f"force {F.shape} and cop {C.shape}; expected equal (n, 2) or (n, 3)",
+                             field=name)
+        fx, fz = F[:, 0], F[:, -1]
+        cx, cz = C[:, 0], C[:, -1]
+        my = np.zeros(F.shape[0])
+        if free_moment is not None:
+            fm = np.asarray(free_moment, dtype=float)
+            my = fm[:, 1] if fm.ndim == 2 else fm
+        loaded = np.abs(fz) >= threshold
+        bad = loaded & ~(np.isfinite(cx) & np.isfinite(cz) & np.isfinite(fx) & np.isfinite(my))
+        if bad.any():
+            i = int(np.nonzero(bad)[0][0])
+            raise InputError(path, f"{int(bad.sum())} loaded samples (|Fz| >= {threshold} N) without a finite "
+                             f"force / COP (first at sample {i}); expected finite values", field=name)
+        moment = np.where(loaded, cz * fx - cx * fz + my, 0.0)
+        f2 = np.where(loaded[:, None], np.column_stack([fx, fz]), 0.0)
+        return cls(force=f2, moment=moment)
+
+    @classmethod
+    def zeros(cls, n: int) -> FootLoad:
+        return cls(force=np.zeros((n, 2)), moment=np.zeros(n))
+
+    def cop_x(self, threshold: float = CONTACT_THRESHOLD_N) -> np.ndarray:
+        """(n,) m, COP x on the floor z = 0 (NaN where unloaded)."""
+        fz = self.force[:, 1]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.where(np.abs(fz) >= threshold, -self.moment / fz, np.nan)
+
+    def __add__(self, other: FootLoad) -> FootLoad:
+        return FootLoad(self.force + other.force, self.moment + other.moment)
+
+
+@dataclass
+class IDResult:
+    """Inverse-dynamics output.
+
+    Attributes
+    ----------
+    time : (n,) s.
+    coordinate_names : names of the columns of q / qd / qdd / tau.
+    q, qd, qdd : (n, nq) rad or m, rad/s or m/s, rad/s² or m/s² (the inputs).
+    tau : (n, nq) Pinocchio generalised forces, N·m (revolute) / N (prismatic).
+    legs : legs present.
+    body_mass : kg (for per-kg normalisation).
+    """
+
+    time: np.ndarray
+    coordinate_names: tuple[str, ...]
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+    tau: np.ndarray
+    legs: tuple[str, ...]
+    body_mass: float
+    meta: dict = field(default_factory=dict)
+
+    def keys(self) -> list[str]:
+        """Joint keys present, e.g. ``["l_hip", "l_knee", ..., "r_ankle"]``."""
+        return [f"{s[0]}_{j}" for s in self.legs for j in JOINTS]
+
+    def _col(self, key: str) -> int:
+        return self.coordinate_names.index(key)
+
+    @property
+    def angle(self) -> dict[str, np.ndarray]:
+        """Joint angles, rad (hip flexion +, knee flexion +, ankle dorsiflexion +)."""
+        return {k: self.q[:, self._col(k)] for k in self.keys()}
+
+    @property
+    def velocity(self) -> dict[str, np.ndarray]:
+        """Joint angular velocities, rad/s (same signs as :attr:`angle`)."""
+        return {k: self.qd[:, self._col(k)] for k in self.keys()}
+
+    @property
+    def moment(self) -> dict[str, np.ndarray]:
+        """Internal joint moments, N·m, extensor + (hip extension, knee extension, ankle plantarflexion)."""
+        return {k: -self.tau[:, self._col(k)] for k in self.keys()}
+
+    @property
+    def power(self) -> dict[str, np.ndarray]:
+        """Joint powers, W (moment × angular velocity in the moment's positive direction)."""
+        return {k: self.tau[:, self._col(k)] * self.qd[:, self._col(k)] for k in self.keys()}
+
+    @property
+    def base_residual(self) -> np.ndarray:
+        """(n, 3): residual ``Fx`` N, ``Fz`` N, ``My`` N·m about the pelvis point, lab frame."""
+        return self.tau[:, :3]
+
+    def per_kg(self, quantity: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """A quantity dict divided by body mass (N·m/kg, W/kg)."""
+        return {k: v / self.body_mass for k, v in quantity.items()}
+
+
+# ====================================================================== inverse dynamics
+def _check_shapes(model: SagittalModel, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> tuple:
+    arrs = []
+    for name, a in (("q", q), ("qd", qd), ("qdd", qdd)):
+        a = np.asarray(a, dtype=float)
+        if a.ndim != 2 or a.shape[1] != model.nq:
+            raise InputError(None, f"{name} has shape {a.shape}; expected (n, {model.nq}) ordered as "
+                             f"{model.coordinate_names}", field=name)
+        if not np.all(np.isfinite(a)):
+            raise InputError(None, f"{name} has non-finite values; expected finite kinematics", field=name)
+        arrs.append(a)
+    if not (arrs[0].shape == arrs[1].shape == arrs[2].shape):
+        raise InputError(None, f"q, qd, qdd shapes differ: {[a.shape for a in arrs]}", field="q")
+    return tuple(arrs)
+
+
+def rnea_batch(model: SagittalModel, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, threads: int = 1) -> np.ndarray:
+    """Pinocchio RNEA (no external forces) over a batch: (n, nq) -> (n, nq) generalised forces."""
+    import pinocchio as pin
+
+    pool = getattr(model, "_pool", None)
+    if pool is None or getattr(model, "_pool_threads", 0) < threads:
+        pool = pin.ModelPool(model.pin_model, threads)
+        model._pool, model._pool_threads = pool, threads  # scratch, not state: same answer either way
+    qT = np.asfortranarray(q.T)
+    tau = pin.rneaInParallel(threads, pool, qT, np.asfortranarray(qd.T), np.asfortranarray(qdd.T))
+    return np.asarray(tau).T
+
+
+def rnea_loop(model: SagittalModel, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
+              loads: Mapping[str, FootLoad] | None = None) -> np.ndarray:
+    """Reference route: one ``pinocchio.rnea`` per frame with ``fext`` at the foot joints (slow).
+
+    Used by tests and the benchmark to check :func:`rnea_batch` + Jacobian-transpose.
+    """
+    import pinocchio as pin
+
+    m = model.pin_model
+    d = m.createData()
+    n = q.shape[0]
+    out = np.empty((n, model.nq))
+    foot_joint = {side: m.getJointId(f"{side[0]}_ankle") for side in model.legs}
+    loads = loads or {}
+    for i in range(n):
+        fext = [pin.Force.Zero() for _ in range(m.njoints)]
+        if loads:
+            pin.forwardKinematics(m, d, q[i])
+            for side, load in loads.items():
+                jid = foot_joint[side]
+                f_world = pin.Force(np.array([load.force[i, 0], 0.0, load.force[i, 1]]),
+                                    np.array([0.0, load.moment[i], 0.0]))
+                fext[jid] = d.oMi[jid].actInv(f_world)
+        out[i] = pin.rnea(m, d, q[i], qd[i], qdd[i], fext)
+    return out
+
+
+def inverse_dynamics(model: SagittalModel, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
+                     loads: Mapping[str, FootLoad] | None = None, *, time: np.ndarray | None = None,
+                     method: str = "batch", threads: int = 1) -> IDResult:
+    """Joint moments and powers of the sagittal model.
+
+    Parameters
+    ----------
+    model
+        :func:`gaitlab.model.sagittal.build_model` output.
+    q, qd, qdd
+        (n, nq) coordinates, velocities, accelerations in ``model.coordinate_names`` order
+        (lab frame; rad, m and their time derivatives).
+    loads
+        ``{"left": FootLoad, "right": FootLoad}`` — external loads per foot present in the model
+        (missing feet: no load).
+    time
+        (n,) s; default ``arange(n)`` (unknown rate).
+    method
+        ``"batch"`` (rneaInParallel + vectorised Jᵀw; default) or ``"loop"`` (per-frame rnea with
+        fext; reference, ~50 µs/frame).
+    threads
+        Threads for ``rneaInParallel``.
+
+    Returns
+    -------
+    IDResult
+    """
+    q, qd, qdd = _check_shapes(model, q, qd, qdd)
+    n = q.shape[0]
+    loads = dict(loads or {})
+    for side, load in loads.items():
+        if side not in model.legs:
+            raise InputError(None, f"load on the {side} foot but the model has legs {model.legs}", field="loads")
+        if load.force.shape != (n, 2) or load.moment.shape != (n,):
+            raise InputError(None, f"{side} load has force {load.force.shape}, moment {load.moment.shape}; "
+                             f"expected ({n}, 2) and ({n},)", field="loads")
+    if method == "batch":
+        tau = rnea_batch(model, q, qd, qdd, threads)
+        for side, load in loads.items():
+            tau -= model.generalized_load(q, side, load.force, load.moment)
+    elif method == "loop":
+        tau = rnea_loop(model, q, qd, qdd, loads)
+    else:
+        raise ValueError(f"method {method!r}; expected 'batch' or 'loop'")
+    t = np.arange(n, dtype=float) if time is None else np.asarray(time, dtype=float)
+    return IDResult(time=t, coordinate_names=model.coordinate_names, q=q, qd=qd, qdd=qdd, tau=tau,
+                    legs=model.legs, body_mass=model.params.body_mass)
+
+
+# ====================================================================== plate -> foot
+def contacts(fz: np.ndarray, threshold: float = CONTACT_THRESHOLD_N, min_samples: int = 3) -> list[tuple[int, int]]:
+    """Runs of ``|Fz| >= threshold`` lasting at least ``min_samples``: (start, stop) index pairs."""
+    on = np.abs(np.nan_to_num(np.asarray(fz, dtype=float))) >= threshold
+    d = np.diff(np.concatenate([[0], on.astype(np.int8), [0]]))
+    starts, stops = np.nonzero(d == 1)[0], np.nonzero(d == -1)[0]
+    return [(int(a), int(b)) for a, b in zip(starts, stops, strict=True) if b - a >= min_samples]
+
+
+def assign_loads(plates: Sequence[tuple[np.ndarray, np.ndarray, np.ndarray | None]],
+                 feet: Mapping[str, np.ndarray], threshold: float = CONTACT_THRESHOLD_N,
+                 path: str | None = None) -> tuple[dict[str, FootLoad], list[dict]]:
+    """Assign every force-plate contact to the foot nearest its centre of pressure.
+
+    Parameters
+    ----------
+    plates
+        Per plate ``(force (n, 3) N, cop (n, 3) m, free_moment (n, 3) N·m or None)``, lab frame, at
+        the point rate.
+    feet
+        ``{"left": (n, k, 3), "right": ...}`` m: k foot points (e.g. ankle, heel, toe markers) per
+        side, lab frame; NaN allowed.
+    threshold
+        N, contact threshold on ``|Fz|``.
+
+    Returns
+    -------
+    loads, log
+        Summed :class:`FootLoad` per foot (zero for a foot never in contact), and per contact
+        ``{"plate", "start", "stop", "side", "distance_m"}`` (median horizontal distance from the COP
+        to the nearest point of the chosen foot).
+
+    Notes
+    -----
+    Rule: for each contact the foot whose points are closest (median over the contact of the
+    minimum horizontal distance from the COP to the foot points) takes the whole contact.  A
+    contact whose nearest foot is further than 0.35 m is still assigned and flagged in ``log``.
+    """
+    sides = [s for s in ("left", "right") if s in feet]
+    n = next(iter(feet.values())).shape[0]
+    loads = {s: FootLoad.zeros(n) for s in sides}
+    log = []
+    for ip, (force, cop, free) in enumerate(plates):
+        force = np.asarray(force, dtype=float)
+        cop = np.asarray(cop, dtype=float)
+        for a, b in contacts(force[:, 2], threshold):
+            dist = {}
+            for s in sides:
+                pts = np.asarray(feet[s], dtype=float)[a:b, :, :2]
+                dd = np.linalg.norm(pts - cop[a:b, None, :2], axis=2)
+                with np.errstate(all="ignore"):
+                    dist[s] = float(np.nanmedian(np.nanmin(np.where(np.isfinite(dd), dd, np.inf), axis=1)))
+            side = min(dist, key=dist.get)
+            seg = np.zeros(n, dtype=bool)
+            seg[a:b] = True
+            f = np.where(seg[:, None], np.nan_to_num(force), 0.0)
+            c = np.where(seg[:, None], cop, np.nan)
+            fm = None if free is None else np.where(seg[:, None], np.nan_to_num(free), 0.0)
+            loads[side] = loads[side] + FootLoad.from_cop(f, c, fm, threshold, path, name=f"plate {ip}")
+            log.append({"plate": ip, "start": a, "stop": b, "side": side, "distance_m": dist[side],
+                        "far": bool(dist[side] > 0.35)})
+    return loads, log
+
+
+# ====================================================================== summaries
+def joint_work(time: np.ndarray, power: np.ndarray, intervals: Sequence[tuple[float, float]] | None = None
+               ) -> list[dict[str, float]]:
+    """Positive, negative and net work of a power curve per interval (trapezoid rule).
+
+    Parameters
+    ----------
+    time
+        (n,) s.
+    power
+        (n,) W.
+    intervals
+        ``[(t0, t1), ...]`` s; default the whole record.
+
+    Returns
+    -------
+    list of ``{"t0", "t1", "positive", "negative", "net"}`` (J; ``negative`` <= 0).
+    """
+    t = np.asarray(time, dtype=float)
+    p = np.asarray(power, dtype=float)
+    intervals = intervals or [(float(t[0]), float(t[-1]))]
+    out = []
+    for t0, t1 in intervals:
+        tt = np.linspace(t0, t1, max(3, int(round((t1 - t0) / np.median(np.diff(t)) * 4)) + 1))
+        pp = np.interp(tt, t, p)
+        pos = np.trapezoid(np.clip(pp, 0, None), tt)
+        neg = np.trapezoid(np.clip(pp, None, 0), tt)
+        out.append({"t0": float(t0), "t1": float(t1), "positive": float(pos), "negative": float(neg),
+                    "net": float(pos + neg)})
+    return out
+
+
+def time_normalise_cycles(time: np.ndarray, x: np.ndarray, heel_strikes: Sequence[float],
+                          n: int = 101) -> np.ndarray:
+    """Cut a signal into cycles between consecutive heel strikes, each resampled to ``n`` points.
+
+    Parameters
+    ----------
+    time
+        (n_samples,) s.
+    x
+        (n_samples,) or (n_samples, k), any units.
+    heel_strikes
+        Heel-strike times of one foot, s (sorted; cycles outside ``time`` are dropped).
+    n
+        Points per cycle (101 -> 0, 1, ..., 100 %).
+
+    Returns
+    -------
+    (n_cycles, n) or (n_cycles, n, k) array, same units as ``x``.
+    """
+    t = np.asarray(time, dtype=float)
+    x = np.asarray(x, dtype=float)
+    hs = sorted(float(h) for h in heel_strikes if t[0] <= h <= t[-1])
+    cycles = []
+    for t0, t1 in zip(hs[:-1], hs[1:], strict=True):
+        tt = np.linspace(t0, t1, n)
+        if x.ndim == 1:
+            cycles.append(np.interp(tt, t, x))
+        else:
+            cycles.append(np.column_stack([np.interp(tt, t, x[:, j]) for j in range(x.shape[1])]))
+    shape = (0, n) if x.ndim == 1 else (0, n, x.shape[1])
+    return np.array(cycles) if cycles else np.empty(shape)
+
+
+def peak(x: np.ndarray) -> float:
+    """Value of largest magnitude (keeps its sign)."""
+    x = np.asarray(x, dtype=float)
+    if x.size == 0 or not np.isfinite(x).any():
+        return float("nan")
+    i = int(np.nanargmax(np.abs(x)))
+    return float(x[i])
+
+
+# ====================================================================== leg2d preset filter
+def leg2d_filter(t: np.ndarray, x: np.ndarray, cutoff: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Zero-lag 2nd-order Butterworth low-pass with derivatives, as leg2d's ``myfiltfilt.m``.
+
+    Method (van den Bogert, csu-hmc/GaitAnalysisToolKit ``myfiltfilt.m``; re-implemented from its
+    description): the critically-damped-form state equation of a 2nd-order Butterworth,
+    ``y'' = a (x - y) - b y'`` with ``a = (2π f)²``, ``b = √2 · 2π f``, ``f = cutoff / 0.802``
+    (Winter's dual-pass correction), integrated by the trapezoidal (bilinear) rule with the
+    input averaged over each step, from zero initial state; run backwards in time, then forwards
+    on the result.  The forward pass's state gives the first derivative, and the second derivative
+    is the backward difference of it.  Works on non-uniform ``t``.
+
+    Parameters
+    ----------
+    t
+        (n,) s, increasing.
+    x
+        (n,) or (n, k), any units.
+    cutoff
+        Hz.
+
+    Returns
+    -------
+    y, yd, ydd
+        Filtered signal and its first and second time derivatives (units of x, per s, per s²).
+
+    Notes
+    -----
+    Zero initial state means a start-up transient at both ends of the record (the filter starts
+    from y = 0); leg2d's reference results contain it, gaitlab's default filter does not
+    (:func:`gaitlab.signal.butter_lowpass` pads and starts from steady state).
+    """
+    t = np.asarray(t, dtype=float)
+    x = np.asarray(x, dtype=float)
+    squeeze = x.ndim == 1
+    X = x[:, None] if squeeze else x
+    f0 = cutoff / 0.802
+
+    def one_pass(tt: np.ndarray, xx: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        a = (2 * np.pi * f0) ** 2
+        b = np.sqrt(2) * 2 * np.pi * f0
+        n = xx.shape[0]
+        y = np.zeros_like(xx)
+        yd = np.zeros_like(xx)
+        ydd = np.zeros_like(xx)
+        for i in range(1, n):
+            h = tt[i] - tt[i - 1]
+            den = 4 + 2 * h * b + h * h * a
+            A = (4 + 2 * h * b - h * h * a) / den
+            B = 4 * h / den
+            C = -4 * h * a / den
+            D = (4 - 2 * h * b - h * h * a) / den
+            E = 2 * h * h * a / den
+            F = 4 * h * a / den
+            xm = (xx[i] + xx[i - 1]) / 2
+            y[i] = A * y[i - 1] + B * yd[i - 1] + E * xm
+            yd[i] = C * y[i - 1] + D * yd[i - 1] + F * xm
+            ydd[i] = (yd[i] - yd[i - 1]) / h
+        return y, yd, ydd
+
+    yb, _, _ = one_pass(-t[::-1], X[::-1])
+    y, yd, ydd = one_pass(t, yb[::-1])
+    if squeeze:
+        return y[:, 0], yd[:, 0], ydd[:, 0]
+    return y, yd, ydd

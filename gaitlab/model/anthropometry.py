@@ -1,0 +1,125 @@
+"""Body-segment parameters: Winter's (Dempster) table scaled by body mass and segment lengths.
+
+The table gives, per segment, the mass as a fraction of body mass, the centre of mass as a
+fraction of the segment length measured from the proximal end, and the radius of gyration
+about the centre of mass as a fraction of the segment length.  Scaled by the subject's mass
+and the segment lengths measured on the trial (from markers) it gives the inertial
+parameters of the sagittal 7-link model (:mod:`gaitlab.model.sagittal`).
+
+Explicit parameters (e.g. read from an OpenSim ``.osim``) bypass the table: build the
+:class:`~gaitlab.model.sagittal.BodyParameters` directly, or pass ``overrides``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+
+from gaitlab.errors import InputError
+from gaitlab.model.sagittal import BodyParameters, Segment
+
+
+@dataclass(frozen=True)
+class TableRow:
+    """One row of the segment table (all dimensionless fractions).
+
+    Attributes
+    ----------
+    mass : segment mass / body mass.
+    com : distance proximal end -> centre of mass / segment length.
+    gyration : radius of gyration about the centre of mass / segment length.
+    definition : the landmarks that define the segment length (proximal-distal).
+    """
+
+    mass: float
+    com: float
+    gyration: float
+    definition: str
+
+
+#: Winter, D. A. (2009) *Biomechanics and Motor Control of Human Movement*, 4th ed., Table 4.1
+#: (Dempster's cadaver data via Miller & Nelson / Plagenhoef): mass fraction, COM from the
+#: proximal end, radius of gyration about the COM, each as a fraction of segment length.
+#: The same numbers are in demotu/BMC ``data/BSP_DempsterWinter.txt`` (checked in
+#: ``tests/test_anthropometry.py``).  HAT = head, arms and trunk, greater trochanter to
+#: glenohumeral joint, COM measured from the greater trochanter.
+WINTER_SEGMENTS: dict[str, TableRow] = {
+    "hat": TableRow(0.678, 0.626, 0.496, "GTR-SJC"),
+    "thigh": TableRow(0.100, 0.433, 0.323, "GTR-KJC"),
+    "shank": TableRow(0.0465, 0.433, 0.302, "KJC-MMAL"),
+    "foot": TableRow(0.0145, 0.500, 0.475, "LMAL-MT2"),
+}
+
+#: Plausible range of body mass, kg (outside it the input is refused as a units error).
+BODY_MASS_RANGE_KG = (1.0, 500.0)
+#: Plausible range of a segment length, m.
+SEGMENT_LENGTH_RANGE_M = (0.02, 2.0)
+
+
+def segment_parameters(body_mass: float, lengths: Mapping[str, float], *,
+                       foot_com: tuple[float, float] | None = None,
+                       table: Mapping[str, TableRow] = WINTER_SEGMENTS,
+                       overrides: Mapping[str, Segment] | None = None,
+                       path: str | None = None) -> BodyParameters:
+    """Scale the segment table to one subject.
+
+    Parameters
+    ----------
+    body_mass
+        kg.
+    lengths
+        m, keys ``hat``, ``thigh``, ``shank``, ``foot`` (missing ``hat`` -> HAT left out of the
+        table scaling only if ``overrides`` supplies it; otherwise an error).  The same length is
+        used for both sides (a sagittal model averages left and right).
+    foot_com
+        Optional ``(x, z)`` position of the foot COM in the foot frame (m; origin at the ankle,
+        X along the foot's long axis, Z up in the neutral pose).  Default: ``(com * L_foot, 0)``
+        on the foot axis, as in Winter's table (ankle to 2nd metatarsal head).
+    table
+        The fractions to use (default :data:`WINTER_SEGMENTS`).
+    overrides
+        Segment name -> :class:`Segment` replacing the table-derived one (e.g. from an ``.osim``).
+    path
+        File the lengths came from, for error messages.
+
+    Returns
+    -------
+    BodyParameters
+        Thigh and shank frames: origin at the proximal joint, COM at ``(0, -com * L)`` (the
+        segment points down, -Z, in the neutral pose); HAT COM at ``(0, +com * L)``; inertia
+        ``m (k L)^2`` about the COM, kg·m².
+    """
+    lo, hi = BODY_MASS_RANGE_KG
+    if not (np.isfinite(body_mass) and lo <= body_mass <= hi):
+        raise InputError(path, f"body mass {body_mass!r} kg; expected {lo} to {hi} kg", field="mass")
+    overrides = dict(overrides or {})
+    segs: dict[str, Segment] = {}
+    for name in ("hat", "thigh", "shank", "foot"):
+        if name in overrides:
+            segs[name] = overrides[name]
+            continue
+        if name not in lengths:
+            raise InputError(path, f"no length for segment '{name}'; expected a length in m", field=name)
+        L = float(lengths[name])
+        llo, lhi = SEGMENT_LENGTH_RANGE_M
+        if not (np.isfinite(L) and llo <= L <= lhi):
+            raise InputError(path, f"segment length {L!r} m; expected {llo} to {lhi} m", field=name)
+        row = table[name]
+        m = row.mass * body_mass
+        inertia = m * (row.gyration * L) ** 2
+        if name == "hat":
+            com = (0.0, row.com * L)
+        elif name == "foot":
+            com = tuple(foot_com) if foot_com is not None else (row.com * L, 0.0)
+        else:
+            com = (0.0, -row.com * L)
+        segs[name] = Segment(mass=m, length=L, com=np.asarray(com, dtype=float), inertia=inertia)
+    return BodyParameters(body_mass=float(body_mass), hat=segs["hat"], thigh=segs["thigh"],
+                          shank=segs["shank"], foot=segs["foot"])
+
+
+def leg_mass_fraction(table: Mapping[str, TableRow] = WINTER_SEGMENTS) -> float:
+    """Mass of the HAT plus two legs as a fraction of body mass (1.0 for Winter's table)."""
+    return table["hat"].mass + 2 * (table["thigh"].mass + table["shank"].mass + table["foot"].mass)

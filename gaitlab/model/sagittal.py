@@ -1,0 +1,411 @@
+"""The sagittal 7-link body model, built in code as a Pinocchio model.
+
+Topology (Robotica 2023 §6.1, Fig. 24): a planar floating base at the pelvis (prismatic X,
+prismatic Z, revolute pitch), the HAT (head-arms-trunk) link on it, and per leg a thigh,
+shank and foot joined by revolute hip, knee and ankle joints: 7 links, 9 DOF with both legs.
+
+Frames and conventions
+----------------------
+* Lab frame: X = progression, Z = up, Y = left (the model moves in the X-Z plane and every
+  revolute axis is parallel to Y).  All positions m, angles rad.
+* Coordinates ``q`` (and ``v = dq/dt``, same order; ``nq == nv``), with both legs::
+
+      [base_x, base_z, pitch, l_hip, l_knee, l_ankle, r_hip, r_knee, r_ankle]
+
+  (exact names in :attr:`SagittalModel.coordinate_names`).  ``base_x``, ``base_z``: lab
+  position of the pelvis point (the hip joint centre projected on the sagittal plane), m.
+  ``pitch``: rotation of the HAT/pelvis frame about +Y, rad — positive leans the trunk forward.
+* gaitlab sign conventions are built into the joint axes: **hip flexion +** (hip axis = -Y),
+  **knee flexion +** (knee axis = +Y), **ankle dorsiflexion +** (ankle axis = -Y).  Hence the
+  Pinocchio generalised force ``tau`` of a joint is the flexor / dorsiflexor moment on the
+  distal segment, and the internal extensor moment of gaitlab is ``-tau``
+  (see :mod:`gaitlab.dynamics`).
+* Neutral pose (``q = 0``): HAT pointing up (+Z), thigh and shank pointing down (-Z), foot
+  pointing forward (+X).  Segment frames: origin at the proximal joint; thigh and shank COM
+  at ``(0, -c)``, HAT COM at ``(0, +c)``, foot COM anywhere ``(x, z)`` in the foot frame.
+* A world angle ``theta`` of a segment frame is its rotation about +Y: a vector ``(x, z)`` in
+  the segment frame is ``(x cos θ + z sin θ, -x sin θ + z cos θ)`` in the lab.
+  ``θ_thigh = pitch - q_hip``, ``θ_shank = θ_thigh + q_knee``, ``θ_foot = θ_shank - q_ankle``.
+
+Optional *sliding* joints: ``build_model(..., sliding=("knee", "ankle"))`` inserts two massless
+prismatic joints (``{s}_{joint}_tx``, ``{s}_{joint}_tz``: translation of the joint centre along
+the parent segment frame's X and Z axes, m) before the knee and/or ankle.  They carry measured
+or prescribed joint-centre motion — marker-defined segments whose length changes by skin motion
+(leg2d), or OpenSim knees whose tibia translates with knee angle — and their generalised forces
+are the joint reaction force components along those axes.
+
+Pinocchio gotcha: ``model.addJoint`` creates no frames; joint frames are added (``addJointFrame``)
+before body frames (``addBodyFrame``) so frame ids are stable.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+
+from gaitlab.errors import InputError
+
+#: Standard gravity used by the model, m/s² (leg2d.m also uses 9.81).
+GRAVITY = 9.81
+SIDES = ("left", "right")
+JOINTS = ("hip", "knee", "ankle")
+#: Sign of each revolute axis relative to lab +Y (chosen so positive q follows gaitlab's conventions).
+AXIS_SIGN = {"pitch": 1.0, "hip": -1.0, "knee": 1.0, "ankle": -1.0}
+BASE_COORDINATES = ("base_x", "base_z", "pitch")
+
+
+@dataclass(frozen=True)
+class Segment:
+    """Inertial parameters of one rigid segment in its own frame.
+
+    Attributes
+    ----------
+    mass : kg.
+    length : m, proximal to distal joint (foot: the length its radius of gyration refers to).
+    com : (2,) m, centre of mass ``(x, z)`` in the segment frame (origin at the proximal joint).
+    inertia : kg·m², moment of inertia about the COM, about the Y axis.
+    """
+
+    mass: float
+    length: float
+    com: np.ndarray
+    inertia: float
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "com", np.asarray(self.com, dtype=float).reshape(2))
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"mass": self.mass, "length": self.length, "com": self.com.tolist(), "inertia": self.inertia}
+
+
+@dataclass(frozen=True)
+class BodyParameters:
+    """Segment parameters of one subject.
+
+    ``thigh``, ``shank`` and ``foot`` apply to both legs unless ``side_overrides`` replaces a
+    segment of one side (``{"left": {"shank": Segment(...)}}``, e.g. a prosthesis).
+    """
+
+    body_mass: float
+    hat: Segment
+    thigh: Segment
+    shank: Segment
+    foot: Segment
+    side_overrides: Mapping[str, Mapping[str, Segment]] = field(default_factory=dict)
+
+    def segment(self, side: str, name: str) -> Segment:
+        """Segment ``name`` (thigh/shank/foot) of ``side`` (left/right), or ``hat``."""
+        if name == "hat":
+            return self.hat
+        return self.side_overrides.get(side, {}).get(name, getattr(self, name))
+
+    def with_segment(self, side: str, name: str, segment: Segment) -> BodyParameters:
+        """A copy with one side's segment replaced (never modifies ``self``)."""
+        over = {s: dict(v) for s, v in self.side_overrides.items()}
+        over.setdefault(side, {})[name] = segment
+        return replace(self, side_overrides=over)
+
+    @property
+    def model_mass(self) -> float:
+        """Sum of the segment masses of both legs and the HAT, kg."""
+        return self.hat.mass + sum(self.segment(s, n).mass for s in SIDES for n in ("thigh", "shank", "foot"))
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"body_mass": self.body_mass,
+                "segments": {f"{s}_{n}": self.segment(s, n).to_dict() for s in SIDES
+                             for n in ("thigh", "shank", "foot")} | {"hat": self.hat.to_dict()}}
+
+
+@dataclass
+class SagittalModel:
+    """A built model: the constant description (Pinocchio ``model``) plus gaitlab's index maps.
+
+    Attributes
+    ----------
+    params : the segment parameters it was built from.
+    legs : the legs present, subset of ("left", "right") in that order.
+    sliding : joints preceded by prismatic translations (subset of ("knee", "ankle")).
+    pin_model : ``pinocchio.Model``.
+    coordinate_names : names of q / v entries in order.
+    """
+
+    params: BodyParameters
+    legs: tuple[str, ...]
+    sliding: tuple[str, ...]
+    pin_model: Any
+    coordinate_names: tuple[str, ...]
+    gravity: float = GRAVITY
+
+    @property
+    def nq(self) -> int:
+        return len(self.coordinate_names)
+
+    def index(self, name: str) -> int:
+        """Position of coordinate ``name`` in q / v."""
+        try:
+            return self.coordinate_names.index(name)
+        except ValueError:
+            raise KeyError(f"no coordinate {name!r}; have {self.coordinate_names}") from None
+
+    def joint_coordinate(self, side: str, joint: str) -> str:
+        return f"{side[0]}_{joint}"
+
+    # ------------------------------------------------------------------ packing
+    def pack(self, base: np.ndarray, angles: Mapping[str, np.ndarray],
+             translations: Mapping[str, np.ndarray] | None = None) -> np.ndarray:
+        """Assemble ``q`` (n, nq) from base coordinates and joint angles.
+
+        Parameters
+        ----------
+        base
+            (n, 3): ``base_x`` m, ``base_z`` m, ``pitch`` rad (lab frame).
+        angles
+            ``{"l_hip": (n,), ...}`` rad, gaitlab conventions; every joint of every leg present.
+        translations
+            ``{"l_knee_tx": (n,), ...}`` m for sliding joints (missing ones are 0).
+        """
+        base = np.asarray(base, dtype=float)
+        if base.ndim != 2 or base.shape[1] != 3:
+            raise ValueError(f"base must be (n, 3) [x, z, pitch]; got {base.shape}")
+        n = base.shape[0]
+        q = np.zeros((n, self.nq))
+        q[:, :3] = base
+        translations = translations or {}
+        for i, name in enumerate(self.coordinate_names[3:], start=3):
+            if name.endswith(("_tx", "_tz")):
+                if name in translations:
+                    q[:, i] = np.asarray(translations[name], dtype=float)
+            else:
+                if name not in angles:
+                    raise KeyError(f"missing joint angle {name!r}")
+                q[:, i] = np.asarray(angles[name], dtype=float)
+        return q
+
+    # ------------------------------------------------------------------ kinematics
+    def forward_kinematics(self, q: np.ndarray) -> dict[str, np.ndarray]:
+        """Vectorised planar forward kinematics.
+
+        Parameters
+        ----------
+        q
+            (n, nq) coordinates (see module docstring).
+
+        Returns
+        -------
+        dict
+            ``"pelvis"``, ``"{s}_knee"``, ``"{s}_ankle"`` (s = l/r): (n, 2) joint centres
+            ``(x, z)`` in the lab, m (the hips are at ``"pelvis"``); ``"hat_com"``,
+            ``"{s}_{segment}_com"``: (n, 2) m; ``"theta_hat"``, ``"theta_{s}_{segment}"``: (n,)
+            world angle of each segment frame about +Y, rad.
+        """
+        q = np.atleast_2d(np.asarray(q, dtype=float))
+        p = self.params
+        out: dict[str, np.ndarray] = {}
+        pelvis = q[:, 0:2]
+        pitch = q[:, 2]
+        out["pelvis"] = pelvis
+        out["theta_hat"] = pitch
+        out["hat_com"] = pelvis + rotate(pitch, p.hat.com)
+        for side in self.legs:
+            s = side[0]
+            th_thigh = pitch + AXIS_SIGN["hip"] * q[:, self.index(f"{s}_hip")]
+            knee = pelvis + rotate(th_thigh, self._offset(q, side, "knee"))
+            th_shank = th_thigh + AXIS_SIGN["knee"] * q[:, self.index(f"{s}_knee")]
+            ankle = knee + rotate(th_shank, self._offset(q, side, "ankle"))
+            th_foot = th_shank + AXIS_SIGN["ankle"] * q[:, self.index(f"{s}_ankle")]
+            out[f"{s}_knee"], out[f"{s}_ankle"] = knee, ankle
+            for seg, origin, th in (("thigh", pelvis, th_thigh), ("shank", knee, th_shank), ("foot", ankle, th_foot)):
+                out[f"theta_{s}_{seg}"] = th
+                out[f"{s}_{seg}_com"] = origin + rotate(th, p.segment(side, seg).com)
+        return out
+
+    def _offset(self, q: np.ndarray, side: str, joint: str) -> np.ndarray:
+        """(n, 2) position of ``joint`` in its parent segment frame (nominal + sliding translation)."""
+        parent = "thigh" if joint == "knee" else "shank"
+        nominal = np.array([0.0, -self.params.segment(side, parent).length])
+        off = np.broadcast_to(nominal, (q.shape[0], 2)).copy()
+        if joint in self.sliding:
+            s = side[0]
+            off[:, 0] += q[:, self.index(f"{s}_{joint}_tx")]
+            off[:, 1] += q[:, self.index(f"{s}_{joint}_tz")]
+        return off
+
+    def generalized_load(self, q: np.ndarray, side: str, force: np.ndarray, moment: np.ndarray) -> np.ndarray:
+        """Generalised force ``J^T w`` of an external planar load on one foot, batched.
+
+        Parameters
+        ----------
+        q
+            (n, nq) coordinates.
+        side
+            "left" / "right": the foot the load acts on.
+        force
+            (n, 2) N, ``(Fx, Fz)`` applied to the foot, lab frame.
+        moment
+            (n,) N·m, moment of the load about the lab +Y axis through the lab origin.
+
+        Returns
+        -------
+        (n, nv) generalised force (N for prismatic, N·m for revolute coordinates).
+        """
+        q = np.atleast_2d(np.asarray(q, dtype=float))
+        F = np.asarray(force, dtype=float)
+        M = np.asarray(moment, dtype=float)
+        fk = self.forward_kinematics(q)
+        n = q.shape[0]
+        tau = np.zeros((n, self.nq))
+
+        def about(point: np.ndarray) -> np.ndarray:  # Y moment of the load about a lab point
+            return M - (point[:, 1] * F[:, 0] - point[:, 0] * F[:, 1])
+
+        tau[:, 0] = F[:, 0]
+        tau[:, 1] = F[:, 1]
+        tau[:, 2] = about(fk["pelvis"])
+        s = side[0]
+        tau[:, self.index(f"{s}_hip")] = AXIS_SIGN["hip"] * about(fk["pelvis"])
+        for joint, parent in (("knee", "thigh"), ("ankle", "shank")):
+            if joint in self.sliding:
+                th = fk[f"theta_{s}_{parent}"]
+                c, sn = np.cos(th), np.sin(th)
+                tau[:, self.index(f"{s}_{joint}_tx")] = c * F[:, 0] - sn * F[:, 1]
+                tau[:, self.index(f"{s}_{joint}_tz")] = sn * F[:, 0] + c * F[:, 1]
+            tau[:, self.index(f"{s}_{joint}")] = AXIS_SIGN[joint] * about(fk[f"{s}_{joint}"])
+        return tau
+
+
+def rotate(theta: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Rotate segment-frame vectors ``v`` ((2,) or (n, 2), (x, z)) by world angles ``theta`` (n,) about +Y."""
+    theta = np.asarray(theta, dtype=float)
+    v = np.asarray(v, dtype=float)
+    c, s = np.cos(theta), np.sin(theta)
+    x, z = (v[..., 0], v[..., 1])
+    return np.stack([x * c + z * s, -x * s + z * c], axis=-1)
+
+
+def _inertia(seg: Segment):
+    import pinocchio as pin
+
+    lever = np.array([seg.com[0], 0.0, seg.com[1]])
+    # isotropic rotational inertia: only Iyy matters in the plane, and it keeps omega x I omega = 0
+    return pin.Inertia(seg.mass, lever, np.eye(3) * seg.inertia)
+
+
+def build_model(params: BodyParameters, legs: tuple[str, ...] = SIDES,
+                sliding: tuple[str, ...] = (), gravity: float = GRAVITY) -> SagittalModel:
+    """Build the Pinocchio model of the sagittal chain.
+
+    Parameters
+    ----------
+    params
+        Segment parameters (:func:`gaitlab.model.anthropometry.segment_parameters`).
+    legs
+        Legs to include, e.g. ``("right",)`` for single-leg data (leg2d).  The leg moments do
+        not depend on the other leg (Pinocchio's RNEA solves each leg bottom-up from the foot);
+        only the base residual needs both legs.
+    sliding
+        Joints preceded by prismatic translations (see module docstring).
+    gravity
+        m/s², along -Z.
+
+    Returns
+    -------
+    SagittalModel
+    """
+    import pinocchio as pin
+
+    legs = tuple(s for s in SIDES if s in legs)
+    if not legs:
+        raise InputError(None, f"legs {legs!r}; expected at least one of {SIDES}", field="legs")
+    bad = set(sliding) - {"knee", "ankle"}
+    if bad:
+        raise InputError(None, f"sliding joints {sorted(bad)}; expected knee and/or ankle", field="sliding")
+    for side in SIDES:
+        for name in ("hat", "thigh", "shank", "foot"):
+            seg = params.segment(side, name)
+            if not (seg.mass > 0 and seg.inertia >= 0 and seg.length > 0 and np.all(np.isfinite(seg.com))):
+                raise InputError(None, f"segment {side} {name}: {seg}; expected mass > 0, length > 0, "
+                                 "inertia >= 0 and a finite COM", field=name)
+    m = pin.Model()
+    m.gravity = pin.Motion(np.array([0.0, 0.0, -gravity]), np.zeros(3))
+    names: list[str] = []
+    eye = pin.SE3.Identity()
+
+    def add(parent: int, jmodel: Any, placement: Any, name: str, seg: Segment | None, body: str) -> int:
+        jid = m.addJoint(parent, jmodel, placement, name)
+        fid = m.addJointFrame(jid, -1)
+        if seg is not None:
+            m.appendBodyToJoint(jid, _inertia(seg), eye)
+            m.addBodyFrame(body, jid, eye, fid)
+        names.append(name)
+        return jid
+
+    j = add(0, pin.JointModelPX(), eye, "base_x", None, "")
+    j = add(j, pin.JointModelPZ(), eye, "base_z", None, "")
+    pelvis = add(j, pin.JointModelRY(), eye, "pitch", params.hat, "hat")
+    axis = {k: np.array([0.0, v, 0.0]) for k, v in AXIS_SIGN.items()}
+    for side in legs:
+        s = side[0]
+        jid = add(pelvis, pin.JointModelRevoluteUnaligned(axis["hip"]), eye, f"{s}_hip",
+                  params.segment(side, "thigh"), f"{s}_thigh")
+        for joint, parent, child in (("knee", "thigh", "shank"), ("ankle", "shank", "foot")):
+            place = pin.SE3(np.eye(3), np.array([0.0, 0.0, -params.segment(side, parent).length]))
+            if joint in sliding:
+                jid = add(jid, pin.JointModelPX(), place, f"{s}_{joint}_tx", None, "")
+                jid = add(jid, pin.JointModelPZ(), eye, f"{s}_{joint}_tz", None, "")
+                place = eye
+            jid = add(jid, pin.JointModelRevoluteUnaligned(axis[joint]), place, f"{s}_{joint}",
+                      params.segment(side, child), f"{s}_{child}")
+    if m.nq != len(names) or m.nv != len(names):
+        raise RuntimeError(f"model has nq={m.nq}, nv={m.nv}; expected {len(names)}")
+    return SagittalModel(params=params, legs=legs, sliding=tuple(sliding), pin_model=m,
+                         coordinate_names=tuple(names), gravity=gravity)
+
+
+def to_urdf(params: BodyParameters, legs: tuple[str, ...] = SIDES, name: str = "gaitlab_sagittal") -> str:
+    """URDF text of the rigid model (no sliding joints).
+
+    The planar base becomes prismatic ``base_x``, ``base_z`` and revolute ``pitch`` joints from a
+    massless ``world`` link through massless ``base_x_link`` / ``base_z_link``; revolute axes are
+    written with their gaitlab signs (hip and ankle ``0 -1 0``, knee and pitch ``0 1 0``), so
+    ``pinocchio.buildModelFromXML(to_urdf(p))`` reproduces :func:`build_model` (tested).
+    Joint limits are not modelled (``limit`` is required by URDF for revolute joints; wide
+    limits ±π and zero effort/velocity caps are written as "unbounded").
+    """
+    def f(x: float) -> str:
+        return repr(float(x))
+
+    def inertial(seg: Segment) -> str:
+        i = f(seg.inertia)
+        return (f'<inertial><origin xyz="{f(seg.com[0])} 0 {f(seg.com[1])}" rpy="0 0 0"/>'
+                f'<mass value="{f(seg.mass)}"/><inertia ixx="{i}" ixy="0" ixz="0" iyy="{i}" iyz="0" '
+                f'izz="{i}"/></inertial>')
+
+    def joint(jname: str, jtype: str, parent: str, child: str, axis: str, xyz: str = "0 0 0") -> str:
+        lim = '<limit lower="-1e3" upper="1e3" effort="0" velocity="0"/>' if jtype == "prismatic" else \
+            '<limit lower="-3.141592653589793" upper="3.141592653589793" effort="0" velocity="0"/>'
+        return (f'<joint name="{jname}" type="{jtype}"><parent link="{parent}"/><child link="{child}"/>'
+                f'<origin xyz="{xyz}" rpy="0 0 0"/><axis xyz="{axis}"/>{lim}</joint>')
+
+    ax = {k: f"0 {v:g} 0" for k, v in AXIS_SIGN.items()}
+    parts = [f'<?xml version="1.0"?>\n<robot name="{name}">', '<link name="world"/>',
+             '<link name="base_x_link"/>', '<link name="base_z_link"/>',
+             f'<link name="hat">{inertial(params.hat)}</link>',
+             joint("base_x", "prismatic", "world", "base_x_link", "1 0 0"),
+             joint("base_z", "prismatic", "base_x_link", "base_z_link", "0 0 1"),
+             joint("pitch", "revolute", "base_z_link", "hat", ax["pitch"])]
+    for side in SIDES:
+        if side not in legs:
+            continue
+        s = side[0]
+        th, sh, ft = (params.segment(side, n) for n in ("thigh", "shank", "foot"))
+        parts += [f'<link name="{s}_thigh">{inertial(th)}</link>',
+                  f'<link name="{s}_shank">{inertial(sh)}</link>',
+                  f'<link name="{s}_foot">{inertial(ft)}</link>',
+                  joint(f"{s}_hip", "revolute", "hat", f"{s}_thigh", ax["hip"]),
+                  joint(f"{s}_knee", "revolute", f"{s}_thigh", f"{s}_shank", ax["knee"], f"0 0 {f(-th.length)}"),
+                  joint(f"{s}_ankle", "revolute", f"{s}_shank", f"{s}_foot", ax["ankle"], f"0 0 {f(-sh.length)}")]
+    parts.append("</robot>\n")
+    return "\n".join(parts)
