@@ -1,0 +1,653 @@
+"""Inverse dynamics of an OpenSim model with Pinocchio: the OpenSim route of issue 3 §6b.
+
+The ``.osim`` joint definitions are honoured as written: every non-constant axis of a
+joint transform becomes one Pinocchio joint (prismatic or revolute about that axis),
+constant axes become fixed offsets, weld joints merge their child body into the parent.
+Each Pinocchio joint variable is a function of one OpenSim coordinate,
+``q_pin = f(q)`` (identity for ordinary axes; the ``SimmSpline`` tibia translations of the
+gait10dof18musc knee), so
+
+* velocities and accelerations follow by the chain rule,
+  ``v_pin = f'(q) q̇`` and ``a_pin = f'(q) q̈ + f''(q) q̇²``;
+* the generalized force of a coordinate collects its Pinocchio joints,
+  ``τ_q = Σ_k f_k'(q) τ_k`` — for the knee ``τ_knee = τ_θ + τ_tx · dtx/dθ + τ_ty · dty/dθ``.
+
+External loads (ground reaction force, centre of pressure and free torque, expressed in
+ground, applied to a named body as OpenSim's ``ExternalForce``) enter ``pinocchio.rnea``
+as spatial forces in the local frame of the body's joint.
+
+Frames: the Pinocchio model is built in gaitlab's lab frame (X forward, Y left, Z up):
+OpenSim vectors ``(x, y, z)`` (X forward, Y up, Z right) map to ``(x, -z, y)``
+(:data:`R_GAITLAB_FROM_OPENSIM`), inertias to ``R I Rᵀ``.  Generalized coordinates and
+forces keep OpenSim's names, units and signs (rad, m, N·m, N); :func:`gaitlab_joint_table`
+converts them to gaitlab's conventions (hip flexion +, knee flexion +, ankle dorsiflexion +;
+internal extensor moments +).
+
+Coordinate processing, as OpenSim's ``InverseDynamicsTool`` (opensim-core 4.x
+``InverseDynamicsTool::run``, ``Storage::pad``, ``Signal::LowpassIIR``):
+
+1. pad each coordinate by ``n // 2`` samples at both ends by reflecting and negating
+   about the end value (keeps value and slope);
+2. low-pass with a 3rd-order Butterworth IIR designed by the bilinear transform with
+   frequency pre-warping, run forward then backward, at ``cutoff`` Hz *as given* (no
+   two-pass correction), with the filter's first three outputs set to the inputs in each
+   pass — :func:`opensim_lowpass`;
+3. interpolate the padded, filtered coordinates with a quintic spline and take value,
+   first and second derivative from it at the original times (OpenSim: ``GCVSplineSet``
+   of degree 5 with zero error variance, i.e. interpolating).
+
+Ground reaction data are used unfiltered, interpolated at the coordinate times with a
+cubic spline (OpenSim: ``GCVSpline`` of degree 3, interpolating).
+
+Differences to OpenSim
+----------------------
+* OpenSim resamples the padded coordinates to their smallest time step when the
+  steps differ by more than machine epsilon (the 8-digit times of ``subject01_walk_IK.mot``
+  trigger this), so its output times drift by up to ~1.5 µs; gaitlab keeps the file's
+  times.
+* The quintic interpolating spline here is scipy's not-a-knot B-spline, GCVSPL's is a
+  natural spline; they differ only near the ends of the *padded* series.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from gaitlab.errors import InputError
+from gaitlab.io.osim import OsimFunction, OsimModel, read_osim
+
+#: Change of basis from OpenSim's ground (X forward, Y up, Z right) to gaitlab's lab frame
+#: (X forward, Y left, Z up): ``x_gaitlab = R @ x_opensim``.
+R_GAITLAB_FROM_OPENSIM = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
+
+#: Default coordinate low-pass cutoff of the OpenSim route, Hz (walk_Setup_ID.xml,
+#: ``lowpass_cutoff_frequency_for_coordinates``).
+OPENSIM_SETUP_CUTOFF_HZ = 6.0
+
+#: gaitlab joint -> (OpenSim coordinate stem, sign) for angle and moment, per the
+#: gait10dof18musc / gait2354 coordinate definitions: ``hip_flexion`` + = flexion,
+#: ``knee_angle`` + = extension (range -120°..+10°), ``ankle_angle`` + = dorsiflexion.
+#: Angle sign maps to gaitlab's hip flexion / knee flexion / ankle dorsiflexion +;
+#: the moment sign to internal hip extension / knee extension / ankle plantarflexion +.
+OPENSIM_JOINT_MAP: dict[str, tuple[str, float, float]] = {
+    "hip": ("hip_flexion", 1.0, -1.0),
+    "knee": ("knee_angle", -1.0, 1.0),
+    "ankle": ("ankle_angle", 1.0, -1.0),
+}
+
+
+# ----------------------------------------------------------------------------- filtering
+
+
+def _odd_pad(x: np.ndarray, pad: int) -> np.ndarray:
+    """Prepend / append ``pad`` samples reflected and negated about the end values (OpenSim ``Signal::Pad``)."""
+    if pad == 0:
+        return x.copy()
+    return np.concatenate([2.0 * x[:1] - x[pad:0:-1], x, 2.0 * x[-1:] - x[-2:-pad - 2:-1]], axis=0)
+
+
+def _butter3(dt: float, cutoff: float) -> tuple[np.ndarray, np.ndarray]:
+    """Numerator ``a`` and denominator ``b`` of OpenSim's 3rd-order bilinear Butterworth low-pass."""
+    wa = np.tan(np.pi * cutoff * dt)  # pre-warped analog cutoff, tan(wc T / 2)
+    wa2, wa3 = wa * wa, wa ** 3
+    den = (wa + 1.0) * (wa2 + wa + 1.0)
+    a = np.array([wa3, 3.0 * wa3, 3.0 * wa3, wa3]) / den
+    b = np.array([1.0, (3.0 * wa3 + 2.0 * wa2 - 2.0 * wa - 3.0) / den,
+                  (3.0 * wa3 - 2.0 * wa2 - 2.0 * wa + 3.0) / den, (wa - 1.0) * (wa2 - wa + 1.0) / den])
+    return a, b
+
+
+def _iir_pass(sig: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    out = sig.copy()  # the first three outputs are the inputs (OpenSim's start-up)
+    for i in range(3, sig.shape[0]):
+        out[i] = (a[0] * sig[i] + a[1] * sig[i - 1] + a[2] * sig[i - 2] + a[3] * sig[i - 3]
+                  - b[1] * out[i - 1] - b[2] * out[i - 2] - b[3] * out[i - 3])
+    return out
+
+
+def opensim_lowpass(x: np.ndarray, dt: float, cutoff: float, *, pad: bool = True) -> np.ndarray:
+    """OpenSim's coordinate filter: odd padding by ``n // 2`` + 3rd-order Butterworth forward and back.
+
+    Parameters
+    ----------
+    x
+        (n,) or (n, m) samples, time on axis 0 (any units).
+    dt
+        Sampling interval, s.
+    cutoff
+        Cutoff of each pass, Hz, as given (OpenSim applies no double-pass correction).
+    pad
+        Pad before filtering and remove the padding afterwards (OpenSim pads; ``False``
+        filters ``x`` as it is).
+
+    Returns
+    -------
+    Filtered samples, same shape as ``x``.
+    """
+    x = np.asarray(x, dtype=float)
+    n = x.shape[0]
+    if n < 4:
+        raise ValueError(f"need at least 4 samples to filter, got {n}")
+    if not 0 < cutoff < 0.5 / dt:
+        raise ValueError(f"cutoff {cutoff} Hz must be in (0, {0.5 / dt}) Hz for dt {dt} s")
+    p = n // 2 if pad else 0
+    a, b = _butter3(dt, cutoff)
+    s = _odd_pad(x, p)
+    f = _iir_pass(_iir_pass(s, a, b)[::-1], a, b)[::-1]
+    return f[p:p + n]
+
+
+def coordinate_derivatives(t: np.ndarray, q: np.ndarray, cutoff: float | None
+                           ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Filter and differentiate coordinates as OpenSim's ID tool does (module docstring, steps 1–3).
+
+    Parameters
+    ----------
+    t
+        (n,) s, uniformly sampled (n >= 8).
+    q
+        (n, m) coordinates, rad or m.
+    cutoff
+        Low-pass cutoff, Hz, or ``None`` for no filtering.
+
+    Returns
+    -------
+    q, qd, qdd : (n, m) value, first and second time derivative at ``t`` (units of ``q``
+    per s⁰, s⁻¹, s⁻²).
+    """
+    from scipy.interpolate import make_interp_spline
+
+    t = np.asarray(t, dtype=float)
+    q = np.asarray(q, dtype=float)
+    n = q.shape[0]
+    dt = float(np.mean(np.diff(t)))
+    pad = n // 2
+    tp, qp = _odd_pad(t, pad), _odd_pad(q, pad)
+    if cutoff is not None:
+        a, b = _butter3(dt, cutoff)
+        qp = _iir_pass(_iir_pass(qp, a, b)[::-1], a, b)[::-1]
+    spline = make_interp_spline(tp, qp, k=5, axis=0)
+    return spline(t), spline(t, 1), spline(t, 2)
+
+
+# ----------------------------------------------------------------------------- model
+
+
+@dataclass
+class OsimPinModel:
+    """A Pinocchio model built from an :class:`~gaitlab.io.osim.OsimModel` (gaitlab lab frame).
+
+    Attributes
+    ----------
+    model : pinocchio.Model; lengths m, masses kg, gravity (0, 0, -g) m/s².
+    osim : the source model.
+    coordinates : OpenSim coordinate names, model order; the columns of ``q`` everywhere here.
+    dof_coordinate : (nv,) index into ``coordinates`` of the coordinate driving each Pinocchio DOF.
+    dof_function : per Pinocchio DOF, ``f`` with ``q_pin = f(q_coordinate)``.
+    body_joint : OpenSim body -> Pinocchio joint id it moves with.
+    body_frame : OpenSim body -> Pinocchio frame id (the OpenSim body frame).
+    """
+
+    model: Any
+    osim: OsimModel
+    coordinates: tuple[str, ...]
+    dof_coordinate: np.ndarray
+    dof_function: list[OsimFunction]
+    body_joint: dict[str, int]
+    body_frame: dict[str, int]
+
+    def expand(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Pinocchio states from coordinate trajectories (chain rule through the axis functions).
+
+        Parameters
+        ----------
+        q, qd, qdd
+            (n, n_coordinates) coordinate values (rad / m), velocities, accelerations.
+
+        Returns
+        -------
+        q_pin, v_pin, a_pin : (n, nv); dfdq : (n, nv) ``f'(q)`` per DOF (for projecting forces back).
+        """
+        n = q.shape[0]
+        nv = len(self.dof_function)
+        qp, vp, ap, dfdq = (np.empty((n, nv)) for _ in range(4))
+        for k, (c, f) in enumerate(zip(self.dof_coordinate, self.dof_function, strict=True)):
+            x, xd, xdd = q[:, c], qd[:, c], qdd[:, c]
+            d1, d2 = f.derivative(x, 1), f.derivative(x, 2)
+            qp[:, k] = f.value(x)
+            vp[:, k] = d1 * xd
+            ap[:, k] = d1 * xdd + d2 * xd * xd
+            dfdq[:, k] = d1
+        return qp, vp, ap, dfdq
+
+    def project(self, tau_pin: np.ndarray, dfdq: np.ndarray) -> np.ndarray:
+        """Coordinate generalized forces ``τ_c = Σ_k f_k'(q) τ_k`` from Pinocchio DOF forces.
+
+        Parameters
+        ----------
+        tau_pin, dfdq
+            (n, nv) Pinocchio generalized forces (N·m / N) and ``f'(q)``.
+
+        Returns
+        -------
+        (n, n_coordinates) generalized forces, N·m (rotational) / N (translational).
+        """
+        out = np.zeros((tau_pin.shape[0], len(self.coordinates)))
+        np.add.at(out.T, self.dof_coordinate, (tau_pin * dfdq).T)
+        return out
+
+
+def _to_lab_rotation(r_os: np.ndarray) -> np.ndarray:
+    return R_GAITLAB_FROM_OPENSIM @ r_os @ R_GAITLAB_FROM_OPENSIM.T
+
+
+def build_pinocchio_model(osim: OsimModel) -> OsimPinModel:
+    """Pinocchio model of an OpenSim model, joint definitions honoured (module docstring).
+
+    Parameters
+    ----------
+    osim
+        Parsed model (:func:`gaitlab.io.osim.read_osim`).
+
+    Returns
+    -------
+    OsimPinModel
+        Model in gaitlab's lab frame with one Pinocchio DOF per non-constant joint axis.
+    """
+    import pinocchio as pin
+
+    R = R_GAITLAB_FROM_OPENSIM
+    model = pin.Model()
+    model.name = osim.name or "osim"
+    model.gravity = pin.Motion(R @ osim.gravity, np.zeros(3))
+    coords = tuple(osim.coordinates)
+    cindex = {c: i for i, c in enumerate(coords)}
+    dof_coord: list[int] = []
+    dof_func: list[OsimFunction] = []
+    body_joint: dict[str, int] = {"ground": 0}
+    body_place: dict[str, Any] = {"ground": pin.SE3.Identity()}
+    body_frame: dict[str, int] = {"ground": 0}
+
+    def se3(rot_os: np.ndarray, trans_os: np.ndarray) -> Any:
+        return pin.SE3(_to_lab_rotation(rot_os), R @ trans_os)
+
+    for j in osim.topological_joints():
+        parent_jid = body_joint[j.parent.body]
+        M = body_place[j.parent.body] * se3(j.parent.rotation, j.parent.translation)
+        # translations along the parent frame's axes first (they commute), then the rotations in order
+        ordered = [a for a in j.axes if a.kind == "translation"] + [a for a in j.axes if a.kind == "rotation"]
+        for ax in ordered:
+            axis = R @ ax.axis
+            f = ax.function
+            if f.is_constant:
+                c = float(f.value(0.0))
+                if c != 0.0:
+                    if ax.kind == "translation":
+                        M = M * pin.SE3(np.eye(3), c * axis)
+                    else:
+                        M = M * pin.SE3(pin.AngleAxis(c, axis).matrix(), np.zeros(3))
+                continue
+            jm = (pin.JointModelPrismaticUnaligned(axis) if ax.kind == "translation"
+                  else pin.JointModelRevoluteUnaligned(axis))
+            parent_jid = model.addJoint(parent_jid, jm, M, f"{j.name}:{ax.name}")
+            M = pin.SE3.Identity()
+            dof_coord.append(cindex[ax.coordinate])
+            dof_func.append(f)
+        child = j.child.body
+        body = osim.bodies[child]
+        # child body frame relative to the last Pinocchio joint frame: M * (child offset)^-1
+        place = M * se3(j.child.rotation, j.child.translation).inverse()
+        inertia = pin.Inertia(body.mass, R @ body.mass_center, R @ body.inertia @ R.T)
+        model.appendBodyToJoint(parent_jid, inertia, place)
+        body_joint[child] = parent_jid
+        body_place[child] = place
+        body_frame[child] = model.addFrame(pin.Frame(child, parent_jid, 0, place, pin.FrameType.BODY))
+    if model.nq != model.nv or model.nv != len(dof_func):
+        raise RuntimeError("internal: expected one configuration variable per DOF")
+    return OsimPinModel(model, osim, coords, np.array(dof_coord, dtype=int), dof_func, body_joint, body_frame)
+
+
+# ----------------------------------------------------------------------------- dynamics
+
+
+@dataclass
+class AppliedLoad:
+    """An external load on ``body``, all in gaitlab's lab frame.
+
+    Attributes
+    ----------
+    body : OpenSim body name (e.g. ``"calcn_r"``).
+    force : (n, 3) N, applied to the body.
+    point : (n, 3) m, point of application (centre of pressure).
+    torque : (n, 3) N·m, free torque.
+    """
+
+    body: str
+    force: np.ndarray
+    point: np.ndarray
+    torque: np.ndarray
+    name: str = ""
+
+
+def generalized_forces(pm: OsimPinModel, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
+                       loads: list[AppliedLoad] | tuple[AppliedLoad, ...] = ()) -> np.ndarray:
+    """Inverse dynamics: coordinate generalized forces that produce the motion under the loads.
+
+    Parameters
+    ----------
+    pm
+        Model from :func:`build_pinocchio_model`.
+    q, qd, qdd
+        (n, n_coordinates) coordinate values, velocities, accelerations in ``pm.coordinates``
+        order (rad, m; per s, per s²).
+    loads
+        External loads (gaitlab lab frame).
+
+    Returns
+    -------
+    (n, n_coordinates) generalized forces, N·m (rotational) / N (translational), OpenSim's
+    sign (a positive force accelerates its coordinate positively).
+    """
+    import pinocchio as pin
+
+    qp, vp, ap, dfdq = pm.expand(q, qd, qdd)
+    model = pm.model
+    data = model.createData()
+    n = q.shape[0]
+    tau = np.empty((n, model.nv))
+    for ld in loads:
+        if ld.body not in pm.body_joint:
+            raise KeyError(f"load {ld.name!r} on unknown body {ld.body!r}")
+    zero = [pin.Force.Zero() for _ in range(model.njoints)]
+    for i in range(n):
+        fext = list(zero)
+        if loads:
+            pin.forwardKinematics(model, data, qp[i])
+            for ld in loads:
+                f, p, m = ld.force[i], ld.point[i], ld.torque[i]
+                jid = pm.body_joint[ld.body]
+                fext[jid] = fext[jid] + data.oMi[jid].actInv(pin.Force(f, m + np.cross(p, f)))
+        tau[i] = pin.rnea(model, data, qp[i], vp[i], ap[i], fext)
+    return pm.project(tau, dfdq)
+
+
+# ----------------------------------------------------------------------------- the route
+
+
+def _read_storage(path: Path) -> tuple[pd.DataFrame, dict]:
+    try:
+        from gaitlab.io.opensim import read_storage
+    except ImportError:
+        from gaitlab.io.osim import _read_storage_fallback as read_storage
+    return read_storage(path)
+
+
+def _read_external_loads(path: Path) -> list[Any]:
+    try:
+        from gaitlab.io.opensim import read_external_loads
+    except ImportError:
+        from gaitlab.io.osim import _read_external_loads_fallback as read_external_loads
+    return read_external_loads(path)
+
+
+def _columns(df: pd.DataFrame, prefix: str, path: Path, what: str) -> np.ndarray:
+    names = [f"{prefix}{a}" for a in "xyz"]
+    missing = [c for c in names if c not in df.columns]
+    if missing:
+        raise InputError(path, f"{what} columns {missing} missing; expected {names}", field=prefix)
+    return df[names].to_numpy(dtype=float)
+
+
+def load_external_loads(xml_path: str | os.PathLike, t: np.ndarray, data_file: str | os.PathLike | None = None
+                        ) -> tuple[list[AppliedLoad], list[str]]:
+    """External loads of an OpenSim ``ExternalLoads`` XML, interpolated at times ``t``, in gaitlab's frame.
+
+    Parameters
+    ----------
+    xml_path
+        The ExternalLoads file; its ``<datafile>`` (relative to the XML) holds the data unless
+        ``data_file`` is given.
+    t
+        (n,) s, times at which the loads are needed (must lie inside the data's time span).
+
+    Returns
+    -------
+    loads, warnings
+    """
+    from scipy.interpolate import CubicSpline
+
+    xml_path = Path(xml_path)
+    forces = _read_external_loads(xml_path)
+    warnings: list[str] = []
+    if data_file is None:
+        data_file = _external_loads_datafile(xml_path)
+    data_file = Path(data_file)
+    df, _ = _read_storage(data_file)
+    if "time" not in df.columns:
+        raise InputError(data_file, "no 'time' column; expected an OpenSim storage with time", field="time")
+    tt = df["time"].to_numpy(dtype=float)
+    if np.any(np.diff(tt) <= 0):
+        raise InputError(data_file, "time not strictly increasing; expected increasing sample times", field="time")
+    if t[0] < tt[0] - 1e-9 or t[-1] > tt[-1] + 1e-9:
+        raise InputError(data_file, f"loads cover {tt[0]:.4f}-{tt[-1]:.4f} s; expected them to cover the "
+                         f"analysed {t[0]:.4f}-{t[-1]:.4f} s", field="time")
+    loads = []
+    for ef in forces:
+        if getattr(ef, "is_disabled", False) or getattr(ef, "isDisabled", False):
+            continue
+        for attr in ("force_expressed_in_body", "point_expressed_in_body"):
+            if getattr(ef, attr, "ground") not in ("ground", "", None):
+                raise InputError(xml_path, f"{ef.name}: {attr} is {getattr(ef, attr)!r}; expected 'ground' "
+                                 "(loads expressed in a body frame are not supported)", field=attr)
+
+        def interp(prefix: str, what: str) -> np.ndarray:
+            return CubicSpline(tt, _columns(df, prefix, data_file, what), axis=0)(t)
+
+        f = interp(ef.force_identifier, "force")
+        p = interp(ef.point_identifier, "point") if ef.point_identifier else np.zeros_like(f)
+        m = interp(ef.torque_identifier, "torque") if ef.torque_identifier else np.zeros_like(f)
+        R = R_GAITLAB_FROM_OPENSIM
+        loads.append(AppliedLoad(ef.applied_to_body, f @ R.T, p @ R.T, m @ R.T, name=ef.name))
+    if not loads:
+        warnings.append(f"{xml_path.name}: no enabled ExternalForce")
+    return loads, warnings
+
+
+def _external_loads_datafile(xml_path: Path) -> Path:
+    from defusedxml import ElementTree
+
+    try:
+        root = ElementTree.parse(str(xml_path)).getroot()
+    except ElementTree.ParseError as exc:
+        raise InputError(xml_path, f"not well-formed XML ({exc})") from None
+    el = root.find(".//ExternalLoads/datafile")
+    if el is None or not (el.text or "").strip():
+        raise InputError(xml_path, "no <datafile>; expected the GRF storage file name", field="datafile")
+    return (xml_path.parent / el.text.strip()).resolve()
+
+
+def run_opensim_id(coordinates_mot: str | os.PathLike, external_loads_xml: str | os.PathLike,
+                   osim: str | os.PathLike | OsimModel, *, t0: float | None = None, t1: float | None = None,
+                   cutoff: float | None = OPENSIM_SETUP_CUTOFF_HZ, reference_sto: str | os.PathLike | None = None
+                   ) -> tuple[pd.DataFrame, dict]:
+    """Inverse dynamics of an OpenSim model from IK coordinates and external loads (issue 3 §6b).
+
+    Parameters
+    ----------
+    coordinates_mot
+        OpenSim IK result (``.mot``; degrees when its header says ``inDegrees=yes``).
+    external_loads_xml
+        ``ExternalLoads`` XML naming the GRF data file and the bodies loaded.
+    osim
+        The ``.osim`` model (path or parsed).
+    t0, t1
+        Analysed time range, s (default: the whole file; ``walk_Setup_ID.xml`` uses 0–2.5 s).
+    cutoff
+        Coordinate low-pass cutoff, Hz, OpenSim's filter (``None``: no filtering).
+    reference_sto
+        Optional OpenSim ID result to compare with (RMS and r per coordinate in the results).
+
+    Returns
+    -------
+    table : pandas.DataFrame
+        ``time`` (s, as in the .mot), OpenSim generalized forces ``<coordinate>_moment`` (N·m)
+        / ``<coordinate>_force`` (N) with OpenSim's names and signs, and gaitlab's joint
+        columns ``{side}_{joint}_{angle,velocity,moment,power}`` (rad, rad/s, N·m, W;
+        :func:`gaitlab_joint_table`).
+    results : dict
+        ``mass`` (kg, sum of the model's bodies), ``time_range``, ``cutoff_hz``, per side and
+        joint peak moment (N·m and N·m/kg) and peak power, ``reference`` metrics when given,
+        ``checks``, ``warnings``.
+    """
+    mot = Path(coordinates_mot)
+    model = osim if isinstance(osim, OsimModel) else read_osim(osim)
+    pm = build_pinocchio_model(model)
+    df, header = _read_storage(mot)
+    if "time" not in df.columns:
+        raise InputError(mot, "no 'time' column; expected an OpenSim coordinates file", field="time")
+    t_all = df["time"].to_numpy(dtype=float)
+    warnings: list[str] = []
+    if t_all.size < 8:
+        raise InputError(mot, f"{t_all.size} rows; expected at least 8 samples", field="time")
+    steps = np.diff(t_all)
+    if np.any(steps <= 0) or np.ptp(steps) > 1e-3 * np.mean(steps):
+        raise InputError(mot, "time not uniformly increasing; expected uniformly sampled coordinates", field="time")
+    in_degrees = str(header.get("inDegrees", header.get("indegrees", "no"))).strip().lower() == "yes"
+    q_all = np.zeros((t_all.size, len(pm.coordinates)))
+    for i, c in enumerate(pm.coordinates):
+        coord = model.coordinates[c]
+        if c in df.columns:
+            v = df[c].to_numpy(dtype=float)
+            if not np.all(np.isfinite(v)):
+                raise InputError(mot, "non-finite values; expected finite coordinates", field=c)
+            q_all[:, i] = np.deg2rad(v) if in_degrees and coord.motion == "rotational" else v
+        else:
+            q_all[:, i] = coord.default
+            warnings.append(f"coordinate {c} not in {mot.name}; default {coord.default} used")
+    q, qd, qdd = coordinate_derivatives(t_all, q_all, cutoff)
+    lo = t_all[0] if t0 is None else t0
+    hi = t_all[-1] if t1 is None else t1
+    sel = (t_all >= lo - 1e-9) & (t_all <= hi + 1e-9)
+    if sel.sum() < 2:
+        raise InputError(mot, f"time range {lo}-{hi} s selects {sel.sum()} samples; expected at least 2",
+                         field="time_range")
+    t = t_all[sel]
+    q, qd, qdd = q[sel], qd[sel], qdd[sel]
+    loads, w = load_external_loads(external_loads_xml, t)
+    warnings += w
+    gen = generalized_forces(pm, q, qd, qdd, loads)
+    table = pd.DataFrame({"time": t})
+    for i, c in enumerate(pm.coordinates):
+        suffix = "_moment" if model.coordinates[c].motion == "rotational" else "_force"
+        table[c + suffix] = gen[:, i]
+    joints = gaitlab_joint_table(pm.coordinates, q, qd, gen)
+    table = pd.concat([table, joints], axis=1)
+    mass = model.total_mass
+    results: dict[str, Any] = {
+        "route": "opensim",
+        "model": model.name,
+        "mass": mass,
+        "time_range": [float(t[0]), float(t[-1])],
+        "frames": int(t.size),
+        "cutoff_hz": cutoff,
+        "filter": "OpenSim InverseDynamicsTool: odd padding n//2, 3rd-order Butterworth forward+backward, "
+                  "quintic interpolating spline derivatives",
+        "joints": {},
+        "checks": [],
+        "warnings": warnings,
+        "figures": [],
+        "tables": [],
+    }
+    for col in joints.columns:
+        side, joint, qty = col.split("_", 2)
+        if qty in ("moment", "power"):
+            v = joints[col].to_numpy()
+            entry = results["joints"].setdefault(f"{side}_{joint}", {})
+            k = int(np.argmax(np.abs(v)))
+            entry[f"peak_{qty}"] = float(v[k])
+            if qty == "moment":
+                entry["peak_moment_per_kg"] = float(v[k] / mass)
+    if reference_sto is not None:
+        results["reference"] = compare_with_reference(table, reference_sto)
+    return table, results
+
+
+def gaitlab_joint_table(coordinates: tuple[str, ...] | list[str], q: np.ndarray, qd: np.ndarray,
+                        gen: np.ndarray) -> pd.DataFrame:
+    """gaitlab joint columns from OpenSim coordinates and generalized forces.
+
+    Parameters
+    ----------
+    coordinates
+        OpenSim coordinate names (columns of the arrays).
+    q, qd, gen
+        (n, m) coordinate values (rad), velocities (rad/s), generalized forces (N·m).
+
+    Returns
+    -------
+    DataFrame with ``{side}_{joint}_{angle,velocity,moment,power}``, side ``l``/``r``, joint
+    ``hip``/``knee``/``ankle``: angle rad (hip flexion, knee flexion, ankle dorsiflexion +),
+    velocity rad/s of that angle, moment N·m (internal; hip extension, knee extension, ankle
+    plantarflexion +), power W = generalized force × coordinate velocity (frame-independent).
+    Only joints whose coordinates are present.
+    """
+    idx = {c: i for i, c in enumerate(coordinates)}
+    cols: dict[str, np.ndarray] = {}
+    for side in ("l", "r"):
+        for joint, (stem, s_angle, s_moment) in OPENSIM_JOINT_MAP.items():
+            c = f"{stem}_{side}"
+            if c not in idx:
+                continue
+            i = idx[c]
+            cols[f"{side}_{joint}_angle"] = s_angle * q[:, i]
+            cols[f"{side}_{joint}_velocity"] = s_angle * qd[:, i]
+            cols[f"{side}_{joint}_moment"] = s_moment * gen[:, i]
+            cols[f"{side}_{joint}_power"] = gen[:, i] * qd[:, i]
+    return pd.DataFrame(cols)
+
+
+def compare_with_reference(table: pd.DataFrame, reference_sto: str | os.PathLike) -> dict[str, dict[str, float]]:
+    """RMS difference and correlation of each generalized force against an OpenSim ID ``.sto``.
+
+    The reference is interpolated linearly at ``table["time"]`` (OpenSim's output times may be
+    shifted by ~1 µs, see the module docstring).
+
+    Returns
+    -------
+    ``{column: {"rms": N·m or N, "r": correlation, "max_abs": ..., "ref_range": ...}}`` for
+    every column present in both.
+    """
+    path = Path(reference_sto)
+    ref, _ = _read_storage(path)
+    if "time" not in ref.columns:
+        raise InputError(path, "no 'time' column; expected an OpenSim ID result", field="time")
+    tr = ref["time"].to_numpy(dtype=float)
+    t = table["time"].to_numpy(dtype=float)
+    out: dict[str, dict[str, float]] = {}
+    for col in ref.columns:
+        if col == "time" or col not in table.columns:
+            continue
+        r = np.interp(t, tr, ref[col].to_numpy(dtype=float))
+        g = table[col].to_numpy(dtype=float)
+        d = g - r
+        out[col] = {"rms": float(np.sqrt(np.mean(d * d))), "max_abs": float(np.max(np.abs(d))),
+                    "r": float(np.corrcoef(g, r)[0, 1]) if np.std(r) > 0 and np.std(g) > 0 else float("nan"),
+                    "ref_range": float(np.ptp(r))}
+    if not out:
+        raise InputError(path, "no generalized-force column in common with the computed table; expected "
+                         "<coordinate>_moment / _force columns", field="columns")
+    return out
+
+
+__all__ = ["R_GAITLAB_FROM_OPENSIM", "OPENSIM_SETUP_CUTOFF_HZ", "OPENSIM_JOINT_MAP", "AppliedLoad",
+           "OsimPinModel", "build_pinocchio_model", "coordinate_derivatives", "opensim_lowpass",
+           "generalized_forces", "load_external_loads", "run_opensim_id", "gaitlab_joint_table",
+           "compare_with_reference"]
+
