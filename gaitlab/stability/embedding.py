@@ -1,0 +1,324 @@
+"""State-space reconstruction: delay embedding, AMI delay, FNN dimension, nearest neighbours.
+
+Everything here works on a 1-D series sampled uniformly in "samples" (the unit of the
+delay); the physical unit of the series does not matter (AMI and FNN are scale-free up
+to the attractor-size threshold of FNN, which uses the series' own standard deviation).
+
+Estimators (estimates of the delay differ between AMI estimators, so the choice is stated):
+
+* **Average mutual information** (Fraser & Swinney 1986): equal-width 2-D histogram
+  over the range of the whole series, ``bins`` bins per axis (default: Sturges' rule,
+  ``ceil(log2 n) + 1``; 15 bins for 15 000 samples); the marginals are the row / column
+  sums of the joint histogram of the overlapping part, so ``I(tau) >= 0`` exactly; natural
+  logarithm (nats).  The delay is the **first local minimum** of ``I(tau)`` for
+  ``tau >= 1`` (the first ``tau`` with ``I(tau-1) > I(tau) <= I(tau+1)``).
+* **False nearest neighbours** (Kennel, Brown & Abarbanel 1992, Phys. Rev. A 45, 3403):
+  for each point of the ``d``-dimensional embedding its nearest neighbour (Euclidean,
+  ``scipy.spatial.cKDTree``, self and a Theiler window excluded) is *false* when either
+
+  1. ``|x(i + d tau) - x(j + d tau)| / R_d(i) > R_tol`` (Kennel's eq. 4, ``R_tol = 15``), or
+  2. ``R_{d+1}(i) / R_A > A_tol`` with ``R_A`` the standard deviation of the series
+     (Kennel's eq. 5, ``A_tol = 2``).
+
+  The embedding dimension is the smallest ``d`` whose false fraction is ``<= threshold``
+  (default 1 %).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from gaitlab.errors import InputError
+
+#: Kennel, Brown & Abarbanel 1992 (Phys. Rev. A 45, 3403), criterion 1 threshold (their eq. 4).
+KENNEL_R_TOL = 15.0
+#: Kennel, Brown & Abarbanel 1992, criterion 2 threshold (their eq. 5).
+KENNEL_A_TOL = 2.0
+
+
+def _as_series(x: np.ndarray, field: str = "series") -> np.ndarray:
+    x = np.asarray(x, dtype=float)
+    if x.ndim != 1:
+        raise InputError(None, f"expected a 1-D series, got shape {x.shape}", field=field)
+    if not np.all(np.isfinite(x)):
+        raise InputError(None, f"{int((~np.isfinite(x)).sum())} non-finite values; expected finite numbers",
+                         field=field)
+    return x
+
+
+def delay_embed(x: np.ndarray, dim: int, delay: int) -> np.ndarray:
+    """Delay embedding ``Y[i] = [x[i], x[i + delay], ..., x[i + (dim - 1) delay]]``.
+
+    Parameters
+    ----------
+    x
+        (n,) series, any unit.
+    dim, delay
+        Embedding dimension (>= 1) and delay in samples (>= 1).
+
+    Returns
+    -------
+    (n - (dim - 1) delay, dim) array, same unit as ``x``; identical to
+    ``nolds.delay_embedding(x, dim, delay)``.
+    """
+    x = np.asarray(x, dtype=float)
+    if dim < 1 or delay < 1:
+        raise InputError(None, f"dim {dim} and delay {delay} must both be >= 1", field="embedding")
+    m = x.shape[0] - (dim - 1) * delay
+    if m < 1:
+        raise InputError(None, f"series of {x.shape[0]} samples is too short to embed with dim {dim} and "
+                         f"delay {delay}; expected at least {(dim - 1) * delay + 1}", field="embedding")
+    idx = np.arange(m)[:, None] + np.arange(dim)[None, :] * delay
+    return x[idx]
+
+
+def sturges_bins(n: int) -> int:
+    """Sturges' rule ``ceil(log2 n) + 1`` (number of histogram bins per axis)."""
+    return int(math.ceil(math.log2(max(n, 2)))) + 1
+
+
+def mutual_information(x: np.ndarray, max_lag: int, bins: int | None = None) -> np.ndarray:
+    """Average mutual information ``I(tau)`` between ``x(t)`` and ``x(t + tau)``, tau = 0..max_lag.
+
+    Parameters
+    ----------
+    x
+        (n,) finite series, any unit.
+    max_lag
+        Largest lag in samples (< n - 1).
+    bins
+        Equal-width bins per axis over ``[min x, max x]``; default :func:`sturges_bins`.
+
+    Returns
+    -------
+    (max_lag + 1,) AMI in nats (``I(0)`` is the entropy of the binned series).
+    """
+    x = _as_series(x)
+    n = x.shape[0]
+    if max_lag < 1 or max_lag >= n - 1:
+        raise InputError(None, f"max_lag {max_lag} must be in [1, {n - 2}] for {n} samples", field="max_lag")
+    b = sturges_bins(n) if bins is None else int(bins)
+    if b < 2:
+        raise InputError(None, f"bins {b}; expected >= 2", field="bins")
+    lo, hi = float(x.min()), float(x.max())
+    if hi <= lo:
+        raise InputError(None, "series is constant; mutual information is undefined", field="series")
+    codes = np.minimum(((x - lo) / (hi - lo) * b).astype(np.int64), b - 1)
+    out = np.empty(max_lag + 1)
+    for lag in range(max_lag + 1):
+        a = codes[: n - lag]
+        c = codes[lag:]
+        joint = np.bincount(a * b + c, minlength=b * b).reshape(b, b).astype(float)
+        joint /= joint.sum()
+        pa = joint.sum(axis=1)
+        pc = joint.sum(axis=0)
+        nz = joint > 0
+        out[lag] = float(np.sum(joint[nz] * np.log(joint[nz] / np.outer(pa, pc)[nz])))
+    return out
+
+
+def first_minimum(values: np.ndarray) -> int | None:
+    """Index of the first local minimum ``v[k-1] > v[k] <= v[k+1]`` for k >= 1, or None."""
+    v = np.asarray(values, dtype=float)
+    for k in range(1, v.shape[0] - 1):
+        if v[k - 1] > v[k] <= v[k + 1]:
+            return k
+    return None
+
+
+def ami_delay(x: np.ndarray, max_lag: int | None = None, bins: int | None = None) -> int:
+    """Embedding delay (samples) = first local minimum of the AMI (see the module docstring).
+
+    Parameters
+    ----------
+    x
+        (n,) finite series, any unit.
+    max_lag
+        Largest lag searched, samples; default ``min(n // 4, 1000)``.
+    bins
+        Histogram bins per axis; default Sturges' rule.
+
+    Raises
+    ------
+    InputError
+        When the AMI has no minimum up to ``max_lag`` (too short a series or a trend).
+    """
+    x = _as_series(x)
+    if max_lag is None:
+        max_lag = max(2, min(x.shape[0] // 4, 1000))
+    ami = mutual_information(x, max_lag, bins)
+    k = first_minimum(ami)
+    if k is None:
+        raise InputError(None, f"average mutual information has no minimum up to lag {max_lag} samples "
+                         "(series too short or non-stationary); give the delay explicitly", field="delay")
+    return k
+
+
+def nearest_neighbours(points: np.ndarray, min_tsep: int, n_query: int | None = None,
+                       n_candidates: int | None = None, k_start: int = 16,
+                       workers: int = 1, chunk: int = 8192) -> np.ndarray:
+    """Nearest neighbour of each point excluding a temporal window, exactly as a full distance matrix would.
+
+    For each ``i < n_query`` return ``argmin_j ||p_i - p_j||`` over ``j < n_candidates`` with
+    ``|i - j| > min_tsep``; distances are computed as ``sqrt(sum((p_j - p_i)**2))`` and ties
+    go to the smallest ``j`` — the rule of ``numpy.argmin`` over a masked distance matrix,
+    which is what ``nolds.lyap_r`` does.  The search uses a ``cKDTree`` with an adaptive
+    number of neighbours per point (doubled until a valid neighbour is found and no
+    unseen point can tie with it); points still unresolved at ``k = 4 min_tsep + 64`` are
+    solved by brute force in blocks, so memory stays ``O(n k)``.
+
+    Parameters
+    ----------
+    points
+        (n, dim) embedded points, any unit.
+    min_tsep
+        Temporal exclusion in samples (points ``|i - j| <= min_tsep`` are never neighbours).
+    n_query, n_candidates
+        Only the first ``n_query`` points are queried and only the first ``n_candidates``
+        are candidates (default: all).
+
+    Returns
+    -------
+    (n_query,) int64 neighbour indices.
+
+    Raises
+    ------
+    InputError
+        When some point has no admissible neighbour (series too short for ``min_tsep``).
+    """
+    p = np.ascontiguousarray(points, dtype=float)
+    if p.ndim == 1:
+        p = p[:, None]
+    n = p.shape[0]
+    nq = n if n_query is None else int(n_query)
+    nc = n if n_candidates is None else int(n_candidates)
+    min_tsep = int(min_tsep)
+    if nq < 1 or nc < 1 or nq > n or nc > n:
+        raise InputError(None, f"n_query {nq} / n_candidates {nc} must be in [1, {n}]", field="neighbours")
+    tree = cKDTree(p[:nc])
+    out = np.full(nq, -1, dtype=np.int64)
+    pending = np.arange(nq)
+    k = max(2, min(k_start, nc))
+    k_max = min(nc, 4 * min_tsep + 64)
+    rtol = 1e-9
+    while pending.size:
+        still = []
+        for s in range(0, pending.size, chunk):
+            q = pending[s:s + chunk]
+            dist, idx = tree.query(p[q], k=k, workers=workers)
+            if k == 1:
+                dist, idx = dist[:, None], idx[:, None]
+            valid = (idx < nc) & (np.abs(idx - q[:, None]) > min_tsep)
+            has = valid.any(axis=1)
+            first = np.argmax(valid, axis=1)
+            rows = np.arange(q.size)
+            dmin = np.where(has, dist[rows, first], np.inf)
+            # safe when every point not returned is farther than the best valid one (no hidden tie)
+            safe = has & ((dist[:, -1] > dmin * (1 + rtol) + 1e-300) | (k >= nc))
+            if np.any(safe):
+                r_safe = rows[safe]
+                cand = valid[r_safe] & (dist[r_safe] <= (dmin[r_safe] * (1 + rtol) + 1e-300)[:, None])
+                rr, cc = np.nonzero(cand)
+                qi = q[r_safe][rr]
+                j = idx[r_safe][rr, cc]
+                d = np.sqrt(np.sum((p[j] - p[qi]) ** 2, axis=1))
+                order = np.lexsort((j, d, rr))
+                rr_o = rr[order]
+                keep = np.ones(order.size, dtype=bool)
+                keep[1:] = rr_o[1:] != rr_o[:-1]
+                out[q[r_safe][rr_o[keep]]] = j[order][keep]
+            still.append(q[~safe])
+        pending = np.concatenate(still) if still else np.empty(0, dtype=np.int64)
+        if pending.size == 0:
+            break
+        if k >= k_max:
+            _brute_force(p, pending, nc, min_tsep, out)
+            break
+        k = min(2 * k, k_max)
+    if np.any(out < 0):
+        bad = int(np.nonzero(out < 0)[0][0])
+        raise InputError(None, f"point {bad} has no neighbour at a temporal separation > {min_tsep} samples; "
+                         "expected a longer series", field="min_tsep")
+    return out
+
+
+def _brute_force(p: np.ndarray, queries: np.ndarray, nc: int, min_tsep: int, out: np.ndarray) -> None:
+    """Exact masked argmin over all candidates for a few queries (fills ``out`` in place)."""
+    block = max(1, 4_000_000 // max(nc, 1))
+    cand = p[:nc]
+    cols = np.arange(nc)
+    for s in range(0, queries.size, block):
+        q = queries[s:s + block]
+        d = np.sqrt(np.sum((cand[None, :, :] - p[q][:, None, :]) ** 2, axis=2))
+        d[np.abs(cols[None, :] - q[:, None]) <= min_tsep] = np.inf
+        best = np.argmin(d, axis=1)
+        ok = np.isfinite(d[np.arange(q.size), best])
+        out[q[ok]] = best[ok]
+
+
+def false_nearest_fractions(x: np.ndarray, delay: int, max_dim: int = 10, r_tol: float = KENNEL_R_TOL,
+                            a_tol: float = KENNEL_A_TOL, theiler: int = 0, workers: int = 1) -> np.ndarray:
+    """Fraction of false nearest neighbours for d = 1..max_dim (Kennel et al. 1992).
+
+    Parameters
+    ----------
+    x
+        (n,) finite series, any unit.
+    delay
+        Embedding delay, samples.
+    max_dim
+        Largest dimension tested.
+    r_tol, a_tol
+        Kennel's criterion thresholds (defaults 15 and 2, see the module docstring).
+    theiler
+        Temporal exclusion (samples) for the neighbour search; 0 excludes only the point itself.
+
+    Returns
+    -------
+    (max_dim,) fractions in [0, 1]; entry ``d - 1`` is for dimension ``d``.
+    """
+    x = _as_series(x)
+    n = x.shape[0]
+    r_a = float(np.std(x))
+    if r_a == 0:
+        raise InputError(None, "series is constant; false nearest neighbours are undefined", field="series")
+    m = n - max_dim * delay  # same points for every d so that the next coordinate exists
+    if m < 2 * theiler + 10:
+        raise InputError(None, f"series of {n} samples is too short for max_dim {max_dim} and delay {delay}; "
+                         f"expected at least {max_dim * delay + 2 * theiler + 10}", field="series")
+    full = delay_embed(x, max_dim + 1, delay)[:m]
+    out = np.empty(max_dim)
+    for d in range(1, max_dim + 1):
+        y = full[:, :d]
+        nb = nearest_neighbours(y, theiler, workers=workers)
+        r_d = np.sqrt(np.sum((y - y[nb]) ** 2, axis=1))
+        extra = np.abs(full[:, d] - full[nb, d])
+        r_d1 = np.sqrt(r_d ** 2 + extra ** 2)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            crit1 = np.where(r_d > 0, extra / r_d > r_tol, extra > 0)
+        crit2 = r_d1 / r_a > a_tol
+        out[d - 1] = float(np.mean(crit1 | crit2))
+    return out
+
+
+def fnn_dimension(x: np.ndarray, delay: int, max_dim: int = 10, threshold: float = 0.01,
+                  r_tol: float = KENNEL_R_TOL, a_tol: float = KENNEL_A_TOL, theiler: int = 0,
+                  workers: int = 1) -> tuple[int, np.ndarray, bool]:
+    """Embedding dimension by false nearest neighbours.
+
+    Returns
+    -------
+    dim, fractions, reached
+        The smallest ``d`` with false fraction ``<= threshold``; the fractions for
+        d = 1..max_dim; and whether the threshold was reached.  When it was not (noisy
+        data), ``dim`` is the dimension with the smallest fraction and ``reached`` is
+        False so the caller can warn.
+    """
+    fr = false_nearest_fractions(x, delay, max_dim, r_tol, a_tol, theiler, workers)
+    below = np.nonzero(fr <= threshold)[0]
+    if below.size:
+        return int(below[0]) + 1, fr, True
+    return int(np.argmin(fr)) + 1, fr, False

@@ -1,0 +1,188 @@
+"""Stability input signals: CoM from pelvis markers, velocities, foot markers, heel strikes, time normalisation.
+
+Frames and units: the gaitlab lab frame (X progression = AP, Y left = ML, Z up = VT),
+positions in m, velocities in m/s, times in s.  Stability paper (seed 003) §II.E: the CoM
+is the mean of the four pelvis markers (left/right anterior and posterior superior iliac
+spines); its velocity is the time derivative of the **raw** (unfiltered) position for the
+Lyapunov analysis.
+
+Time normalisation (same section): a window of ``N`` strides, from its first to its last
+heel strike, is resampled **as a whole** to ``N x S`` samples (``S = 100``), i.e. "about 100
+samples per stride" — strides are not normalised one by one, so stride-to-stride timing
+variability stays in the series.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from gaitlab.errors import InputError
+from gaitlab.signal import derivative, resample
+
+#: Axis of each named CoM component in the gaitlab lab frame.
+COMPONENT_AXIS = {"ml": 1, "ap": 0, "vt": 2}
+
+#: Marker name candidates (case-insensitive) per role and side; first present wins.
+PELVIS_MARKERS = {
+    "lasi": ("LASI", "L_IAS", "L.ASIS", "LASIS", "L_ASIS"),
+    "rasi": ("RASI", "R_IAS", "R.ASIS", "RASIS", "R_ASIS"),
+    "lpsi": ("LPSI", "L_IPS", "L.PSIS", "LPSIS", "L_PSIS"),
+    "rpsi": ("RPSI", "R_IPS", "R.PSIS", "RPSIS", "R_PSIS"),
+}
+FOOT_MARKERS = {
+    "heel": {"left": ("LHEE", "LHEEL", "L_FCC", "L.Heel", "L_HEEL", "LHEL"),
+             "right": ("RHEE", "RHEEL", "R_FCC", "R.Heel", "R_HEEL", "RHEL")},
+    "toe": {"left": ("LTOE", "L_TOE", "L.Toe", "LTOE1"),
+            "right": ("RTOE", "R_TOE", "R.Toe", "RTOE1")},
+    "mt5": {"left": ("LMTH5", "LMT5", "L_FM5", "L.MT5", "LMET5", "L5MT", "LVMH"),
+            "right": ("RMTH5", "RMT5", "R_FM5", "R.MT5", "RMET5", "R5MT", "RVMH")},
+}
+#: Forefoot markers used as the anterior BoS when no toe marker exists (first metatarsal / second metatarsal).
+TOE_FALLBACK = {"left": ("L_FM1", "L.MT1", "LMT1", "L_FM2", "L.MT2", "LMT2"),
+                "right": ("R_FM1", "R.MT1", "RMT1", "R_FM2", "R.MT2", "RMT2")}
+#: Event labels (case-insensitive) that mean heel strike / initial contact.
+HEEL_STRIKE_LABELS = {"foot strike", "heel strike", "hs", "ic", "initial contact", "fs", "lhs", "rhs",
+                      "heelstrike", "footstrike"}
+
+
+def find_marker(markers: dict[str, np.ndarray], names: Sequence[str]) -> str | None:
+    """Name of the first of ``names`` present in ``markers`` (case-insensitive), else None."""
+    lut = {k.lower(): k for k in markers}
+    for n in names:
+        if n.lower() in lut:
+            return lut[n.lower()]
+    return None
+
+
+def com_from_pelvis(markers: dict[str, np.ndarray], source: str | None = None) -> np.ndarray:
+    """CoM estimate = mean of the four pelvis markers.
+
+    Parameters
+    ----------
+    markers
+        Marker name -> (n, 3) position in m, lab frame.
+    source
+        File name for error messages.
+
+    Returns
+    -------
+    (n, 3) CoM position, m, lab frame (NaN where any pelvis marker is missing).
+    """
+    found = {}
+    for role, names in PELVIS_MARKERS.items():
+        name = find_marker(markers, names)
+        if name is None:
+            raise InputError(source, f"no {role.upper()} pelvis marker (tried {list(names)}); the CoM needs the four "
+                             f"pelvis markers; available: {sorted(markers)[:40]}", field="markers")
+        found[role] = np.asarray(markers[name], dtype=float)
+    return np.mean(np.stack(list(found.values())), axis=0)
+
+
+def com_velocity(com: np.ndarray, rate: float) -> np.ndarray:
+    """Velocity of the raw CoM position by second-order central differences.
+
+    Parameters
+    ----------
+    com
+        (n, 3) position, m, lab frame.
+    rate
+        Sampling rate, Hz.
+
+    Returns
+    -------
+    (n, 3) velocity, m/s, lab frame.
+    """
+    if rate <= 0:
+        raise InputError(None, f"rate {rate}; expected > 0 Hz", field="rate")
+    return derivative(np.asarray(com, dtype=float), rate)
+
+
+def heel_strikes_from_events(events: Sequence, side: str) -> np.ndarray:
+    """Sorted heel-strike times (s) of ``side`` from objects with ``label``, ``side``, ``time``."""
+    t = [float(e.time) for e in events
+         if str(e.side).lower() == side and str(e.label).strip().lower() in HEEL_STRIKE_LABELS]
+    return np.unique(np.array(t, dtype=float))
+
+
+def window_offsets(n_strides_total: int, n_strides: int, n_windows: int) -> list[int]:
+    """First stride of each of ``n_windows`` overlapping windows of ``n_strides`` strides.
+
+    Offsets are ``0, step, 2 step, ...`` with ``step = (total - N) // (W - 1)`` (paper: 25
+    windows of 150 strides out of 175 -> step 1).  Requires ``total >= N + W - 1`` (step >= 1)
+    when ``W > 1``.
+    """
+    if n_strides < 1 or n_windows < 1:
+        raise InputError(None, f"strides {n_strides} and windows {n_windows} must be >= 1", field="windows")
+    need = n_strides + (n_windows - 1)
+    if n_strides_total < need:
+        raise InputError(None, f"the recording has {n_strides_total} strides; {n_windows} overlapping windows of "
+                         f"{n_strides} strides need at least {need} (use fewer --strides / --windows)",
+                         field="strides")
+    if n_windows == 1:
+        return [0]
+    step = (n_strides_total - n_strides) // (n_windows - 1)
+    return [w * step for w in range(n_windows)]
+
+
+def normalise_window(t: np.ndarray, x: np.ndarray, t_first: float, t_last: float, n_strides: int,
+                     samples_per_stride: int = 100, kind: str = "cubic") -> np.ndarray:
+    """Resample ``x(t)`` between two heel strikes to ``n_strides * samples_per_stride`` samples as a whole.
+
+    Parameters
+    ----------
+    t
+        (n,) sample times, s, increasing.
+    x
+        (n,) or (n, c) signal, any unit.
+    t_first, t_last
+        First and last heel strike of the window, s (``n_strides`` strides apart).
+    kind
+        ``"cubic"`` (spline) or ``"linear"`` interpolation.
+
+    Returns
+    -------
+    (n_strides * samples_per_stride, ...) samples at ``t_first + k (t_last - t_first) / (N S)``,
+    ``k = 0 .. N S - 1`` (the last heel strike itself starts the next window).
+    """
+    n_out = int(n_strides) * int(samples_per_stride)
+    if not t[0] <= t_first < t_last <= t[-1]:
+        raise InputError(None, f"window {t_first:.3f}-{t_last:.3f} s lies outside the signal "
+                         f"({t[0]:.3f}-{t[-1]:.3f} s)", field="heel_strikes")
+    tq = t_first + (t_last - t_first) * np.arange(n_out) / n_out
+    out = resample(t, x, tq, kind=kind)
+    if not np.all(np.isfinite(out)):
+        raise InputError(None, f"signal has gaps between {t_first:.3f} and {t_last:.3f} s; expected a "
+                         "continuous signal (fill gaps first)", field="signal")
+    return out
+
+
+def normalised_windows(t: np.ndarray, x: np.ndarray, heel_strikes: np.ndarray, n_strides: int, n_windows: int,
+                       samples_per_stride: int = 100, kind: str = "cubic") -> list[np.ndarray]:
+    """All overlapping windows, each time-normalised with :func:`normalise_window`.
+
+    Parameters
+    ----------
+    t, x
+        (n,) times in s and (n,) signal (any unit).
+    heel_strikes
+        Sorted heel-strike times of one foot, s; stride ``k`` runs from ``hs[k]`` to ``hs[k+1]``.
+    """
+    hs = np.asarray(heel_strikes, dtype=float)
+    hs = hs[(hs >= t[0]) & (hs <= t[-1])]
+    n_total = max(0, hs.size - 1)
+    offsets = window_offsets(n_total, n_strides, n_windows)
+    return [normalise_window(t, x, hs[o], hs[o + n_strides], n_strides, samples_per_stride, kind)
+            for o in offsets]
+
+
+def stride_windows(x: np.ndarray, stride_samples: int, n_strides: int, n_windows: int) -> list[np.ndarray]:
+    """Windows of an already-normalised series (``stride_samples`` samples per stride)."""
+    x = np.asarray(x, dtype=float)
+    S = int(stride_samples)
+    if S < 1:
+        raise InputError(None, f"stride_samples {stride_samples}; expected >= 1", field="stride_samples")
+    n_total = x.shape[0] // S
+    offsets = window_offsets(n_total, n_strides, n_windows)
+    return [x[o * S:(o + n_strides) * S] for o in offsets]

@@ -1,0 +1,96 @@
+"""Statistics between conditions and stride-time variability.
+
+* :func:`rank_sum` — Wilcoxon rank-sum test (stability paper, seed 003, §III: "Wilcoxon
+  rank-sum test ... with an alpha value of 0.01"), computed with
+  ``scipy.stats.mannwhitneyu`` (the rank-sum and Mann–Whitney U tests are the same test;
+  ``W = U + n_a (n_a + 1) / 2``), two-sided, exact p when the smaller sample has at most 8
+  values and there are no ties, otherwise the tie-corrected normal approximation with
+  continuity correction (as MATLAB's ``ranksum``).  Effect size: rank-biserial correlation
+  ``r = 2 U_a / (n_a n_b) - 1`` (Kerby 2014), in [-1, 1], positive when condition *a* tends to be larger.
+* :func:`stride_variability` — stride-interval mean / CV and, with at least 100 strides,
+  DFA alpha (``nolds.dfa``) and sample entropy (``nolds.sampen``, m = 2, r = 0.2 SD).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import stats as sps
+
+from gaitlab.errors import InputError
+
+#: Stability paper (seed 003) §III: significance level of the Wilcoxon rank-sum tests.
+PAPER_ALPHA = 0.01
+#: Fewest stride intervals for DFA / sample entropy (issue 7 §3; DFA needs long series).
+MIN_STRIDES_VARIABILITY = 100
+
+
+def _sample(x: np.ndarray, name: str) -> np.ndarray:
+    a = np.asarray(x, dtype=float).ravel()
+    if a.size < 1 or not np.all(np.isfinite(a)):
+        raise InputError(None, f"condition {name}: expected at least one finite value, got {a.size} values "
+                         f"({int((~np.isfinite(a)).sum())} non-finite)", field=name)
+    return a
+
+
+def rank_sum(a: np.ndarray, b: np.ndarray, alpha: float = PAPER_ALPHA) -> dict:
+    """Two-sided Wilcoxon rank-sum test of condition ``a`` vs ``b`` with the rank-biserial effect size.
+
+    Parameters
+    ----------
+    a, b
+        Samples of one measure (any unit, the same for both), e.g. per-window lambda_S.
+    alpha
+        Significance level (default 0.01 as in the paper).
+
+    Returns
+    -------
+    dict with ``w`` (rank sum of ``a``), ``u`` (Mann–Whitney U of ``a``), ``p``, ``r_rb``,
+    ``significant`` (``p < alpha``), ``alpha``, ``n_a``, ``n_b``, ``median_a``, ``median_b``, ``method``.
+    """
+    x = _sample(a, "a")
+    y = _sample(b, "b")
+    if not 0 < alpha < 1:
+        raise InputError(None, f"alpha {alpha}; expected 0 < alpha < 1", field="alpha")
+    na, nb = x.size, y.size
+    ties = np.unique(np.concatenate([x, y])).size < na + nb
+    exact = min(na, nb) <= 8 and not ties
+    res = sps.mannwhitneyu(x, y, alternative="two-sided", method="exact" if exact else "asymptotic",
+                           use_continuity=True)
+    u = float(res.statistic)
+    method = "exact" if exact else "normal approximation (tie and continuity corrected)"
+    p = float(res.pvalue)
+    return {
+        "w": u + na * (na + 1) / 2.0, "u": u, "p": p, "r_rb": 2.0 * u / (na * nb) - 1.0,
+        "significant": bool(p < alpha), "alpha": float(alpha), "n_a": int(na), "n_b": int(nb),
+        "median_a": float(np.median(x)), "median_b": float(np.median(y)), "method": method,
+    }
+
+
+def stride_variability(heel_strikes: np.ndarray, min_strides: int = MIN_STRIDES_VARIABILITY) -> dict:
+    """Stride-interval statistics of one foot.
+
+    Parameters
+    ----------
+    heel_strikes
+        Sorted heel-strike times of one foot, s.
+
+    Returns
+    -------
+    dict with ``n_strides``, ``mean_s``, ``sd_s``, ``cv`` and, when ``n_strides >= min_strides``,
+    ``dfa_alpha`` (nolds.dfa, default box sizes) and ``sample_entropy`` (nolds.sampen,
+    m = 2, r = 0.2 SD of the intervals); otherwise those two are None.
+    """
+    hs = np.sort(np.asarray(heel_strikes, dtype=float))
+    st = np.diff(hs)
+    if st.size < 2:
+        raise InputError(None, f"{st.size} stride intervals; expected at least 2", field="heel_strikes")
+    if np.any(st <= 0):
+        raise InputError(None, "repeated heel-strike times; expected strictly increasing times", field="heel_strikes")
+    out = {"n_strides": int(st.size), "mean_s": float(np.mean(st)), "sd_s": float(np.std(st, ddof=1)),
+           "cv": float(np.std(st, ddof=1) / np.mean(st)), "dfa_alpha": None, "sample_entropy": None}
+    if st.size >= min_strides:
+        import nolds
+
+        out["dfa_alpha"] = float(nolds.dfa(st))
+        out["sample_entropy"] = float(nolds.sampen(st, emb_dim=2, tolerance=0.2 * np.std(st, ddof=1)))
+    return out
