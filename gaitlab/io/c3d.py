@@ -592,8 +592,17 @@ def trial_from_raw(p: Path, raw: dict[str, Any], *, fz_threshold: float = 20.0,
             analogs[name] = an[0, j].astype(float)
             analog_units[name] = aunits[j]
 
-    # ------------------------------------------------------------------ frame
     plates_raw = raw["platforms"]
+    fp_channels: list[list[str]] = []
+    chan = _param(params, "FORCE_PLATFORM", "CHANNEL")
+    if plates_raw and chan is not None and n_ch:
+        ch = np.asarray(chan, dtype=int).reshape(-1, len(plates_raw)) if np.asarray(chan).ndim < 2 \
+            else np.asarray(chan, dtype=int)
+        names_list = list(analogs)
+        for k in range(min(ch.shape[1], len(plates_raw))):
+            fp_channels.append([names_list[i - 1] for i in ch[:, k] if 1 <= i <= len(names_list)])
+
+    # ------------------------------------------------------------------ frame
     if raw.get("plates_error"):
         notes.append(f"force platforms not extracted (ezc3d: {raw['plates_error']})")
     corners_file = [np.asarray(pl["corners"], dtype=float) * POINT_UNITS.get(str(pl["unit_position"]).lower(), 1e-3)
@@ -638,7 +647,7 @@ def trial_from_raw(p: Path, raw: dict[str, Any], *, fz_threshold: float = 20.0,
     subject = _subject(params, notes)
     prov = make_provenance(p, f"gaitlab.io.c3d (ezc3d {getattr(ezc3d, '__version__', '?')})", "c3d", notes)
     prov.update({"processor": layout.processor, "data_format": "float" if layout.is_float else "int16",
-                 "point_units": unit, "first_frame": first_frame})
+                 "point_units": unit, "first_frame": first_frame, "force_plate_channels": fp_channels})
     return Trial(point_rate=rate, markers=markers, analog_rate=analog_rate, analogs=analogs,
                  analog_units=analog_units, force_plates=plates, events=events, subject=subject,
                  model_outputs=model_outputs, model_units=model_units, lab_rotation=rot, provenance=prov,
@@ -764,3 +773,208 @@ def _subject(params: dict, notes: list[str]) -> Subject:
         names = subj["NAMES"]
         name = str(names[0] if isinstance(names, list) else names).strip()
     return Subject(mass=mass, height=height, name=name)
+
+
+# ============================================================================ write
+#: Plug-in Gait output groups written back with the units Nexus uses (inverse of the reader).
+_PIG_WRITE = {"rad": ("ANGLES", 180.0 / np.pi), "N.m/kg": ("MOMENTS", 1000.0), "W/kg": ("POWERS", 1.0),
+              "N/kg": ("FORCES", 1.0), "%BW": ("FORCES", 1.0)}
+
+
+def plate_reference_frame(corners_mm: np.ndarray) -> np.ndarray:
+    """Plate axes as ezc3d derives them from the corners (columns x, y, z in the lab frame).
+
+    Parameters
+    ----------
+    corners_mm
+        (3, 4) corners in the lab frame (any unit).
+
+    Returns
+    -------
+    (3, 3) rotation ``R`` with ``F_lab = R @ F_plate``: x along corner 1 -> corner 0,
+    z = x cross (corner 3 -> corner 0), y = z cross x.
+    """
+    c = np.asarray(corners_mm, dtype=float)
+    ax = c[:, 0] - c[:, 1]
+    ay = c[:, 0] - c[:, 3]
+    az = np.cross(ax, ay)
+    ay = np.cross(az, ax)
+    r = np.column_stack([ax / np.linalg.norm(ax), ay / np.linalg.norm(ay), az / np.linalg.norm(az)])
+    return r
+
+
+def write_c3d(trial: Trial, path: str | os.PathLike) -> Path:
+    """Write a Trial as a C3D file (Intel, float), atomically.
+
+    What is written: markers (mm, residual -1 where missing), model outputs as Plug-in
+    Gait points (deg, N·mm/kg, W/kg, N/kg) with POINT:ANGLES/MOMENTS/POWERS/FORCES,
+    analog channels with their units, each force plate as a type-2 platform of six analog
+    channels (force on the body in N and its moment about the plate centre in N·mm, in the
+    plate axes ezc3d derives from the corners, origin at the surface centre), events
+    (EVENT:CONTEXTS/LABELS/TIMES, times from the original capture start), subject mass
+    and height (mm) in PROCESSING, and the first frame in the header so event times
+    re-base the same way on reading.
+
+    Analog channels the reader recorded as force-plate channels
+    (``provenance["force_plate_channels"]``) are replaced by the plate channels written
+    from ``trial.force_plates``, so reading the file back yields the same channels.
+
+    Parameters
+    ----------
+    trial
+        Trial in SI units, gaitlab lab frame.
+    path
+        Output ``.c3d`` path.
+
+    Returns
+    -------
+    Path of the written file.
+    """
+    import tempfile
+
+    import ezc3d
+
+    p = Path(path)
+    src = trial.provenance.get("source")
+    n = trial.n_frames
+    rate = float(trial.point_rate)
+    if not (math.isfinite(rate) and rate > 0):
+        raise InputError(src, f"point rate {rate!r}; expected > 0 Hz", field="point_rate")
+
+    c = ezc3d.c3d()
+    names = list(trial.markers) + list(trial.model_outputs)
+    pts = np.zeros((4, len(names), n))
+    resid = np.zeros((1, len(names), n))
+    for i, name in enumerate(trial.markers):
+        m = np.asarray(trial.markers[name], dtype=float)
+        if m.shape != (n, 3):
+            raise InputError(src, f"marker {name} has shape {m.shape}; expected ({n}, 3)", field="markers")
+        pts[:3, i] = (m * 1000.0).T
+    groups: dict[str, list[str]] = {}
+    for j, name in enumerate(trial.model_outputs):
+        i = len(trial.markers) + j
+        unit = trial.model_units.get(name, "")
+        grp, factor = _PIG_WRITE.get(unit, ("SCALARS", 1000.0 if unit == "m" else 1.0))
+        groups.setdefault(grp, []).append(name)
+        pts[:3, i] = (np.asarray(trial.model_outputs[name], dtype=float) * factor).T
+    missing = ~np.all(np.isfinite(pts[:3]), axis=0)
+    pts[:3][:, missing] = 0.0
+    pts[3] = 1.0
+    resid[0][missing] = -1.0
+    c["parameters"]["POINT"]["RATE"]["value"] = [rate]
+    c["parameters"]["POINT"]["LABELS"]["value"] = tuple(names)
+    c["parameters"]["POINT"]["UNITS"]["value"] = ["mm"]
+    c["data"]["points"] = pts
+    c["data"]["meta_points"] = {"residuals": resid, "camera_masks": np.zeros((7, len(names), n), dtype=bool)}
+    if groups:
+        c.add_parameter("POINT", "ANGLE_UNITS", ["deg"])
+        c.add_parameter("POINT", "MOMENT_UNITS", ["Nmm"])
+        c.add_parameter("POINT", "POWER_UNITS", ["W"])
+        c.add_parameter("POINT", "FORCE_UNITS", ["N"])
+        for grp, members in groups.items():
+            c.add_parameter("POINT", grp, list(members))
+
+    # ------------------------------------------------------------------ analogs + plates
+    plates = trial.force_plates
+    plate_rates = {fp.rate for fp in plates}
+    a_rate = trial.analog_rate or (plate_rates.pop() if len(plate_rates) == 1 else None)
+    fp_channels = {lab for grp in trial.provenance.get("force_plate_channels", []) for lab in grp}
+    labels: list[str] = []
+    units: list[str] = []
+    columns: list[np.ndarray] = []
+    if a_rate:
+        ratio = a_rate / rate
+        if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+            raise InputError(src, f"analog rate {a_rate} Hz is not an integer multiple of the point rate {rate} Hz; "
+                             "expected a multiple (C3D stores whole analog samples per frame)", field="analog_rate")
+        n_an = n * int(round(ratio))
+        for name, v in trial.analogs.items():
+            if name in fp_channels and plates:
+                continue
+            v = np.asarray(v, dtype=float)
+            if v.shape != (n_an,):
+                raise InputError(src, f"analog {name} has {v.shape[0]} samples; expected {n_an}", field="analogs")
+            labels.append(name)
+            units.append(trial.analog_units.get(name, ""))
+            columns.append(v)
+        channel_idx = []
+        corners_all, origins = [], []
+        for k, fp in enumerate(plates):
+            if fp.rate != a_rate or fp.force.shape[0] != n_an:
+                raise InputError(src, f"force plate {k + 1} has {fp.force.shape[0]} samples at {fp.rate} Hz; expected "
+                                 f"{n_an} at the analog rate {a_rate} Hz", field="force_plates")
+            corners = np.asarray(fp.corners, dtype=float) * 1000.0  # (4, 3) mm
+            if corners.shape != (4, 3) or not np.all(np.isfinite(corners)):
+                raise InputError(src, f"force plate {k + 1} corners {corners.shape}; expected 4 finite corners",
+                                 field="force_plates")
+            centre = corners.mean(axis=0) / 1000.0
+            force = np.nan_to_num(np.asarray(fp.force, dtype=float))
+            cop = np.asarray(fp.cop, dtype=float)
+            free = np.nan_to_num(np.asarray(fp.free_moment, dtype=float))
+            arm = np.where(np.isfinite(cop), cop - centre, 0.0)
+            arm[:, 2] = 0.0
+            moment = np.cross(arm, force) + free * np.array([0.0, 0.0, 1.0])
+            r = plate_reference_frame(corners.T)
+            f_plate = force @ r  # rows: R.T @ f
+            m_plate = (moment * 1000.0) @ r
+            base = f"FP{k + 1}_" if not fp_channels else ""
+            names6 = [f"{base}F{a}{k + 1}" if base == "" else f"{base}F{a}" for a in "xyz"] + \
+                     [f"{base}M{a}{k + 1}" if base == "" else f"{base}M{a}" for a in "xyz"]
+            orig = trial.provenance.get("force_plate_channels", [])
+            if k < len(orig) and len(orig[k]) == 6:
+                names6 = list(orig[k])
+            idx = []
+            for j, nm in enumerate(names6):
+                labels.append(nm)
+                units.append("N" if j < 3 else "Nmm")
+                columns.append(f_plate[:, j] if j < 3 else m_plate[:, j - 3])
+                idx.append(len(labels))
+            channel_idx.append(idx)
+            corners_all.append(corners.T)
+            origins.append([0.0, 0.0, 0.0])
+        c["parameters"]["ANALOG"]["RATE"]["value"] = [float(a_rate)]
+        c["parameters"]["ANALOG"]["LABELS"]["value"] = tuple(labels)
+        c["parameters"]["ANALOG"]["UNITS"]["value"] = tuple(units)
+        c["data"]["analogs"] = np.stack(columns)[None] if columns else np.zeros((1, 0, n_an))
+        if plates:
+            c["parameters"]["FORCE_PLATFORM"]["USED"]["value"] = [len(plates)]
+            c["parameters"]["FORCE_PLATFORM"]["TYPE"]["value"] = [2] * len(plates)
+            c["parameters"]["FORCE_PLATFORM"]["ZERO"]["value"] = [0, 0]
+            c["parameters"]["FORCE_PLATFORM"]["CORNERS"]["value"] = np.stack(corners_all, axis=-1)
+            c["parameters"]["FORCE_PLATFORM"]["ORIGIN"]["value"] = np.array(origins).T
+            c["parameters"]["FORCE_PLATFORM"]["CHANNEL"]["value"] = np.array(channel_idx, dtype=int).T
+    elif plates:
+        raise InputError(src, "force plates without an analog rate; expected trial.analog_rate", field="analog_rate")
+
+    # ------------------------------------------------------------------ events, subject
+    if trial.events:
+        c.add_parameter("EVENT", "USED", [len(trial.events)])
+        c.add_parameter("EVENT", "CONTEXTS", [e.side.capitalize() for e in trial.events])
+        c.add_parameter("EVENT", "LABELS", [e.label for e in trial.events])
+        c.add_parameter("EVENT", "TIMES", np.array([[0.0] * len(trial.events),
+                                                    [e.time + trial.start_time for e in trial.events]]))
+    if trial.subject.mass is not None:
+        c.add_parameter("PROCESSING", "Bodymass", [float(trial.subject.mass)])
+    if trial.subject.height is not None:
+        c.add_parameter("PROCESSING", "Height", [float(trial.subject.height) * 1000.0])
+
+    p.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".c3d", dir=p.parent)
+    os.close(fd)
+    try:
+        c.write(tmp)
+        first = int(round(trial.start_time * rate))
+        if 0 < first and first + n <= 65535:
+            import struct
+
+            with open(tmp, "r+b") as fh:  # header words 4/5: first/last frame, 1-based (ezc3d writes Intel)
+                fh.seek(6)
+                fh.write(struct.pack("<HH", first + 1, first + n))
+                fh.flush()
+                os.fsync(fh.fileno())
+        os.replace(tmp, p)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return p

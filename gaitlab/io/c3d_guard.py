@@ -280,6 +280,8 @@ def _decode(sec: bytes, start: int, ptype: int, dims: tuple[int, ...], dec: _Dec
         if len(dims) <= 1:
             return raw.decode("latin-1").rstrip(" \x00")
         width = dims[0]
+        if width == 0:
+            return [""] * (math.prod(dims[1:]) if len(dims) > 1 else 0)
         return [raw[i:i + width].decode("latin-1").rstrip(" \x00") for i in range(0, count, width)]
     if ptype == 1:
         return list(sec[start:start + count])

@@ -15,6 +15,7 @@ directory with trial.json :meth:`gaitlab.trial.Trial.load`
                           ``Acquisition frequency``), leg2d raw data (``% TimeStamp``),
                           Winter tables (quoted ``'FRAME'`` header or ``wn..`` marker file),
                           gaitmap mocap CSV (two-row header ``,x,y,z``), BiomecII (``Time FHx``)
+``.json``                 :func:`gaitlab.io.tables.read_gaitkit_json`
 ========================  =================================================================
 
 The non-C3D readers live in their own modules (written alongside this one); each is
@@ -44,6 +45,7 @@ READERS: dict[str, tuple[str, str, str]] = {
     "winter": ("gaitlab.io.tables", "read_winter", "Winter marker tables (WinterTableA1, wn35b)"),
     "gaitmap_mocap": ("gaitlab.io.tables", "read_gaitmap_mocap", "gaitmap mocap CSV (two-row header)"),
     "biomec": ("gaitlab.io.tables", "read_biomec", "BiomecII2018 shank/foot + force plate text"),
+    "gaitkit": ("gaitlab.io.tables", "read_gaitkit_json", "gaitkit example JSON (Fukuchi 2018 angles + landmarks)"),
 }
 
 SNIFF_BYTES = 4096
@@ -91,6 +93,8 @@ def sniff_format(path: str | os.PathLike) -> str:
         return "cortex" if p.with_suffix(".forces").is_file() else "trc"
     if ext == ".mvnx":
         return "mvnx"
+    if ext == ".json" and head.lstrip()[:1] == b"{":
+        return "gaitkit"
     if ext in (".txt", ".csv", ".tsv", ".dat", ""):
         fmt = _sniff_text(head)
         if fmt:
