@@ -1,0 +1,514 @@
+"""AVSPA: asymmetric variable-stiffness powered ankle (Sun, He, Vujaklija; seed 000).
+
+Leaf-spring stiffness law (eq. 3), binary switching of the working spring by the sign of the
+deflection, continuous stiffness adjustment by the roller position (self-locking lead screw),
+torque T = K(θ_eq − θ) (eq. 4), identification of the unpublished geometry from the measured
+ranges (§IV.A), and a time-stepped simulation of the passive / semi-active / active modes over
+a gait cycle (§III.C.2, Fig. 11–12) with the measured actuator limits (§IV.B–C).
+
+Conventions
+-----------
+Inside gaitlab the ankle angle φ is dorsiflexion + (rad) and the torque T is the internal
+ankle moment, plantarflexion + (N·m). The paper's angle θ is plantarflexion + (θ increases
+in CP, decreases in CD), so θ = −φ and eq. 4 reads T = K·(φ − φ_eq): a dorsiflexing deflection
+d = φ − φ_eq > 0 loads the stiffer CD-side spring (I = 0.188 mm⁴, the paper's positive
+deformations 0.01…11.17°), a plantarflexing one the softer CP-side spring (I = 0.094 mm⁴,
+deformations −29.74…−0.02°).
+
+Geometry
+--------
+Eq. 3, K = 3nEI(x + a)²/x³, is the cantilever law δ = PL³/3EI (eq. 2) seen from the joint:
+the roller sits at radius x + a from the rotation centre O (a = distance O → clamped end A of
+the leaf, x = AH = free length between clamp and roller), a joint rotation φ moves the contact
+by (x + a)φ and the load P = T/(x + a). So x is the *effective length*, not the roller travel
+r ∈ [0, 35] mm of §III.C.1.1: x = r + x₀ with an unpublished offset x₀ > 0 (the stiffness is
+finite at r = 0 and maximal there, Fig. 8). a and x₀ are identified by :func:`identify_geometry`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import brentq, least_squares, minimize_scalar
+
+from gaitlab.errors import InputError
+
+DEG = np.pi / 180.0
+
+# ----------------------------------------------------------------------------- published constants
+#: AVSPA §II.B: number of asymmetric leaf-spring pairs around the joint (n in eq. 3).
+N_SPRING_PAIRS = 4
+#: AVSPA §III.A: Young's modulus of the 55-Nitinol leaf springs, Pa.
+E_NITINOL_PA = 50e9
+#: AVSPA §III.A: area moment of inertia of the CP-side (softer) leaf, m⁴ (0.094 mm⁴).
+I_CP_M4 = 0.094e-12
+#: AVSPA §III.A: area moment of inertia of the CD-side (stiffer) leaf, m⁴ (0.188 mm⁴).
+I_CD_M4 = 0.188e-12
+#: AVSPA §III.C.1.1: roller travel, m (0 = maximum stiffness, 35 mm = minimum).
+ROLLER_TRAVEL_M = 0.035
+#: AVSPA §III.C.1.1: loading torque range of the stiffness measurement, ±N·m.
+LOAD_RANGE_NM = 1.67
+#: AVSPA §IV.A / Fig. 8b: measured stiffness range, CP side (lower spring), N·m/° (at 35 mm, 0 mm).
+K_RANGE_CP_NM_DEG = (0.06, 87.04)
+#: AVSPA §IV.A / Fig. 8b: measured stiffness range, CD side (higher spring), N·m/° (at 35 mm, 0 mm).
+K_RANGE_CD_NM_DEG = (0.14, 169.03)
+#: AVSPA §IV.A / Fig. 8a: measured angular deformation range, CP side, ° (at 35 mm, 0 mm).
+DEFORM_RANGE_CP_DEG = (-29.74, -0.02)
+#: AVSPA §IV.A / Fig. 8a: measured angular deformation range, CD side, ° (at 0 mm, 35 mm).
+DEFORM_RANGE_CD_DEG = (0.01, 11.17)
+#: AVSPA §IV.A: eq. 3 model minus measured stiffness at r = 0 mm, N·m/° (lower, higher spring).
+MODEL_ERROR_AT_0_NM_DEG = (118.1, 241.1)
+#: AVSPA §IV.A: the same errors as % of the measured values (lower, higher spring).
+MODEL_ERROR_AT_0_PCT = (141.7, 148.9)
+#: AVSPA §IV.A / Fig. 8b: stiffness RMSE of eq. 3 over 14–35 mm, % of measured (lower, higher spring).
+STIFFNESS_RMSE_14_35_PCT = (7.7, 8.4)
+#: AVSPA §IV.C / Fig. 10: time for full roller travel 0 → 35 mm (softening), s, all loads.
+SOFTEN_FULL_TRAVEL_S = 0.8
+#: AVSPA §IV.C / Fig. 10: time for full travel 35 → 0 mm (stiffening) at loads 1 / 1.67 / 2 N·m, s.
+STIFFEN_FULL_TRAVEL_S = {1.0: 0.9, 1.67: 1.0, 2.0: 1.3}
+#: AVSPA §IV.C: the largest load at which the actuators were characterised, N·m (gait torque scale).
+MAX_CHARACTERISED_LOAD_NM = max(STIFFEN_FULL_TRAVEL_S)
+#: AVSPA §IV.B: maximum reliable principal-motor speed (sinusoid period ≥ 3 s over ±90°), rad/s.
+PRINCIPAL_MAX_SPEED_RAD_S = 120.0 * DEG
+#: AVSPA §IV.B / §V: roller range used in stance (CP, CD), m.
+STANCE_ROLLER_RANGE_M = (0.014, 0.035)
+#: AVSPA §IV.B: roller kept within 14 mm in swing (position control with low tracking error), m.
+SWING_ROLLER_M = 0.014
+#: AVSPA §IV.E: stance stiffness-tracking RMSE, N·m/rad (HMI demonstration).
+STANCE_STIFFNESS_RMSE_NM_RAD = 0.75
+#: AVSPA §IV.E: the same RMSE as % of the desired stiffness.
+STANCE_STIFFNESS_RMSE_PCT = 6.9
+#: AVSPA §IV.E: delay from the swing stiffening command (after TO) to the stiffness peak, s.
+SWING_STIFFENING_DELAY_S = 0.21
+#: AVSPA §IV.E: peak stiffness reached in swing, N·m/rad.
+SWING_PEAK_STIFFNESS_NM_RAD = 22.87
+
+MODES = ("passive", "semi-active", "active")
+SIDES = {"cp": I_CP_M4, "cd": I_CD_M4}
+
+
+# ----------------------------------------------------------------------------- stiffness law
+
+def leaf_stiffness(x: np.ndarray | float, a: float, inertia: float, n: int = N_SPRING_PAIRS,
+                   e: float = E_NITINOL_PA) -> np.ndarray:
+    """Eq. 3: joint stiffness K = 3nEI(x + a)²/x³, N·m/rad.
+
+    Parameters
+    ----------
+    x : effective leaf length (clamp → roller), m, > 0.
+    a : distance rotation centre → clamp, m.
+    inertia : area moment of inertia of the working leaf, m⁴.
+    """
+    x = np.asarray(x, float)
+    return 3.0 * n * e * inertia * (x + a) ** 2 / x**3
+
+
+@dataclass(frozen=True)
+class Geometry:
+    """AVSPA geometry: ``a`` (m) and the roller → effective-length offset ``offset`` (m): x = r + offset."""
+
+    a: float
+    offset: float
+
+    def stiffness(self, roller: np.ndarray | float, side: str) -> np.ndarray:
+        """Stiffness of the ``side`` ("cp" / "cd") spring at roller travel ``roller`` (m), N·m/rad."""
+        return leaf_stiffness(np.asarray(roller, float) + self.offset, self.a, SIDES[side])
+
+    def dstiffness(self, roller: np.ndarray | float, side: str) -> np.ndarray:
+        """dK/dr, N·m/rad per m (negative: stiffness falls as the roller travels out)."""
+        x = np.asarray(roller, float) + self.offset
+        c = 3.0 * N_SPRING_PAIRS * E_NITINOL_PA * SIDES[side]
+        return -c * (x + self.a) * (x + 3.0 * self.a) / x**4
+
+    def roller_for(self, k: float, side: str, lo: float = 0.0, hi: float = ROLLER_TRAVEL_M) -> float:
+        """Inverse of eq. 3: roller travel (m) giving stiffness ``k`` (N·m/rad), bracketed in [lo, hi].
+
+        Stiffness outside the bracket's range is clipped to the nearest end (the device saturates).
+        """
+        k_hi, k_lo = float(self.stiffness(lo, side)), float(self.stiffness(hi, side))
+        if not np.isfinite(k) or k >= k_hi:
+            return lo
+        if k <= k_lo:
+            return hi
+        return float(brentq(lambda r: float(self.stiffness(r, side)) - k, lo, hi, xtol=1e-9))
+
+
+# ----------------------------------------------------------------------------- identification
+
+@dataclass(frozen=True)
+class Target:
+    """One identification target: stiffness ``k`` (N·m/rad) of ``side`` at roller ``roller`` (m)."""
+
+    name: str
+    side: str
+    roller: float
+    k: float
+
+
+def measured_targets() -> list[Target]:
+    """Targets from the measured ranges of §IV.A (stiffness and deformation under ±1.67 N·m).
+
+    The range end with the highest stiffness (smallest deformation) is at r = 0, the softest at
+    r = 35 mm (Fig. 8, §III.C.1.3). Deformations become stiffnesses K = 1.67 N·m / |Δθ|.
+    """
+    r0, r1 = 0.0, ROLLER_TRAVEL_M
+    return [
+        Target("K_cp(0 mm) 87.04 N·m/°", "cp", r0, K_RANGE_CP_NM_DEG[1] / DEG),
+        Target("K_cp(35 mm) 0.06 N·m/°", "cp", r1, K_RANGE_CP_NM_DEG[0] / DEG),
+        Target("K_cd(0 mm) 169.03 N·m/°", "cd", r0, K_RANGE_CD_NM_DEG[1] / DEG),
+        Target("K_cd(35 mm) 0.14 N·m/°", "cd", r1, K_RANGE_CD_NM_DEG[0] / DEG),
+        Target("1.67 N·m / 0.02° (cp, 0 mm)", "cp", r0, LOAD_RANGE_NM / abs(DEFORM_RANGE_CP_DEG[1] * DEG)),
+        Target("1.67 N·m / 29.74° (cp, 35 mm)", "cp", r1, LOAD_RANGE_NM / abs(DEFORM_RANGE_CP_DEG[0] * DEG)),
+        Target("1.67 N·m / 0.01° (cd, 0 mm)", "cd", r0, LOAD_RANGE_NM / (DEFORM_RANGE_CD_DEG[0] * DEG)),
+        Target("1.67 N·m / 11.17° (cd, 35 mm)", "cd", r1, LOAD_RANGE_NM / (DEFORM_RANGE_CD_DEG[1] * DEG)),
+    ]
+
+
+def paper_model_targets() -> list[Target]:
+    """Targets reproducing the paper's own eq. 3 curve rather than the measurements.
+
+    At r = 0 the paper's model exceeds the measurement by 118.1 / 241.1 N·m/° = 141.7 / 148.9 %
+    of the measured value (clearance at small deflections, §V), so the model value there is
+    measured·(1 + error%) = 118.1/1.417 + 118.1 and 241.1/1.489 + 241.1 N·m/°; at 35 mm the
+    model is within its 7.7 / 8.4 % RMSE of the measurements (same targets as the measured fit).
+    """
+    k_cp0 = (MODEL_ERROR_AT_0_NM_DEG[0] / (MODEL_ERROR_AT_0_PCT[0] / 100) + MODEL_ERROR_AT_0_NM_DEG[0]) / DEG
+    k_cd0 = (MODEL_ERROR_AT_0_NM_DEG[1] / (MODEL_ERROR_AT_0_PCT[1] / 100) + MODEL_ERROR_AT_0_NM_DEG[1]) / DEG
+    soft = [t for t in measured_targets() if t.roller > 0]
+    return [Target("model K_cp(0 mm) (meas + 118.1 N·m/°)", "cp", 0.0, k_cp0),
+            Target("model K_cd(0 mm) (meas + 241.1 N·m/°)", "cd", 0.0, k_cd0), *soft]
+
+
+@dataclass
+class Identification:
+    """Result of :func:`identify_geometry`.
+
+    Attributes
+    ----------
+    geometry : fitted ``a`` and ``offset`` (m).
+    targets : the targets fitted.
+    model : (n,) N·m/rad, eq. 3 at the targets.
+    residual_pct : (n,) %, (model − target)/target.
+    rmse_pct : RMS of ``residual_pct``.
+    """
+
+    geometry: Geometry
+    targets: list[Target]
+    model: np.ndarray
+    residual_pct: np.ndarray
+    rmse_pct: float
+
+    def table(self) -> list[dict]:
+        return [{"target": t.name, "side": t.side, "roller_m": t.roller, "target_Nm_rad": t.k,
+                 "model_Nm_rad": float(m), "residual_pct": float(r)}
+                for t, m, r in zip(self.targets, self.model, self.residual_pct, strict=True)]
+
+
+def identify_geometry(targets: list[Target] | None = None) -> Identification:
+    """Least-squares identification of (a, offset) from stiffness targets.
+
+    Residuals are log(K_model/K_target): the targets span four orders of magnitude, so relative
+    errors are fitted. Both sides share the geometry; they differ only by I (eq. 3).
+    """
+    targets = measured_targets() if targets is None else targets
+
+    def res(p: np.ndarray) -> np.ndarray:
+        g = Geometry(float(p[0]), float(p[1]))
+        return np.array([np.log(float(g.stiffness(t.roller, t.side)) / t.k) for t in targets])
+
+    sol = least_squares(res, x0=[0.02, 0.002], bounds=([1e-5, 1e-5], [0.5, 0.1]), x_scale=[0.01, 0.001],
+                        xtol=1e-14, ftol=1e-14)
+    g = Geometry(float(sol.x[0]), float(sol.x[1]))
+    model = np.array([float(g.stiffness(t.roller, t.side)) for t in targets])
+    resid = (model / np.array([t.k for t in targets]) - 1.0) * 100.0
+    return Identification(g, targets, model, resid, float(np.sqrt(np.mean(resid**2))))
+
+
+# ----------------------------------------------------------------------------- torque and actuators
+
+def torque(angle: np.ndarray, angle_eq: np.ndarray, roller: np.ndarray, geometry: Geometry) -> np.ndarray:
+    """Eq. 4 with binary switching: T = K_side(r)·(φ − φ_eq), N·m (plantarflexion +).
+
+    ``angle``, ``angle_eq`` rad (dorsiflexion +); ``roller`` m. The CD-side spring works for
+    dorsiflexing deflections (φ > φ_eq), the CP-side spring otherwise.
+    """
+    d = np.asarray(angle, float) - np.asarray(angle_eq, float)
+    k = np.where(d > 0, geometry.stiffness(roller, "cd"), geometry.stiffness(roller, "cp"))
+    return k * d
+
+
+def stiffening_time(load: float) -> float:
+    """Full-travel stiffening time (s) at load ``load`` (N·m): linear between the measured points
+    of §IV.C (0.9 / 1.0 / 1.3 s at 1 / 1.67 / 2 N·m), held constant outside them (no extrapolation)."""
+    loads = np.array(sorted(STIFFEN_FULL_TRAVEL_S))
+    times = np.array([STIFFEN_FULL_TRAVEL_S[k] for k in loads])
+    return float(np.interp(abs(load), loads, times))
+
+
+def roller_step(r: float, r_cmd: float, load: float, dt: float) -> float:
+    """Advance the roller (m) toward ``r_cmd`` for ``dt`` s at the measured lead-screw speeds.
+
+    Softening (r increasing) at 35 mm / 0.8 s, stiffening at 35 mm / t(load); the screw is
+    self-locking, so the roller holds position with the motor off.
+    """
+    if r_cmd > r:
+        return min(r_cmd, r + ROLLER_TRAVEL_M / SOFTEN_FULL_TRAVEL_S * dt)
+    return max(r_cmd, r - ROLLER_TRAVEL_M / stiffening_time(load) * dt)
+
+
+def swing_roller_plan(r_to: float, r_hs: float, t_swing: float) -> tuple[float, float]:
+    """Stiffest roller position reachable in swing and when to start softening again.
+
+    From ``r_to`` (m) at toe off the roller stiffens (unloaded: the 1 N·m travel time, the
+    lightest measured load) toward :data:`SWING_ROLLER_M`, then softens to ``r_hs`` by the next
+    heel strike ``t_swing`` s later. Returns (peak position m, time after TO to start softening s).
+    """
+    v_st = ROLLER_TRAVEL_M / stiffening_time(0.0)
+    v_so = ROLLER_TRAVEL_M / SOFTEN_FULL_TRAVEL_S
+    r_pk = (r_to / v_st + r_hs / v_so - t_swing) / (1.0 / v_st + 1.0 / v_so)
+    r_pk = float(np.clip(r_pk, SWING_ROLLER_M, max(r_to, r_hs)))
+    t_turn = max(0.0, r_to - r_pk) / v_st
+    return r_pk, t_turn
+
+
+def rate_limit(x: np.ndarray, dt: float, vmax: float) -> np.ndarray:
+    """``x`` followed with a maximum rate ``vmax`` (units of x per s)."""
+    y = np.empty_like(x)
+    y[0] = x[0]
+    step = vmax * dt
+    for i in range(1, x.size):
+        y[i] = y[i - 1] + np.clip(x[i] - y[i - 1], -step, step)
+    return y
+
+
+# ----------------------------------------------------------------------------- gait simulation
+
+#: Deflections smaller than this give no meaningful desired stiffness K = T/Δθ, rad.
+MIN_DEFLECTION_RAD = 1.0 * DEG
+
+
+@dataclass
+class Simulation:
+    """One AVSPA gait-cycle simulation (all arrays on ``time``).
+
+    Attributes
+    ----------
+    time : (n,) s from heel strike.
+    angle, angle_eq : (n,) rad, ankle and equilibrium angle, dorsiflexion +.
+    torque, torque_desired : (n,) N·m, device torque and scaled gait torque, plantarflexion +.
+    stiffness, stiffness_desired : (n,) N·m/rad, working-spring stiffness and the command
+        (NaN where no command exists).
+    roller, roller_cmd : (n,) m, roller travel and its command.
+    stance : (n,) bool, HS ≤ t < TO.
+    events : dict of event times, s from HS.
+    metrics : dict with stiffness_rmse_Nm_rad, stiffness_rmse_pct, torque_rmse_Nm, swing_delay_s,
+        motor_energy_J, motor_on_s, passive_roller_m.
+    """
+
+    mode: str
+    time: np.ndarray
+    angle: np.ndarray
+    angle_eq: np.ndarray
+    torque: np.ndarray
+    torque_desired: np.ndarray
+    stiffness: np.ndarray
+    stiffness_desired: np.ndarray
+    roller: np.ndarray
+    roller_cmd: np.ndarray
+    stance: np.ndarray
+    events: dict
+    metrics: dict
+    torque_scale: float
+
+    def frame(self):
+        import pandas as pd
+
+        return pd.DataFrame({"time": self.time, "angle": self.angle, "angle_eq": self.angle_eq,
+                             "torque": self.torque, "torque_desired": self.torque_desired,
+                             "stiffness": self.stiffness, "stiffness_desired": self.stiffness_desired,
+                             "roller": self.roller, "roller_cmd": self.roller_cmd,
+                             "stance": self.stance.astype(int)})
+
+
+def desired_stiffness(angle: np.ndarray, angle_eq: np.ndarray, torque_ref: np.ndarray,
+                      stance: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Desired stiffness K = T/Δθ (eq. 1) where it is realisable, and the working side.
+
+    Returns ``k`` (N·m/rad, NaN where |Δθ| < 1° or T and Δθ have opposite signs, or in swing)
+    and ``side`` (+1 CD, −1 CP).
+    """
+    d = angle - angle_eq
+    ok = stance & (np.abs(d) >= MIN_DEFLECTION_RAD) & (torque_ref * d > 0)
+    k = np.full(d.shape, np.nan)
+    k[ok] = torque_ref[ok] / d[ok]
+    return k, np.where(d > 0, 1, -1)
+
+
+def simulate(time: np.ndarray, angle: np.ndarray, moment: np.ndarray, events: dict, mode: str,
+             geometry: Geometry, mass: float | None = None, load_max: float = LOAD_RANGE_NM,
+             dt: float = 1e-3) -> Simulation:
+    """Simulate the AVSPA over one gait cycle.
+
+    Parameters
+    ----------
+    time : (n,) s, one cycle from heel strike to the next heel strike.
+    angle : (n,) rad, reference ankle angle, dorsiflexion +.
+    moment : (n,) N·m, reference internal ankle moment, plantarflexion +.
+    events : times (s, same clock as ``time``) of "HS", "FF", "HO", "TO", "HS_next".
+    mode : "passive", "semi-active" or "active".
+    geometry : identified AVSPA geometry.
+    mass : body mass, kg. The AVSPA is a bench prototype loaded with 1–2 N·m (§III.C.1.1:
+        ±1.67 N·m; §IV.C: 1 / 1.67 / 2 N·m) while the ankle-foot angle is reproduced at full
+        scale (§III.C.2.1). The paper does not state its torque scaling; its load range is the
+        size of a body-mass-normalised ankle moment (peak ≈ 1.5–1.8 N·m/kg), so the gait torque is
+        applied per kg (N·m/kg read as N·m on the prototype). Without a mass the stance peak is
+        scaled to ``load_max``.
+    load_max : N·m, stance peak of the scaled torque when ``mass`` is not given.
+    dt : integration step, s.
+
+    Notes
+    -----
+    Stance (HS ≤ t < TO): the angle is imposed by the ground (the bench's ground plate and
+    principal motor reproduce the reference angle), the torque follows from eq. 4. Swing: the
+    foot is unloaded, T = 0 and φ = φ_eq (quasi-static; the foot inertia of the prototype is not
+    published, so the free vibration seen in passive mode is not modelled).
+
+    * passive: φ_eq = φ(HS), roller fixed at the stance position minimising the stiffness RMSE.
+    * semi-active: φ_eq = φ(HS); roller tracks x(K_des) in stance (K_des = T/Δθ clipped to the
+      14–35 mm stance range), goes to 14 mm at TO and back to the heel-strike position in time
+      for the next HS (the softening lead is planned from the known cycle).
+    * active: semi-active roller plus the principal motor: φ_eq reset to φ at FF (end of CP),
+      PP torque produced by φ_eq = φ − T_des/K, swing φ_eq follows the reference angle; φ_eq moves
+      at most 120 °/s.
+    """
+    if mode not in MODES:
+        raise InputError(None, f"mode '{mode}'; expected one of {', '.join(MODES)}", field="mode")
+    for key in ("HS", "FF", "HO", "TO", "HS_next"):
+        if key not in events:
+            raise InputError(None, f"event {key} missing; expected HS, FF, HO, TO, HS_next", field="events")
+    t0 = events["HS"]
+    tt = np.arange(0.0, events["HS_next"] - t0 + 1e-12, dt)
+    phi_ref = np.interp(tt + t0, time, angle)
+    m_ref = np.interp(tt + t0, time, moment)
+    ev = {k: v - t0 for k, v in events.items()}
+    stance = tt < ev["TO"]
+    peak = float(np.max(np.abs(m_ref[stance])))
+    if peak <= 0:
+        raise InputError(None, "ankle moment is zero throughout stance; expected a loaded stance", field="moment")
+    scale = 1.0 / mass if mass is not None and np.isfinite(mass) and mass > 0 else load_max / peak
+    t_ref = m_ref * scale
+    n = tt.size
+    phi_eq0 = float(phi_ref[0])
+
+    # equilibrium angle command
+    eq_cmd = np.full(n, phi_eq0)
+    k_des, side = desired_stiffness(phi_ref, eq_cmd, t_ref, stance)
+    lo, hi = STANCE_ROLLER_RANGE_M
+
+    def roller_of(k: float, s: int) -> float:
+        return geometry.roller_for(k, "cd" if s > 0 else "cp", lo, hi)
+
+    valid = np.isfinite(k_des)
+    k_cmd = np.full(n, np.nan)
+    if mode == "passive":
+        def cost(r: float) -> float:
+            k_dev = np.where(side > 0, geometry.stiffness(r, "cd"), geometry.stiffness(r, "cp"))
+            return float(np.mean((k_dev[valid] - k_des[valid]) ** 2)) if valid.any() else 0.0
+
+        r_pass = float(minimize_scalar(cost, bounds=(lo, hi), method="bounded",
+                                       options={"xatol": 1e-7}).x)
+        r_cmd = np.full(n, r_pass)
+        k_cmd = k_des.copy()
+    else:
+        r_pass = float("nan")
+        # active: reset φ_eq at FF, then PP torque via φ_eq
+        if mode == "active":
+            eq_cmd = np.where(tt >= ev["FF"], np.interp(ev["FF"], tt, phi_ref), phi_eq0)
+            k_des, side = desired_stiffness(phi_ref, eq_cmd, t_ref, stance & (tt < ev["HO"]))
+            valid = np.isfinite(k_des)
+        r_cmd = np.full(n, np.nan)
+        for i in np.flatnonzero(valid):
+            r_cmd[i] = roller_of(k_des[i], side[i])
+        k_cmd = k_des.copy()
+        first = np.flatnonzero(valid)
+        r_hs = r_cmd[first[0]] if first.size else hi
+        # hold the last command through gaps in stance
+        last = r_hs
+        for i in range(n):
+            if stance[i]:
+                if np.isnan(r_cmd[i]):
+                    r_cmd[i] = last
+                last = r_cmd[i]
+        # swing: stiffen toward 14 mm, then soften in time for the next HS (planned on the known cycle)
+        r_to = last
+        r_pk, t_turn = swing_roller_plan(r_to, r_hs, ev["HS_next"] - ev["TO"])
+        sw_cmd = np.where(tt < ev["TO"] + t_turn, r_pk, r_hs)
+        r_cmd[~stance] = sw_cmd[~stance]
+    # roller dynamics, torque
+    roller = np.empty(n)
+    roller[0] = r_cmd[0]
+    trq = np.zeros(n)
+    eq = eq_cmd.copy()
+    if mode == "active":
+        # PP: T_des = K (φ − φ_eq) with the current CD-side stiffness; swing: φ_eq tracks φ_ref
+        pp = stance & (tt >= ev["HO"])
+        eq_target = eq_cmd.copy()
+        eq_target[~stance] = phi_ref[~stance]
+        eq = np.empty(n)
+        eq[0] = eq_target[0]
+    phi = phi_ref.copy()
+    step = PRINCIPAL_MAX_SPEED_RAD_S * dt
+    energy = 0.0
+    on_time = 0.0
+    for i in range(n):
+        if i:
+            load = abs(trq[i - 1])
+            roller[i] = roller_step(roller[i - 1], r_cmd[i], load, dt)
+        if mode == "active":
+            if pp[i]:
+                k_now = float(geometry.stiffness(roller[i], "cd"))
+                target = phi_ref[i] - t_ref[i] / k_now
+            else:
+                target = eq_target[i]
+            eq[i] = target if i == 0 else eq[i - 1] + np.clip(target - eq[i - 1], -step, step)
+        if not stance[i]:
+            phi[i] = eq[i]
+        trq[i] = float(torque(phi[i], eq[i], roller[i], geometry)) if stance[i] else 0.0
+        if i:
+            dr = roller[i] - roller[i - 1]
+            if dr != 0.0:
+                on_time += dt
+                d = phi[i] - eq[i]
+                s = "cd" if d > 0 else "cp"
+                # work delivered to the spring by the roller at fixed deflection: dU = ½ d² K'(r) dr
+                dw = 0.5 * d * d * float(geometry.dstiffness(0.5 * (roller[i] + roller[i - 1]), s)) * dr
+                energy += max(dw, 0.0)
+    d = phi - eq
+    k_dev = np.where(d > 0, geometry.stiffness(roller, "cd"), geometry.stiffness(roller, "cp"))
+    k_dev_side = np.where(side > 0, geometry.stiffness(roller, "cd"), geometry.stiffness(roller, "cp"))
+    k_clip = k_cmd.copy()
+    for i in np.flatnonzero(np.isfinite(k_cmd)):
+        s = "cd" if side[i] > 0 else "cp"
+        k_clip[i] = float(np.clip(k_cmd[i], geometry.stiffness(hi, s), geometry.stiffness(lo, s)))
+    m = np.isfinite(k_clip)
+    err = k_dev_side[m] - k_clip[m]
+    rmse = float(np.sqrt(np.mean(err**2))) if m.any() else float("nan")
+    rmse_pct = float(rmse / np.mean(k_clip[m]) * 100) if m.any() else float("nan")
+    st = stance
+    torque_rmse = float(np.sqrt(np.mean((trq[st] - t_ref[st]) ** 2)))
+    # swing stiffening delay: TO -> stiffness within 1 % of its swing peak
+    sw = ~stance & (tt < ev["HS_next"] - ev["HS"] - 1e-9)
+    delay = float("nan")
+    if mode != "passive" and sw.any():
+        k_sw = geometry.stiffness(roller[sw], "cd")
+        i_pk = int(np.argmax(k_sw))
+        reach = np.flatnonzero(k_sw >= 0.99 * k_sw[i_pk])
+        delay = float(tt[sw][reach[0]] - ev["TO"])
+    metrics = {"stiffness_rmse_Nm_rad": rmse, "stiffness_rmse_pct": rmse_pct, "torque_rmse_Nm": torque_rmse,
+               "swing_delay_s": delay, "motor_energy_J": energy, "motor_on_s": on_time,
+               "passive_roller_m": r_pass, "tracked_fraction": float(m.sum() / max(1, st.sum())),
+               "swing_peak_stiffness_Nm_rad": float(geometry.stiffness(roller[sw], "cd").max()) if sw.any()
+               else float("nan"),
+               "peak_plantarflexion_deg": float(-np.min(phi) / DEG)}
+    return Simulation(mode, tt, phi, eq, trq, t_ref, k_dev, k_clip, roller, r_cmd, stance, ev, metrics, scale)
