@@ -1,0 +1,200 @@
+"""Ingest stage: any supported recording -> a gaitlab trial directory + results.json.
+
+Outputs in ``outdir``:
+
+* the trial (``trial.json`` + ``markers.npz``, ``analogs.npz``, ``force_plates.npz``,
+  ``model_outputs.npz``; :meth:`gaitlab.trial.Trial.save`);
+* ``results.json``: the :meth:`~gaitlab.trial.Trial.summary` of the trial, reader notes,
+  ``checks`` (internal consistency of the force plates), ``warnings``, ``figures``, ``tables``;
+* ``gaps.csv``: per marker, number of gaps and longest gap (frames, s);
+* ``ingest_overview.png``: vertical force of every plate and marker coverage over time.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+from gaitlab.errors import InputError
+
+#: Markers with a gap longer than this (s) get a warning.
+LONG_GAP_S = 0.1
+#: Plausible subject ranges for --mass / --height (kg, m).
+MASS_RANGE_KG = (1.0, 500.0)
+HEIGHT_RANGE_M = (0.3, 2.8)
+
+
+def _check_override(value: float | None, rng: tuple[float, float], name: str, unit: str) -> float | None:
+    if value is None:
+        return None
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise InputError(None, f"{value!r}; expected a number in {unit}", field=name) from None
+    if not (math.isfinite(v) and rng[0] <= v <= rng[1]):
+        raise InputError(None, f"{v:g} {unit}; expected {rng[0]:g}-{rng[1]:g} {unit}", field=name)
+    return v
+
+
+def plate_checks(trial: Any) -> list[dict[str, Any]]:
+    """Consistency checks of each force plate (no published values exist for these).
+
+    * vertical force on the body is positive under load (median Fz of samples with
+      ``|Fz| > 50 N`` is > 0);
+    * the loaded COP lies within the plate outline enlarged by 5 cm (a COP outside the
+      plate means a wrong frame, unit or sign).
+    """
+    import numpy as np
+
+    out = []
+    for fp in trial.force_plates:
+        fz = fp.force[:, 2]
+        loaded = np.abs(fz) > 50.0
+        if not loaded.any():
+            continue
+        med = float(np.median(fz[loaded]))
+        out.append({"name": f"{fp.name} vertical force on body positive under load", "measured": med,
+                    "published": None, "unit": "N", "tolerance": "> 0", "pass": med > 0,
+                    "source": "sign convention (contracts.md: force applied to the body)"})
+        cop = fp.cop[np.all(np.isfinite(fp.cop), axis=1)]
+        if cop.size and np.all(np.isfinite(fp.corners)):
+            lo = fp.corners[:, :2].min(axis=0) - 0.05
+            hi = fp.corners[:, :2].max(axis=0) + 0.05
+            inside = float(np.mean(np.all((cop[:, :2] >= lo) & (cop[:, :2] <= hi), axis=1)))
+            out.append({"name": f"{fp.name} COP inside plate outline (+5 cm)", "measured": inside,
+                        "published": None, "unit": "fraction of loaded samples", "tolerance": ">= 0.99",
+                        "pass": inside >= 0.99, "source": "plate geometry (FORCE_PLATFORM:CORNERS)"})
+    return out
+
+
+def _overview_figure(trial: Any, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    from gaitlab.io.atomic import save_figure
+
+    names = list(trial.markers)
+    fig, axes = plt.subplots(2, 1, figsize=(9, 3.0 + 0.12 * max(len(names), 10)), sharex=True,
+                             gridspec_kw={"height_ratios": [2, max(1.5, 0.06 * len(names))]})
+    ax = axes[0]
+    for fp in trial.force_plates:
+        t = np.arange(fp.force.shape[0]) / fp.rate
+        ax.plot(t, fp.force[:, 2], lw=1.2, label=fp.name)
+    for e in trial.events:
+        ax.axvline(e.time, color="0.5" if e.label != "Foot Strike" else "k", lw=0.8,
+                   ls="--" if e.side == "left" else ":")
+    ax.set_ylabel("vertical force on body (N)")
+    ax.set_title(f"{Path(str(trial.provenance.get('source', ''))).name}: force plates and marker coverage "
+                 f"(events: dashed left, dotted right; black strike, grey off)", fontsize=9)
+    if trial.force_plates:
+        ax.legend(fontsize=8, loc="upper right")
+    else:
+        ax.text(0.5, 0.5, "no force plates", transform=ax.transAxes, ha="center")
+    ax.grid(alpha=0.3)
+    ax2 = axes[1]
+    if names:
+        cover = np.array([np.all(np.isfinite(trial.markers[n]), axis=1) for n in names], dtype=float)
+        ax2.imshow(cover, aspect="auto", interpolation="nearest", cmap="Greys", vmin=0, vmax=1,
+                   extent=(0, trial.n_frames / trial.point_rate, len(names) - 0.5, -0.5))
+        ax2.set_yticks(range(len(names)))
+        ax2.set_yticklabels(names, fontsize=6)
+    ax2.set_ylabel("marker (black = present)")
+    ax2.set_xlabel("time from first frame (s)")
+    fig.tight_layout()
+    save_figure(fig, path)
+    plt.close(fig)
+
+
+def run(input: Path | str, outdir: Path | str, *, mass: float | None = None, height: float | None = None,  # noqa: A002
+        format: str | None = None, fz_threshold: float = 20.0) -> dict[str, Any]:  # noqa: A002
+    """Read ``input`` and write the trial directory and ``results.json`` into ``outdir``.
+
+    Parameters
+    ----------
+    input
+        A recording (any format :func:`gaitlab.io.read.read_trial` reads) or a trial directory.
+    outdir
+        Output directory (created).
+    mass, height
+        Subject mass (kg) and height (m); override the file's values (a warning says so
+        when they differ by more than 1 %).
+    format
+        Force a reader (see :data:`gaitlab.io.read.READERS`).
+    fz_threshold
+        C3D only: COP masked where ``|Fz|`` < this (N).
+
+    Returns
+    -------
+    dict
+        The results written to ``results.json``.
+    """
+    import pandas as pd
+
+    from gaitlab.io.atomic import write_csv, write_json
+    from gaitlab.io.read import read_trial
+    from gaitlab.trial import Trial
+
+    src = Path(input)
+    outdir = Path(outdir)
+    m = _check_override(mass, MASS_RANGE_KG, "mass", "kg")
+    h = _check_override(height, HEIGHT_RANGE_M, "height", "m")
+    opts: dict[str, Any] = {}
+    fmt = format
+    if fz_threshold != 20.0:
+        opts["fz_threshold"] = fz_threshold
+    trial = read_trial(src, format=fmt, **opts)
+    if not isinstance(trial, Trial):
+        raise InputError(src, f"the {trial.__class__.__name__} this reader returns is not a trial recording; "
+                         "expected markers / force plates (IMU exports are read by their own stages)")
+    warnings: list[str] = []
+    subj = trial.subject
+    for key, val, old in (("mass", m, subj.mass), ("height", h, subj.height)):
+        if val is not None and old is not None and abs(val - old) > 0.01 * old:
+            warnings.append(f"subject {key} {val:g} given on the command line overrides {old:g} from the file")
+    subject = subj.__class__(mass=m if m is not None else subj.mass, height=h if h is not None else subj.height,
+                             prosthesis_side=subj.prosthesis_side, name=subj.name)
+    trial = trial.with_(subject=subject)
+    if subject.mass is None:
+        warnings.append("subject mass unknown (not in the file, no --mass); kinetics cannot be normalised")
+    if not trial.events:
+        warnings.append("no gait events in the file")
+    gaps = trial.gaps()
+    long_gap = int(round(LONG_GAP_S * trial.point_rate))
+    for name, g in gaps.items():
+        if g["longest"] >= trial.n_frames:
+            warnings.append(f"marker {name} is missing in every frame")
+        elif g["longest"] > long_gap:
+            warnings.append(f"marker {name}: longest gap {g['longest']} frames "
+                            f"({g['longest'] / trial.point_rate:.2f} s) > {LONG_GAP_S} s")
+    for note in trial.provenance.get("notes", []):
+        if "no quiet unloaded period" in note:
+            warnings.append(note)
+    checks = plate_checks(trial)
+    for c in checks:
+        if not c["pass"]:
+            warnings.append(f"check failed: {c['name']} (measured {c['measured']:.3g})")
+
+    trial.save(outdir)
+    rows = [{"marker": k, "gaps": v["count"], "longest_frames": v["longest"],
+             "longest_s": v["longest"] / trial.point_rate} for k, v in gaps.items()]
+    write_csv(outdir / "gaps.csv", pd.DataFrame(rows, columns=["marker", "gaps", "longest_frames", "longest_s"]))
+    _overview_figure(trial, outdir / "ingest_overview.png")
+    results = trial.summary()
+    results.update({
+        "stage": "ingest",
+        "input": str(src),
+        "notes": trial.provenance.get("notes", []),
+        "sha256": trial.provenance.get("sha256"),
+        "checks": checks,
+        "warnings": warnings,
+        "figures": [{"file": "ingest_overview.png",
+                     "caption": "Vertical force on the body of each force plate (N) with the file's gait "
+                                "events, and marker coverage over time."}],
+        "tables": [{"file": "gaps.csv", "caption": "Per marker: number of gaps and longest gap (frames, s)."}],
+    })
+    write_json(outdir / "results.json", results)
+    return results
