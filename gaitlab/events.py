@@ -163,7 +163,10 @@ def _foot_points(trial: Trial) -> dict[str, np.ndarray]:
             if trial.has_marker(*names):
                 pts.append(trial.marker(*names))
         if pts:
-            with np.errstate(invalid="ignore"):
+            import warnings as _w
+
+            with _w.catch_warnings():
+                _w.simplefilter("ignore", RuntimeWarning)
                 out[side] = np.nanmean(np.stack(pts), axis=0) if len(pts) > 1 else pts[0]
     return out
 

@@ -1,0 +1,70 @@
+"""``gaitlab phases`` and ``gaitlab stiffness``: thin click layers over the stage ``run`` functions."""
+
+from __future__ import annotations
+
+import click
+
+_EVENTS = click.Choice(["auto", "file", "forceplates", "markers", "imu"])
+_SIDE = click.Choice(["left", "right", "both"])
+
+
+def _common(f):
+    f = click.option("--json", "as_json", is_flag=True, help="Print results.json to stdout.")(f)
+    f = click.option("--max-stride", default=3.0, show_default=True, type=float,
+                     help="Longest plausible stride (s); longer strides are dropped as a missed heel strike.")(f)
+    f = click.option("--mass", default=None, type=float, help="Body mass (kg); overrides the file's.")(f)
+    f = click.option("--imu", default=None, type=click.Path(exists=True, dir_okay=False),
+                     help="Synchronous foot-IMU CSV (gaitmap layout) for --events-from imu.")(f)
+    f = click.option("--events-from", "events_from", default="auto", show_default=True, type=_EVENTS,
+                     help="Event source; auto: the file's events, else force plates, else markers (Zeni).")(f)
+    f = click.option("--side", default="both", show_default=True, type=_SIDE, help="Side(s) to analyse.")(f)
+    f = click.option("-o", "--out", "out", required=True, type=click.Path(file_okay=False), help="Output folder.")(f)
+    f = click.argument("input", type=click.Path(exists=True))(f)
+    return f
+
+
+def _echo(results: dict, as_json: bool, out: str) -> None:
+    from gaitlab.io.atomic import to_json
+
+    if as_json:
+        click.echo(to_json(results), nl=False)
+    else:
+        click.echo(f"wrote {out}/results.json")
+        for w in results.get("warnings", []):
+            click.echo(f"  warning: {w}", err=True)
+
+
+@click.command("phases")
+@_common
+def phases(input: str, out: str, side: str, events_from: str, imu: str | None, mass: float | None,
+           max_stride: float, as_json: bool) -> None:
+    """Gait events (HS, FF, MDF, TO) and CP / CD / PP / SW phases of INPUT.
+
+    INPUT: a recording, a trial directory or a `gaitlab id` output directory.
+    """
+    from pathlib import Path
+
+    from gaitlab.stages.phases import run
+
+    res = run(Path(input), Path(out), side=None if side == "both" else side, events_from=events_from,
+              imu=Path(imu) if imu else None, mass=mass, max_stride=max_stride)
+    _echo(res, as_json, out)
+
+
+@click.command("stiffness")
+@_common
+@click.option("--phases", "phases_dir", default=None, type=click.Path(exists=True),
+              help="Reuse the strides of a `gaitlab phases` output folder (its phases.csv).")
+@click.option("--theta0", default=0.0, show_default=True, type=float,
+              help="Angle (rad) where the piecewise model switches stiffness.")
+def stiffness(input: str, out: str, side: str, events_from: str, imu: str | None, mass: float | None,
+              max_stride: float, as_json: bool, phases_dir: str | None, theta0: float) -> None:
+    """Ankle quasi-stiffness of INPUT: per-phase regressions, mid-stance tangent, design model and figures."""
+    from pathlib import Path
+
+    from gaitlab.stages.stiffness import run
+
+    res = run(Path(input), Path(out), side=None if side == "both" else side, events_from=events_from,
+              imu=Path(imu) if imu else None, mass=mass, phases=Path(phases_dir) if phases_dir else None,
+              theta0=theta0, max_stride=max_stride)
+    _echo(res, as_json, out)

@@ -1,0 +1,408 @@
+"""Ankle quasi-stiffness: per-phase regressions, mid-stance tangent, piecewise design model, design figures.
+
+All functions take arrays sampled on one time base:
+
+* ``time`` (n,) s;
+* ``angle`` (n,) rad, ankle angle, **dorsiflexion positive** (gaitlab convention);
+* ``moment`` (n,) N·m (or N·m/kg — every slope is then per kg), internal ankle moment,
+  **plantarflexion positive**.
+
+With these signs the stance moment rises with dorsiflexion, so quasi-stiffness is positive.
+Stride tables come from :func:`gaitlab.phases.strides`.
+
+Methods
+-------
+* Per-phase regression (Robotica 2023, Rostami Barooji et al., §2, Fig. 4, Table II): ordinary
+  least squares of moment on angle over the samples of a phase (CP = HS..FF, CD = FF..MDF,
+  PP = MDF..TO, stance = HS..TO; closed intervals), pooled over the ok strides; slope, intercept,
+  R², 95 % confidence interval of the slope from the t distribution with n − 2 degrees of freedom.
+* Mid-stance tangent (Karakasis et al., stability paper, §III.A, Table I): angle and moment low-
+  passed with a 2nd-order 5 Hz Butterworth (zero-lag); stance = the first 65 % of the cycle from
+  HS; mid-stance = the instant at 60 % of stance (39 % of the cycle; the paper's Fig. 3 marks it
+  as a point and draws the tangent there); quasi-stiffness = dM/dθ there, computed as
+  (dM/dt)/(dθ/dt).  Differences to the original: the paper gives no numerical tangent scheme; the
+  filter is run forward-backward with the cutoff as given (MATLAB ``filtfilt`` style).
+* Piecewise design model (Robotica 2023 §2, Fig. 5, eq. 1): stance moment
+  M = k_offset·(θ−θ₀)⁺ + k_plantar·(θ−θ₀)⁻ + Δτ·[PP], i.e. a spring whose stiffness switches with
+  the sign of the angle plus a constant push-off torque Δτ during PP; (k_offset, k_plantar, Δτ)
+  by linear least squares with the RMS fit error.  Differences to the original: the paper sets
+  k_offset from the average CD slope and Δτ by hand (two candidates, eq. 1); here they are fitted,
+  and the two published candidates are evaluated on the same data.
+* Design figures (Robotica 2023 §2, Fig. 1-3, 6): angle range, peak moment, peak power, positive
+  / negative / net work per cycle, RMS power, and the torque spectrum's cutoff and bandwidth (the
+  frequency below which 70 % of the power of the mean-removed torque lies; the cutoff is the
+  frequency below which 99 % lies).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+import pandas as pd
+from scipy import stats
+
+from gaitlab.phases import TIME_TOL, phase_mask
+
+# ---------------------------------------------------------------------------------- published values
+#: Robotica 2023 (Rostami Barooji et al.), Table I: body mass of the (Winter) reference subject, kg.
+MASS_ROBOTICA_KG = 56.7
+#: Robotica 2023, Table II: CP quasi-stiffness, N·m/rad, and its regression R².
+K_CP_ROBOTICA = 44.47
+R2_CP_ROBOTICA = 0.386
+#: Robotica 2023, Table II: CD quasi-stiffness, N·m/rad, and R².
+K_CD_ROBOTICA = 260.53
+R2_CD_ROBOTICA = 0.75
+#: Robotica 2023, Table II: PP quasi-stiffness, N·m/rad, and R².
+K_PP_ROBOTICA = 197.82
+R2_PP_ROBOTICA = 0.974
+#: Robotica 2023, Table II: whole-stance average stiffness, N·m/rad, and R².
+K_STANCE_ROBOTICA = 148.67
+R2_STANCE_ROBOTICA = 0.372
+#: Robotica 2023, eq. 1, "green" fit: push-off offset torque (N·m) and offset stiffness (N·m/rad).
+DELTA_TAU_G_ROBOTICA = 45.0
+K_OFFSET_G_ROBOTICA = 550.0
+#: Robotica 2023, eq. 1, "crimson" fit: push-off offset torque (N·m) and offset stiffness (N·m/rad).
+DELTA_TAU_C_ROBOTICA = 70.0
+K_OFFSET_C_ROBOTICA = 330.0
+#: Robotica 2023 §2 (from Fig. 1-3, Winter's data): ankle angle range, deg.
+ANGLE_MIN_DEG_ROBOTICA = -20.0
+ANGLE_MAX_DEG_ROBOTICA = 7.0
+#: Robotica 2023 §2: maximum ankle torque, N·m.
+PEAK_TORQUE_ROBOTICA = 90.2
+#: Robotica 2023 §2: maximum instantaneous ankle power, W ("a maximum of 200 W").
+PEAK_POWER_ROBOTICA = 200.0
+#: Robotica 2023 §2: energy per cycle, J ("about 16 J").
+ENERGY_ROBOTICA = 16.0
+#: Robotica 2023 §2 / abstract: RMS ankle power, W (an upper bound: "< 40 W").
+RMS_POWER_ROBOTICA = 40.0
+#: Robotica 2023 §2, Fig. 6: torque spectrum cutoff frequency, Hz, and the 70 % torque bandwidth, Hz.
+TORQUE_CUTOFF_HZ_ROBOTICA = 6.0
+TORQUE_BANDWIDTH_HZ_ROBOTICA = 3.5
+#: Robotica 2023 §2 (after ref. [4]): fraction of the torque power inside the bandwidth.
+BANDWIDTH_FRACTION = 0.70
+#: Fraction of the torque power below the spectrum's cutoff (gaitlab's definition of "cutoff").
+CUTOFF_FRACTION = 0.99
+
+#: Stability paper (Karakasis et al.) §III.A: stance = first 65 % of the cycle from heel strike.
+STANCE_FRACTION_KARAKASIS = 0.65
+#: Stability paper §III.A: mid-stance at 60 % of stance.
+MIDSTANCE_FRACTION_KARAKASIS = 0.60
+#: Stability paper §III.A: 2nd-order low-pass Butterworth at 5 Hz on ankle angle and moment.
+MIDSTANCE_FILTER_ORDER = 2
+MIDSTANCE_CUTOFF_HZ = 5.0
+#: Stability paper, Table I: mid-stance quasi-stiffness (mean, SD), N·m/deg, of the powered
+#: prosthesis over compliant terrain: tibia controller, admittance controller K_d = 10 / 15 / 20.
+MIDSTANCE_TABLE_I_KARAKASIS = {"TC": (5.75, 0.12), "AC_Kd10": (10.1, 0.75), "AC_Kd15": (15.3, 1.27),
+                               "AC_Kd20": (21.4, 2.57)}
+
+REGRESSION_PHASES = ("CP", "CD", "PP", "stance")
+
+
+# ---------------------------------------------------------------------------------- regression
+@dataclass(frozen=True)
+class LinearFit:
+    """Least-squares line ``y = k x + intercept``; ``ci95`` is the 95 % CI of ``k`` (t distribution)."""
+
+    k: float
+    intercept: float
+    r2: float
+    ci95: tuple[float, float]
+    n: int
+    se_k: float
+    rmse: float
+
+    def as_dict(self) -> dict:
+        d = asdict(self)
+        d["ci95"] = list(self.ci95)
+        return d
+
+
+def linear_fit(x: np.ndarray, y: np.ndarray) -> LinearFit:
+    """Ordinary least squares of ``y`` on ``x`` with R² and the slope's 95 % confidence interval.
+
+    Parameters
+    ----------
+    x, y
+        (n,) finite samples (any units; the slope is in y-units per x-unit).  n ≥ 3 and ``x`` not
+        constant, else ``ValueError``.
+    """
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y, dtype=float)
+    if x.shape != y.shape or x.ndim != 1:
+        raise ValueError(f"x {x.shape} and y {y.shape} must be 1-D of equal length")
+    if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
+        raise ValueError("x and y must be finite")
+    n = x.size
+    if n < 3:
+        raise ValueError(f"need at least 3 samples for a regression with a CI; got {n}")
+    xm, ym = x.mean(), y.mean()
+    sxx = float(np.sum((x - xm) ** 2))
+    if sxx <= 1e-30 * max(1.0, float(np.sum(x ** 2))):
+        raise ValueError("x is constant: slope undefined")
+    k = float(np.sum((x - xm) * (y - ym)) / sxx)
+    b = float(ym - k * xm)
+    res = y - (k * x + b)
+    sse = float(np.sum(res ** 2))
+    sst = float(np.sum((y - ym) ** 2))
+    r2 = 1.0 - sse / sst if sst > 0 else 1.0
+    dof = n - 2
+    se = float(np.sqrt(sse / dof / sxx))
+    h = float(stats.t.ppf(0.975, dof)) * se
+    return LinearFit(k=k, intercept=b, r2=float(r2), ci95=(k - h, k + h), n=int(n), se_k=se,
+                     rmse=float(np.sqrt(sse / n)))
+
+
+def phase_regressions(time: np.ndarray, angle: np.ndarray, moment: np.ndarray, table: pd.DataFrame,
+                      side: str | None = None, phases: tuple[str, ...] = REGRESSION_PHASES) -> dict[str, dict]:
+    """Per-phase regression of moment on angle, pooled over the ok strides (Robotica Table II form).
+
+    Returns
+    -------
+    dict
+        phase -> ``{"k", "intercept", "r2", "ci95", "n", "se_k", "rmse", "n_strides"}`` (k in
+        moment-units per rad), or ``{"error": reason, "n": ...}`` when the phase has too few samples.
+    """
+    t, a, m = (np.asarray(v, dtype=float) for v in (time, angle, moment))
+    n_str = int(((table["status"] == "ok") & ((table["side"] == side) if side else True)).sum())
+    out: dict[str, dict] = {}
+    for p in phases:
+        mask = phase_mask(t, table, p, side) & np.isfinite(a) & np.isfinite(m)
+        try:
+            fit = linear_fit(a[mask], m[mask]).as_dict()
+            fit["n_strides"] = n_str
+            out[p] = fit
+        except ValueError as exc:
+            out[p] = {"error": str(exc), "n": int(mask.sum()), "n_strides": n_str}
+    return out
+
+
+# ---------------------------------------------------------------------------------- mid-stance tangent
+def midstance_stiffness(time: np.ndarray, angle: np.ndarray, moment: np.ndarray, table: pd.DataFrame,
+                        side: str | None = None, cutoff: float | None = MIDSTANCE_CUTOFF_HZ,
+                        order: int = MIDSTANCE_FILTER_ORDER, stance_fraction: float = STANCE_FRACTION_KARAKASIS,
+                        midstance_fraction: float = MIDSTANCE_FRACTION_KARAKASIS,
+                        min_velocity: float = 0.05) -> tuple[pd.DataFrame, dict]:
+    """Tangent quasi-stiffness at mid-stance per stride (stability paper §III.A, Table I form).
+
+    Parameters
+    ----------
+    time, angle, moment
+        Uniformly sampled; see the module docstring for units and signs.
+    table
+        Stride table; every stride with both HS times (ok or not: the stability paper needs only HS)
+        and a finite cycle is used.
+    cutoff, order
+        Low-pass Butterworth applied (zero-lag) to angle and moment before differentiation;
+        ``cutoff=None`` skips filtering.
+    stance_fraction, midstance_fraction
+        Mid-stance instant = HS + stance_fraction · midstance_fraction · cycle.
+    min_velocity
+        |dθ/dt| (rad/s) below which the tangent is undefined (stride flagged, not used).
+
+    Returns
+    -------
+    per_stride, summary
+        ``per_stride``: side, stride, t_midstance (s), angle (rad), moment, dtheta_dt (rad/s),
+        k (moment-units/rad), k_per_deg, status, reason.  ``summary``: ``{"mean", "sd", "n"}`` of k
+        and the same per degree (``mean_per_deg``, ``sd_per_deg``).
+    """
+    from gaitlab.signal import butter_lowpass, derivative
+
+    t, a, m = (np.asarray(v, dtype=float) for v in (time, angle, moment))
+    dt = np.diff(t)
+    rate = 1.0 / float(np.median(dt))
+    ok_all = np.isfinite(a) & np.isfinite(m)
+    if cutoff is not None:
+        a_f, m_f = a.copy(), m.copy()
+        a_f[ok_all] = butter_lowpass(a[ok_all], rate, cutoff, order=order, correct=False)
+        m_f[ok_all] = butter_lowpass(m[ok_all], rate, cutoff, order=order, correct=False)
+    else:
+        a_f, m_f = a, m
+    da = derivative(a_f, rate)
+    dm = derivative(m_f, rate)
+    rows = []
+    sel = table if side is None else table[table["side"] == side]
+    for r in sel.itertuples():
+        hs0, hs1 = r.HS, r.HS_next
+        row = {"side": r.side, "stride": int(r.stride)}
+        if not (np.isfinite(hs0) and np.isfinite(hs1)):
+            continue
+        tm = hs0 + stance_fraction * midstance_fraction * (hs1 - hs0)
+        row["t_midstance"] = tm
+        if tm < t[0] or tm > t[-1]:
+            rows.append({**row, "status": "dropped", "reason": "mid-stance outside the record"})
+            continue
+        vals = {k: float(np.interp(tm, t, v)) for k, v in (("angle", a_f), ("moment", m_f),
+                                                            ("dtheta_dt", da), ("dm_dt", dm))}
+        row.update(vals)
+        if not all(np.isfinite(v) for v in vals.values()):
+            rows.append({**row, "status": "dropped", "reason": "angle or moment missing at mid-stance"})
+            continue
+        if abs(vals["dtheta_dt"]) < min_velocity:
+            rows.append({**row, "status": "dropped",
+                         "reason": f"|dθ/dt| = {abs(vals['dtheta_dt']):.3g} rad/s < {min_velocity}: tangent undefined"})
+            continue
+        k = vals["dm_dt"] / vals["dtheta_dt"]
+        rows.append({**row, "k": k, "k_per_deg": k * np.pi / 180.0, "status": "ok", "reason": ""})
+    cols = ["side", "stride", "t_midstance", "angle", "moment", "dtheta_dt", "dm_dt", "k", "k_per_deg", "status",
+            "reason"]
+    df = pd.DataFrame(rows, columns=cols)
+    k = df.loc[df["status"] == "ok", "k"].to_numpy(dtype=float)
+    summ = {"n": int(k.size), "mean": float(k.mean()) if k.size else None,
+            "sd": float(k.std(ddof=1)) if k.size > 1 else None}
+    summ["mean_per_deg"] = summ["mean"] * np.pi / 180 if summ["mean"] is not None else None
+    summ["sd_per_deg"] = summ["sd"] * np.pi / 180 if summ["sd"] is not None else None
+    return df, summ
+
+
+# ---------------------------------------------------------------------------------- piecewise model
+def piecewise_model(angle: np.ndarray, in_pp: np.ndarray, k_offset: float, delta_tau: float,
+                    k_plantar: float, theta0: float = 0.0) -> np.ndarray:
+    """Robotica eq. 1 design model: (n,) moment for (n,) angle (rad) and (n,) bool ``in_pp``.
+
+    ``M = k_offset·max(θ−θ0, 0) + k_plantar·min(θ−θ0, 0) + Δτ·in_pp``.
+    """
+    d = np.asarray(angle, dtype=float) - theta0
+    return k_offset * np.maximum(d, 0.0) + k_plantar * np.minimum(d, 0.0) + delta_tau * np.asarray(in_pp, float)
+
+
+def piecewise_fit(time: np.ndarray, angle: np.ndarray, moment: np.ndarray, table: pd.DataFrame,
+                  side: str | None = None, theta0: float = 0.0) -> dict:
+    """Least-squares fit of the piecewise design model over the stance samples of the ok strides.
+
+    Returns
+    -------
+    dict
+        ``k_offset``, ``k_plantar`` (moment-units/rad), ``delta_tau`` (moment units), ``rmse``,
+        ``r2``, ``n``, ``theta0`` (rad), and ``published``: for each of Robotica's eq. 1 candidates
+        (``green``, ``crimson``; N·m and N·m/rad, with ``k_plantar`` refitted) the RMS error on this
+        data — meaningful only when ``moment`` is in N·m.
+    """
+    t, a, m = (np.asarray(v, dtype=float) for v in (time, angle, moment))
+    st = phase_mask(t, table, "stance", side) & np.isfinite(a) & np.isfinite(m)
+    pp = phase_mask(t, table, "PP", side) & ~phase_mask(t, table, "CD", side)  # MDF sample belongs to CD
+    d = a[st] - theta0
+    X = np.column_stack([np.maximum(d, 0.0), np.minimum(d, 0.0), pp[st].astype(float)])
+    y = m[st]
+    if y.size < 4:
+        return {"error": f"only {y.size} stance samples", "n": int(y.size)}
+    usable = [j for j in range(3) if np.any(X[:, j] != 0)]
+    coef = np.zeros(3)
+    sol, *_ = np.linalg.lstsq(X[:, usable], y, rcond=None)
+    coef[usable] = sol
+    pred = X @ coef
+    sse = float(np.sum((y - pred) ** 2))
+    sst = float(np.sum((y - y.mean()) ** 2))
+    out = {"k_offset": float(coef[0]), "k_plantar": float(coef[1]), "delta_tau": float(coef[2]),
+           "rmse": float(np.sqrt(sse / y.size)), "r2": 1.0 - sse / sst if sst > 0 else 1.0, "n": int(y.size),
+           "theta0": float(theta0), "fitted": [("k_offset", "k_plantar", "delta_tau")[j] for j in usable]}
+    pub = {}
+    for name, dtau, koff in (("green", DELTA_TAU_G_ROBOTICA, K_OFFSET_G_ROBOTICA),
+                             ("crimson", DELTA_TAU_C_ROBOTICA, K_OFFSET_C_ROBOTICA)):
+        rest = y - koff * X[:, 0] - dtau * X[:, 2]
+        xp = X[:, 1]
+        kp = float(np.dot(xp, rest) / np.dot(xp, xp)) if np.dot(xp, xp) > 0 else 0.0
+        pub[name] = {"delta_tau": dtau, "k_offset": koff, "k_plantar": kp,
+                     "rmse": float(np.sqrt(np.mean((rest - kp * xp) ** 2)))}
+    out["published"] = pub
+    return out
+
+
+# ---------------------------------------------------------------------------------- design figures
+def torque_spectrum(moment: np.ndarray, rate: float, n_fft: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Power spectrum of one cycle of torque (mean removed, zero-padded).
+
+    Parameters
+    ----------
+    moment
+        (n,) one gait cycle of ankle moment (N·m or N·m/kg), uniformly sampled.
+    rate
+        Hz.
+    n_fft
+        FFT length (default: the next power of two ≥ max(16 n, 4096)).
+
+    Returns
+    -------
+    freqs, power
+        (k,) Hz and (k,) |FFT|² (moment-units² · s², one-sided, DC included as the first bin, ≈ 0).
+    """
+    x = np.asarray(moment, dtype=float)
+    x = x - x.mean()
+    n_fft = n_fft or int(2 ** np.ceil(np.log2(max(16 * x.size, 4096))))
+    spec = np.abs(np.fft.rfft(x, n=n_fft) / rate) ** 2
+    return np.fft.rfftfreq(n_fft, 1.0 / rate), spec
+
+
+def band_frequency(freqs: np.ndarray, power: np.ndarray, fraction: float) -> float:
+    """Lowest frequency (Hz) below which ``fraction`` of the spectrum's power lies (linear interpolation)."""
+    c = np.cumsum(power)
+    if c[-1] <= 0:
+        return 0.0
+    c = c / c[-1]
+    j = int(np.searchsorted(c, fraction))
+    if j == 0:
+        return float(freqs[0])
+    return float(np.interp(fraction, [c[j - 1], c[j]], [freqs[j - 1], freqs[j]]))
+
+
+def design_figures(time: np.ndarray, angle: np.ndarray, moment: np.ndarray, table: pd.DataFrame,
+                   side: str | None = None) -> tuple[pd.DataFrame, dict]:
+    """Robotica §2 design figures per ok stride (HS -> next HS) and their mean.
+
+    Power P = M · (−dθ/dt) (W when M is in N·m): moment plantarflexion +, angle dorsiflexion +,
+    so positive P is power generated by the ankle.  Work by the trapezoidal rule.
+
+    Returns
+    -------
+    per_stride, mean
+        Columns: angle_min_deg, angle_max_deg, angle_range_deg, peak_torque, peak_power,
+        positive_work, negative_work, net_work, rms_power, torque_cutoff_hz, torque_bandwidth_hz.
+        ``mean`` holds the mean (and ``sd``) of each column over strides and ``n``.
+    """
+    from gaitlab.signal import derivative
+
+    t, a, m = (np.asarray(v, dtype=float) for v in (time, angle, moment))
+    rate = 1.0 / float(np.median(np.diff(t)))
+    omega_pf = -derivative(a, rate)
+    p = m * omega_pf
+    ok = table[table["status"] == "ok"]
+    if side is not None:
+        ok = ok[ok["side"] == side]
+    rows = []
+    for r in ok.itertuples():
+        sel = (t >= r.HS - TIME_TOL) & (t <= r.HS_next + TIME_TOL)
+        if sel.sum() < 8 or not (np.all(np.isfinite(a[sel])) and np.all(np.isfinite(m[sel]))):
+            continue
+        ts, as_, ms, ps = t[sel], a[sel], m[sel], p[sel]
+        f, s = torque_spectrum(ms, rate)
+        rows.append({
+            "side": r.side, "stride": int(r.stride),
+            "angle_min_deg": float(np.degrees(as_.min())), "angle_max_deg": float(np.degrees(as_.max())),
+            "angle_range_deg": float(np.degrees(as_.max() - as_.min())),
+            "peak_torque": float(ms.max()), "peak_power": float(ps.max()),
+            "positive_work": float(np.trapezoid(np.maximum(ps, 0), ts)),
+            "negative_work": float(np.trapezoid(np.minimum(ps, 0), ts)),
+            "net_work": float(np.trapezoid(ps, ts)),
+            "rms_power": float(np.sqrt(np.trapezoid(ps ** 2, ts) / (ts[-1] - ts[0]))),
+            "torque_cutoff_hz": band_frequency(f, s, CUTOFF_FRACTION),
+            "torque_bandwidth_hz": band_frequency(f, s, BANDWIDTH_FRACTION),
+        })
+    df = pd.DataFrame(rows)
+    mean: dict = {"n": int(len(df))}
+    for c in df.columns:
+        if c in ("side", "stride"):
+            continue
+        v = df[c].to_numpy(dtype=float)
+        mean[c] = float(v.mean())
+        mean[f"{c}_sd"] = float(v.std(ddof=1)) if v.size > 1 else None
+    return df, mean
+
+
+def power(time: np.ndarray, angle: np.ndarray, moment: np.ndarray) -> np.ndarray:
+    """(n,) ankle power M·(−dθ/dt), W for M in N·m (positive = generation)."""
+    from gaitlab.signal import derivative
+
+    t = np.asarray(time, dtype=float)
+    rate = 1.0 / float(np.median(np.diff(t)))
+    return np.asarray(moment, dtype=float) * -derivative(np.asarray(angle, dtype=float), rate)
