@@ -1,0 +1,589 @@
+"""Echo control: estimate the contralateral (prosthetic-side) ankle-foot angle from the intact side.
+
+AVSPA (Sun, He, Vujaklija), §III.C.2.2 and §IV.E: the left ankle-foot angle, sampled at 80 Hz,
+is cut into sliding windows of 40 samples (stride 1) and fed to an MLP with two fully connected
+hidden layers of 128 units, ReLU and 10 % dropout; the measured right angle is the label.  The
+estimated angle drives the prosthesis, and the target stiffness is a linear function of it.
+
+Everything here is pure numpy (the paper's controller is a Raspberry Pi 4B; no deep-learning
+framework is a dependency): windowing, the MLP with Adam and early stopping, the two baselines
+(half-stride phase shift, ridge regression), the chronological split and the streaming
+:class:`EchoController`.  File I/O lives in :mod:`gaitlab.stages.echo`.
+
+Angles are in rad throughout (ankle-foot angle, dorsiflexion +); rates in Hz.
+
+Differences to the original implementation
+------------------------------------------
+* The paper gives no optimiser, loss, batch size or stopping rule; gaitlab uses Adam (lr 1e-3),
+  mean squared error on standardised targets, batches of 64 and early stopping on a chronological
+  validation split (last 15 % of the training windows, patience 30 epochs).
+* The paper predicts the concurrent right angle; ``horizon`` > 0 optionally predicts ahead.
+* Windows are causal: the window ending at sample t (inputs t−39 … t) predicts the target at
+  t + horizon, as a streaming controller can.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+
+#: AVSPA (Sun, He, Vujaklija), §IV.E: RMSE of the ANN-estimated right ankle-foot angle, degrees.
+RMSE_DEG_AVSPA = 1.8
+#: AVSPA §IV.E: the same RMSE as a percentage of the ankle-foot angle range ("about 6 %").
+RMSE_PCT_RANGE_AVSPA = 6.0
+#: AVSPA §III.C.2.2: sampling rate of the Xsens MTw Awinda ankle-foot angles, Hz.
+RATE_AVSPA = 80.0
+#: AVSPA §III.C.2.2: sliding window length (samples, stride 1).
+WINDOW_AVSPA = 40
+#: AVSPA §III.C.2.2: two fully connected hidden layers of 128 nodes.
+HIDDEN_AVSPA = (128, 128)
+#: AVSPA §III.C.2.2: dropout rate.
+DROPOUT_AVSPA = 0.1
+#: Version of the model-file layout written by :meth:`EchoMLP.to_arrays` / :meth:`EchoMLP.meta`.
+MODEL_FORMAT_VERSION = 1
+
+
+# ---------------------------------------------------------------------------------------- windows
+def make_windows(x: np.ndarray, y: np.ndarray | None, window: int, horizon: int = 0,
+                 start: int = 0, stop: int | None = None) -> tuple[np.ndarray, np.ndarray | None, np.ndarray]:
+    """Causal sliding windows (stride 1) lying entirely inside ``[start, stop)``.
+
+    Parameters
+    ----------
+    x
+        ``(n,)`` input-side angle, rad.
+    y
+        ``(n,)`` contralateral angle, rad (or None).
+    window, horizon
+        Window length and how many samples ahead the target lies.
+    start, stop
+        Sample range that both the window's inputs and its target must lie in.
+
+    Returns
+    -------
+    X, Y, t
+        ``X (m, window)`` inputs x[t−window+1 … t]; ``Y (m,)`` targets y[t + horizon] (None if ``y``
+        is None); ``t (m,)`` index of each window's last input sample.
+    """
+    x = np.asarray(x, dtype=float)
+    n = x.shape[0]
+    stop = n if stop is None else min(stop, n)
+    t = np.arange(start + window - 1, stop - horizon)
+    if t.size == 0:
+        return np.empty((0, window)), (None if y is None else np.empty(0)), t
+    X = np.lib.stride_tricks.sliding_window_view(x, window)[t - window + 1]
+    Y = None if y is None else np.asarray(y, dtype=float)[t + horizon]
+    return np.ascontiguousarray(X), Y, t
+
+
+@dataclass(frozen=True)
+class Split:
+    """Chronological split: train on samples ``[0, n_train)``, test on ``[n_train, n)``."""
+
+    n: int
+    n_train: int
+
+    @classmethod
+    def chronological(cls, n: int, train_fraction: float) -> Split:
+        if not 0.0 < train_fraction <= 1.0:
+            raise ValueError(f"train_fraction {train_fraction}; expected in (0, 1]")
+        return cls(n=n, n_train=int(np.floor(n * train_fraction)))
+
+
+def rmse(a: np.ndarray, b: np.ndarray) -> float:
+    """Root-mean-square difference (same units as the inputs)."""
+    return float(np.sqrt(np.mean((np.asarray(a) - np.asarray(b)) ** 2)))
+
+
+# ------------------------------------------------------------------------------------------- MLP
+@dataclass
+class EchoConfig:
+    """Settings of the echo estimator (all JSON-serialisable).
+
+    Attributes
+    ----------
+    window, hidden, dropout : AVSPA §III.C.2.2 defaults (40, (128, 128), 0.1).
+    horizon : samples ahead to predict (0 = concurrent, as in the paper).
+    rate : sampling rate of the series the model expects, Hz.
+    input_side : which ankle is the input (``"left"`` in the paper).
+    learning_rate, batch_size, max_epochs, patience : Adam and early stopping.
+    validation_fraction : last part of the training windows used for early stopping.
+    l2 : weight decay on the weights (not biases), in units of the standardised loss.
+    seed : seed of the numpy Generator for initialisation, shuffling and dropout.
+    """
+
+    window: int = WINDOW_AVSPA
+    hidden: tuple[int, ...] = HIDDEN_AVSPA
+    dropout: float = DROPOUT_AVSPA
+    horizon: int = 0
+    rate: float = RATE_AVSPA
+    input_side: str = "left"
+    learning_rate: float = 1e-3
+    batch_size: int = 64
+    max_epochs: int = 400
+    patience: int = 30
+    validation_fraction: float = 0.15
+    l2: float = 0.0
+    seed: int = 0
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        d = asdict(self)
+        d["hidden"] = list(self.hidden)
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> EchoConfig:
+        d = dict(d)
+        d["hidden"] = tuple(int(h) for h in d["hidden"])
+        return cls(**d)
+
+
+def init_params(layers: list[int], rng: np.random.Generator) -> list[np.ndarray]:
+    """Glorot-uniform weights (bound sqrt(6/(fan_in+fan_out)), as scikit-learn) and zero biases.
+
+    Returns ``[W0, b0, W1, b1, ...]`` with ``W_k`` of shape ``(layers[k], layers[k+1])``.
+    """
+    params = []
+    for fan_in, fan_out in zip(layers[:-1], layers[1:], strict=True):
+        bound = np.sqrt(6.0 / (fan_in + fan_out))
+        params.append(rng.uniform(-bound, bound, (fan_in, fan_out)))
+        params.append(np.zeros(fan_out))
+    return params
+
+
+def forward(params: list[np.ndarray], X: np.ndarray, masks: list[np.ndarray] | None = None,
+            ) -> tuple[np.ndarray, list[np.ndarray]]:
+    """MLP forward pass on standardised inputs.
+
+    Parameters
+    ----------
+    params
+        ``[W0, b0, ..., WL, bL]``.
+    X
+        ``(m, window)`` standardised inputs.
+    masks
+        Inverted-dropout masks per hidden layer (``(m, units)``, entries 0 or 1/(1−p)), or None.
+
+    Returns
+    -------
+    out, acts
+        ``(m,)`` standardised output and the hidden activations (after ReLU and dropout).
+    """
+    h = X
+    acts = []
+    n_hidden = len(params) // 2 - 1
+    for k in range(n_hidden):
+        h = np.maximum(h @ params[2 * k] + params[2 * k + 1], 0.0)
+        if masks is not None:
+            h = h * masks[k]
+        acts.append(h)
+    out = h @ params[-2] + params[-1]
+    return out[:, 0], acts
+
+
+def loss_and_grad(params: list[np.ndarray], X: np.ndarray, y: np.ndarray, masks: list[np.ndarray] | None = None,
+                  l2: float = 0.0) -> tuple[float, list[np.ndarray]]:
+    """Loss ``0.5·mean((out − y)²) + 0.5·l2·Σ‖W‖²/m`` and its gradient (backpropagation).
+
+    ``X`` (m, window) and ``y`` (m,) are standardised; ``masks`` as in :func:`forward`.
+    """
+    m = X.shape[0]
+    out, acts = forward(params, X, masks)
+    err = out - y
+    loss = 0.5 * float(np.mean(err ** 2))
+    weights = params[0::2]
+    if l2:
+        loss += 0.5 * l2 * sum(float(np.sum(W * W)) for W in weights) / m
+    grads: list[np.ndarray] = [np.empty(0)] * len(params)
+    delta = (err / m)[:, None]
+    n_hidden = len(acts)
+    for k in range(n_hidden, -1, -1):
+        a_prev = X if k == 0 else acts[k - 1]
+        grads[2 * k] = a_prev.T @ delta + (l2 / m) * params[2 * k]
+        grads[2 * k + 1] = delta.sum(axis=0)
+        if k > 0:
+            delta = delta @ params[2 * k].T
+            # ReLU and dropout: the activation is relu(z)·mask, so d/dz = mask where z > 0
+            delta = delta * (acts[k - 1] > 0)
+            if masks is not None:
+                delta = delta * masks[k - 1]
+    return loss, grads
+
+
+class EchoMLP:
+    """Numpy MLP estimator of the contralateral ankle angle from a window of the input side.
+
+    Parameters are set in ``__init__`` (an :class:`EchoConfig`); :meth:`fit` learns; results end in
+    ``_``.
+
+    Attributes
+    ----------
+    params_ : list of arrays ``[W0, b0, W1, b1, W2, b2]`` (standardised units).
+    x_mean_, x_std_ : input standardisation (scalars, rad) — one signal, so one mean and SD.
+    y_mean_, y_std_ : target standardisation (rad).
+    history_ : ``{"train": [...], "val": [...]}`` loss per epoch (standardised MSE/2, dropout off).
+    best_epoch_, n_epochs_ : epoch of the kept weights and epochs run.
+    """
+
+    def __init__(self, config: EchoConfig | None = None):
+        self.config = config or EchoConfig()
+
+    # ---------------------------------------------------------------- training
+    def fit(self, X: np.ndarray, y: np.ndarray, progress: Any = None) -> EchoMLP:
+        """Train on chronologically ordered stride-1 windows ``X (m, window)`` (rad) and targets ``y (m,)``.
+
+        The last ``validation_fraction`` of the windows (after a gap of ``window − 1 + horizon``
+        windows, so no validation input or target is shared with the fitting part) is the early
+        stopping set.  ``progress(epoch, max_epochs)`` is called after each epoch if given.
+        """
+        cfg = self.config
+        X = np.asarray(X, dtype=float)
+        y = np.asarray(y, dtype=float)
+        if X.ndim != 2 or X.shape[1] != cfg.window or y.shape != (X.shape[0],):
+            raise ValueError(f"X {X.shape} / y {y.shape}; expected (m, {cfg.window}) / (m,)")
+        rng = np.random.default_rng(cfg.seed)
+        m = X.shape[0]
+        n_val = int(round(cfg.validation_fraction * m))
+        gap = cfg.window - 1 + cfg.horizon
+        n_fit = m - n_val - gap if n_val > 0 else m
+        if n_fit < 2 * cfg.batch_size // 4 or (n_val > 0 and n_val < 10):
+            raise ValueError(f"{m} windows are too few to train (fit {n_fit}, validation {n_val})")
+        self.x_mean_ = float(np.mean(X[:n_fit, -1]))
+        self.x_std_ = float(np.std(X[:n_fit, -1])) or 1.0
+        self.y_mean_ = float(np.mean(y[:n_fit]))
+        self.y_std_ = float(np.std(y[:n_fit])) or 1.0
+        Xs = (X - self.x_mean_) / self.x_std_
+        ys = (y - self.y_mean_) / self.y_std_
+        Xf, yf = Xs[:n_fit], ys[:n_fit]
+        Xv, yv = (Xs[m - n_val:], ys[m - n_val:]) if n_val > 0 else (Xf, yf)
+        params = init_params([cfg.window, *cfg.hidden, 1], rng)
+        mom = [np.zeros_like(p) for p in params]
+        vel = [np.zeros_like(p) for p in params]
+        b1, b2, eps = 0.9, 0.999, 1e-8
+        step = 0
+        best = (np.inf, 0, [p.copy() for p in params])
+        hist: dict[str, list[float]] = {"train": [], "val": []}
+        keep = 1.0 - cfg.dropout
+        epoch = 0
+        for epoch in range(1, cfg.max_epochs + 1):
+            order = rng.permutation(n_fit)
+            for s in range(0, n_fit, cfg.batch_size):
+                idx = order[s:s + cfg.batch_size]
+                masks = None
+                if cfg.dropout > 0:
+                    masks = [(rng.random((idx.size, h)) < keep) / keep for h in cfg.hidden]
+                _, grads = loss_and_grad(params, Xf[idx], yf[idx], masks, cfg.l2)
+                step += 1
+                lr_t = cfg.learning_rate * np.sqrt(1 - b2 ** step) / (1 - b1 ** step)
+                for p, g, mo, ve in zip(params, grads, mom, vel, strict=True):
+                    mo *= b1
+                    mo += (1 - b1) * g
+                    ve *= b2
+                    ve += (1 - b2) * g * g
+                    p -= lr_t * mo / (np.sqrt(ve) + eps)
+            tr = 0.5 * float(np.mean((forward(params, Xf)[0] - yf) ** 2))
+            va = 0.5 * float(np.mean((forward(params, Xv)[0] - yv) ** 2))
+            hist["train"].append(tr)
+            hist["val"].append(va)
+            if va < best[0] - 1e-12:
+                best = (va, epoch, [p.copy() for p in params])
+            if progress is not None:
+                progress(epoch, cfg.max_epochs)
+            if epoch - best[1] >= cfg.patience:
+                break
+        self.params_ = best[2]
+        self.best_epoch_ = best[1]
+        self.n_epochs_ = epoch
+        self.history_ = hist
+        self.n_fit_, self.n_val_ = n_fit, n_val
+        return self
+
+    # -------------------------------------------------------------- prediction
+    def predict(self, X: np.ndarray) -> np.ndarray:
+        """Contralateral angle (rad) for windows ``X (m, window)`` of the input side (rad); dropout off."""
+        Xs = (np.asarray(X, dtype=float) - self.x_mean_) / self.x_std_
+        return forward(self.params_, Xs)[0] * self.y_std_ + self.y_mean_
+
+    # ------------------------------------------------------------ persistence
+    def to_arrays(self) -> dict[str, np.ndarray]:
+        """Weights and normalisation as plain float arrays (for ``np.savez``, no pickling)."""
+        out = {f"param_{i}": p for i, p in enumerate(self.params_)}
+        out["normalisation"] = np.array([self.x_mean_, self.x_std_, self.y_mean_, self.y_std_])
+        out["format_version"] = np.array([MODEL_FORMAT_VERSION])
+        return out
+
+    def meta(self) -> dict[str, Any]:
+        """Config, normalisation and training summary as a JSON-serialisable dict."""
+        return {"format_version": MODEL_FORMAT_VERSION, "config": self.config.to_dict(),
+                "normalisation": {"x_mean": self.x_mean_, "x_std": self.x_std_, "y_mean": self.y_mean_,
+                                  "y_std": self.y_std_},
+                "n_params": len(self.params_), "best_epoch": self.best_epoch_, "n_epochs": self.n_epochs_,
+                "n_fit": self.n_fit_, "n_val": self.n_val_}
+
+    @classmethod
+    def from_arrays(cls, arrays: dict[str, np.ndarray], meta: dict[str, Any]) -> EchoMLP:
+        """Rebuild a trained model from :meth:`to_arrays` / :meth:`meta` output.
+
+        Raises ``ValueError`` (the caller names the file) on a format or shape mismatch.
+        """
+        fv = int(np.asarray(arrays.get("format_version", [-1])).ravel()[0])
+        if fv != MODEL_FORMAT_VERSION or meta.get("format_version") != MODEL_FORMAT_VERSION:
+            raise ValueError(f"model format_version {fv}/{meta.get('format_version')}; expected "
+                             f"{MODEL_FORMAT_VERSION}")
+        model = cls(EchoConfig.from_dict(meta["config"]))
+        cfg = model.config
+        n = int(meta["n_params"])
+        params = [np.asarray(arrays[f"param_{i}"], dtype=float) for i in range(n)]
+        layers = [cfg.window, *cfg.hidden, 1]
+        expect = [s for a, b in zip(layers[:-1], layers[1:], strict=True) for s in ((a, b), (b,))]
+        if [p.shape for p in params] != expect:
+            raise ValueError(f"weight shapes {[p.shape for p in params]}; expected {expect}")
+        if not all(np.all(np.isfinite(p)) for p in params):
+            raise ValueError("non-finite weights")
+        model.params_ = params
+        model.x_mean_, model.x_std_, model.y_mean_, model.y_std_ = (float(v) for v in arrays["normalisation"])
+        model.best_epoch_, model.n_epochs_ = meta.get("best_epoch"), meta.get("n_epochs")
+        model.n_fit_, model.n_val_ = meta.get("n_fit"), meta.get("n_val")
+        model.history_ = {}
+        return model
+
+    def config_json(self) -> str:
+        return json.dumps(self.config.to_dict(), sort_keys=True)
+
+
+# ------------------------------------------------------------------------------------- baselines
+def stride_period(x: np.ndarray, rate: float, min_s: float = 0.6, max_s: float = 2.0) -> float:
+    """Stride period (s) of a gait signal: lag of the highest autocorrelation peak in [min_s, max_s].
+
+    ``x`` (n,) any units, uniformly sampled at ``rate`` Hz.  Raises ``ValueError`` when no peak exists.
+    """
+    x = np.asarray(x, dtype=float) - np.mean(x)
+    n = x.size
+    lo, hi = int(np.ceil(min_s * rate)), min(int(np.floor(max_s * rate)), n - 2)
+    if hi <= lo + 2:
+        raise ValueError(f"{n} samples are too few to find a stride period in {min_s}-{max_s} s")
+    f = np.fft.rfft(x, 2 * n)
+    ac = np.fft.irfft(f * np.conj(f))[:n]
+    ac = ac / (ac[0] or 1.0) * n / (n - np.arange(n))  # unbiased
+    seg = ac[lo:hi + 1]
+    peaks = np.flatnonzero((seg[1:-1] > seg[:-2]) & (seg[1:-1] >= seg[2:])) + 1
+    if peaks.size == 0:
+        raise ValueError("no autocorrelation peak in the stride range")
+    k = lo + int(peaks[np.argmax(seg[peaks])])
+    # parabolic refinement of the peak
+    a, b, c = ac[k - 1], ac[k], ac[k + 1]
+    den = a - 2 * b + c
+    frac = 0.5 * (a - c) / den if den != 0 else 0.0
+    return (k + float(np.clip(frac, -0.5, 0.5))) / rate
+
+
+def phase_shift_predict(x: np.ndarray, t: np.ndarray, period_s: float, rate: float, horizon: int = 0) -> np.ndarray:
+    """Half-stride phase-shift baseline: ŷ(t + h) = x(t + h − T/2), linearly interpolated.
+
+    ``x`` (n,) input-side angle (rad); ``t`` indices of the windows' last samples; returns rad.
+    Requires ``t + h − T/2·rate ≥ 0`` (true for test windows after the training part).
+    """
+    tau = t + horizon - 0.5 * period_s * rate
+    if np.any(tau < 0):
+        raise ValueError("phase shift reaches before the start of the recording")
+    return np.interp(tau, np.arange(len(x)), x)
+
+
+@dataclass
+class RidgeWindows:
+    """Ridge regression on the same standardised windows (closed form).
+
+    ``alpha`` is chosen from ``alphas`` on the same chronological validation split as the MLP.
+    Attributes ``coef_``, ``intercept_`` (standardised units), ``alpha_``.
+    """
+
+    alphas: tuple[float, ...] = tuple(10.0 ** np.arange(-3, 4))
+    validation_fraction: float = 0.15
+    gap: int = 39
+
+    def fit(self, X: np.ndarray, y: np.ndarray) -> RidgeWindows:
+        m = X.shape[0]
+        n_val = int(round(self.validation_fraction * m))
+        n_fit = m - n_val - self.gap
+        self.x_mean_, self.x_std_ = float(np.mean(X[:n_fit, -1])), float(np.std(X[:n_fit, -1])) or 1.0
+        self.y_mean_, self.y_std_ = float(np.mean(y[:n_fit])), float(np.std(y[:n_fit])) or 1.0
+        Xs, ys = (X - self.x_mean_) / self.x_std_, (y - self.y_mean_) / self.y_std_
+
+        def solve(A, b, alpha):
+            Am, bm = A.mean(axis=0), b.mean()
+            Ac = A - Am
+            w = np.linalg.solve(Ac.T @ Ac + alpha * np.eye(A.shape[1]), Ac.T @ (b - bm))
+            return w, bm - Am @ w
+
+        scores = []
+        for a in self.alphas:
+            w, c = solve(Xs[:n_fit], ys[:n_fit], a)
+            scores.append(np.mean((Xs[m - n_val:] @ w + c - ys[m - n_val:]) ** 2))
+        self.alpha_ = float(self.alphas[int(np.argmin(scores))])
+        self.coef_, self.intercept_ = solve(Xs, ys, self.alpha_)
+        return self
+
+    def predict(self, X: np.ndarray) -> np.ndarray:
+        Xs = (np.asarray(X, dtype=float) - self.x_mean_) / self.x_std_
+        return (Xs @ self.coef_ + self.intercept_) * self.y_std_ + self.y_mean_
+
+    def to_arrays(self) -> dict[str, np.ndarray]:
+        """Coefficients and normalisation as float arrays (stored beside the MLP weights)."""
+        return {"ridge_coef": self.coef_, "ridge_state": np.array([self.intercept_, self.alpha_, self.x_mean_,
+                                                                   self.x_std_, self.y_mean_, self.y_std_])}
+
+    @classmethod
+    def from_arrays(cls, arrays: dict[str, np.ndarray]) -> RidgeWindows:
+        r = cls()
+        r.coef_ = np.asarray(arrays["ridge_coef"], dtype=float)
+        r.intercept_, r.alpha_, r.x_mean_, r.x_std_, r.y_mean_, r.y_std_ = (
+            float(v) for v in arrays["ridge_state"])
+        return r
+
+
+# ------------------------------------------------------------------------------------ evaluation
+def evaluate_split(x: np.ndarray, y: np.ndarray, rate: float, config: EchoConfig, split: Split,
+                   model: EchoMLP | None = None, ridge: RidgeWindows | None = None,
+                   progress: Any = None) -> dict[str, Any]:
+    """Train (unless ``model`` and ``ridge`` are given) on the first part; score ANN and baselines on the rest.
+
+    Parameters
+    ----------
+    x, y
+        ``(n,)`` input-side and contralateral ankle-foot angles, rad, at ``rate`` Hz.
+    config
+        Estimator settings (window, horizon, ...).
+    split
+        Chronological split; no window crosses ``split.n_train``.  ``n_train == 0`` (a recording the
+        model was not trained on) scores every window with the given ``model`` and ``ridge``.
+    progress
+        Passed to :meth:`EchoMLP.fit`.
+
+    Notes
+    -----
+    All three estimators are scored on the same windows: the test windows whose half-stride shifted
+    sample ``t + h − T/2`` lies in the recording.  T is the stride period of the input side
+    (:func:`stride_period`) over the training part, or over the whole recording when ``n_train == 0``.
+
+    Returns
+    -------
+    dict
+        ``model``, ``ridge``, ``t_test`` (indices), ``y_test``/``pred``/``phase``/``ridge_pred`` (rad),
+        ``rmse_deg``, ``rmse_pct_range`` (% of the test target range), ``range_deg``,
+        ``phase_shift_rmse_deg``, ``ridge_rmse_deg``, ``period_s``, ``n_train``, ``n_test`` (windows).
+    """
+    w, h = config.window, config.horizon
+    if split.n_train > 0:
+        Xtr, ytr, _ = make_windows(x, y, w, h, 0, split.n_train)
+        if model is None:
+            model = EchoMLP(config).fit(Xtr, ytr, progress=progress)
+        if ridge is None:
+            ridge = RidgeWindows(gap=w - 1 + h, validation_fraction=config.validation_fraction).fit(Xtr, ytr)
+        period = stride_period(x[:split.n_train], rate)
+        n_train = int(Xtr.shape[0])
+    else:
+        if model is None or ridge is None:
+            raise ValueError("n_train == 0 needs a trained model and ridge baseline")
+        period = stride_period(x, rate)
+        n_train = 0
+    Xte, yte, tte = make_windows(x, y, w, h, split.n_train, split.n)
+    ok = tte + h - 0.5 * period * rate >= 0
+    Xte, yte, tte = Xte[ok], yte[ok], tte[ok]
+    if yte.size < 2:
+        raise ValueError(f"only {yte.size} test windows; expected a longer recording")
+    pred = model.predict(Xte)
+    phase = phase_shift_predict(x, tte, period, rate, h)
+    ridge_pred = ridge.predict(Xte)
+    rng_deg = float(np.degrees(np.ptp(yte)))
+    err_deg = float(np.degrees(rmse(pred, yte)))
+    return {
+        "model": model, "ridge": ridge, "t_test": tte, "y_test": yte, "pred": pred, "phase": phase,
+        "ridge_pred": ridge_pred, "rmse_deg": err_deg,
+        "rmse_pct_range": 100 * err_deg / rng_deg if rng_deg > 0 else float("nan"),
+        "range_deg": rng_deg, "period_s": period,
+        "phase_shift_rmse_deg": float(np.degrees(rmse(phase, yte))),
+        "ridge_rmse_deg": float(np.degrees(rmse(ridge_pred, yte))),
+        "n_train": n_train, "n_test": int(yte.size),
+    }
+
+
+# ---------------------------------------------------------------------------- streaming controller
+def stiffness_command(angle: np.ndarray | float, gain: float, offset: float,
+                      k_min: float | None = None, k_max: float | None = None) -> np.ndarray | float:
+    """Target stiffness linear in the estimated ankle-foot angle (AVSPA §III.C.2.2).
+
+    ``K = gain · angle + offset``, clipped to ``[k_min, k_max]`` when given.  ``angle`` rad,
+    ``gain`` N·m/rad per rad, ``offset`` and the result N·m/rad.
+    """
+    k = gain * np.asarray(angle, dtype=float) + offset
+    if k_min is not None or k_max is not None:
+        k = np.clip(k, k_min, k_max)
+    return float(k) if np.ndim(k) == 0 else k
+
+
+class EchoController:
+    """Streaming estimator: one input-side sample in, one contralateral estimate out.
+
+    A preallocated ring buffer of ``2·window`` standardised samples is written twice per step (at
+    ``i`` and ``i + window``), so the last ``window`` samples are always one contiguous view and a
+    step allocates nothing but the returned float.  Until ``window`` samples have arrived the buffer
+    is padded with the first sample (``ready`` is False meanwhile).
+
+    Parameters
+    ----------
+    model
+        A trained :class:`EchoMLP`.
+    gain, offset
+        Stiffness command (see :func:`stiffness_command`), N·m/rad per rad and N·m/rad.
+    """
+
+    def __init__(self, model: EchoMLP, gain: float = 0.0, offset: float = 0.0):
+        cfg = model.config
+        self.window = cfg.window
+        self.gain, self.offset = float(gain), float(offset)
+        self._x_mean, self._x_inv = model.x_mean_, 1.0 / model.x_std_
+        self._y_mean, self._y_std = model.y_mean_, model.y_std_
+        self._W = [np.ascontiguousarray(p) for p in model.params_[0::2]]
+        self._b = [np.ascontiguousarray(p) for p in model.params_[1::2]]
+        self._h = [np.empty(w.shape[1]) for w in self._W[:-1]]
+        self._out = np.empty(1)
+        self._buf = np.zeros(2 * self.window)
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the history."""
+        self._i = 0
+        self._n = 0
+
+    @property
+    def ready(self) -> bool:
+        """True once a full window of real samples has been seen."""
+        return self._n >= self.window
+
+    def step(self, sample: float) -> float:
+        """Push one input-side angle (rad); return the contralateral estimate (rad)."""
+        s = (sample - self._x_mean) * self._x_inv
+        w, buf = self.window, self._buf
+        if self._n == 0:
+            buf[:] = s
+        i = self._i
+        buf[i] = s
+        buf[i + w] = s
+        self._i = i + 1 if i + 1 < w else 0
+        self._n += 1
+        h = buf[self._i:self._i + w]  # oldest ... newest
+        for W, b, out in zip(self._W[:-1], self._b[:-1], self._h, strict=True):
+            np.dot(h, W, out=out)
+            out += b
+            np.maximum(out, 0.0, out=out)
+            h = out
+        np.dot(h, self._W[-1], out=self._out)
+        return (self._out[0] + self._b[-1][0]) * self._y_std + self._y_mean
+
+    def stiffness(self, estimate: float) -> float:
+        """Stiffness command (N·m/rad) for an estimate (rad)."""
+        return self.gain * estimate + self.offset

@@ -1,0 +1,442 @@
+"""Stage ``echo``: train, evaluate and apply the echo-control ANN (files -> files).
+
+``run(input, outdir, **options)`` — what the pipeline calls — reads bilateral ankle-foot angles,
+trains the MLP on the first ``train_fraction`` of the recording, scores it and both baselines on the
+rest, and writes into ``outdir``:
+
+* ``echo_model.npz`` + ``echo_model.json`` — the model (see :func:`save_model`);
+* ``estimates.csv`` — test part: ``time_s``, input angle, true and estimated contralateral angle,
+  both baselines (rad), stiffness command (N·m/rad);
+* ``echo_test.png`` — true vs estimated angle with the baselines and the stiffness command;
+* ``echo_training.png`` — training / validation loss per epoch;
+* ``results.json`` — RMSEs, baselines, ``checks`` against AVSPA §IV.E, warnings, figures, tables.
+
+Inputs (:func:`load_bilateral`): a directory of Xsens MT Manager exports with a sensor map
+(``sensor_map=``), an MVNX file (``jLeftAnkle`` / ``jRightAnkle`` joint angles), or any recording
+:func:`gaitlab.io.read.read_trial` reads that carries Plug-in Gait ``L/RAnkleAngles``, or else knee,
+ankle, heel and toe markers (sagittal projection).  All angles: ankle-foot angle, rad, dorsiflexion +.
+
+Model files: ``MODEL.npz`` (float arrays only, loaded with ``allow_pickle=False``) holds the weights,
+normalisation, ridge baseline and a format version; ``MODEL.json`` holds the config, the training
+recording's sha256 and split, and the same format version.  Nothing is pickled.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from gaitlab import echo
+from gaitlab.errors import InputError
+
+SIDES = ("left", "right")
+OTHER = {"left": "right", "right": "left"}
+PIG_ANKLE = {"left": ("LAnkleAngles", "LAnkleAnglesV"), "right": ("RAnkleAngles", "RAnkleAnglesV")}
+MARKERS = {"knee": ("KNE",), "ankle": ("ANK",), "heel": ("HEE",), "toe": ("TOE",)}
+
+
+# ================================================================================== input
+@dataclass
+class Bilateral:
+    """Both ankle-foot angles of one recording on one time base.
+
+    Attributes
+    ----------
+    angle : side -> (n,) rad, dorsiflexion +.
+    rate : Hz.
+    source : the input path.  sha256 : of the file (or of the sorted per-file hashes of a directory).
+    kind : ``"xsens"``, ``"mvnx"``, ``"pig"`` or ``"markers"``.
+    """
+
+    angle: dict[str, np.ndarray]
+    rate: float
+    source: Path
+    sha256: str
+    kind: str
+    notes: list[str] = field(default_factory=list)
+
+
+def _sha256(p: Path) -> str:
+    from gaitlab.datasets import sha256_file
+
+    return sha256_file(p)
+
+
+def load_bilateral(path: str | os.PathLike, sensor_map: str | os.PathLike | dict | None = None) -> Bilateral:
+    """Read the left and right ankle-foot angles of a recording (see the module docstring)."""
+    p = Path(path)
+    if not p.exists():
+        raise InputError(p, "no such file or directory; expected a recording with both ankles")
+    if p.is_dir() and not (p / "trial.json").is_file():
+        from gaitlab.io import xsens
+
+        if sensor_map is None:
+            raise InputError(p, "a directory of Xsens exports needs a sensor map; expected --sensor-map FILE "
+                             "with lines like 'shank_r = 00B4227D'", field="sensor-map")
+        smap = sensor_map if isinstance(sensor_map, dict) else xsens.parse_sensor_map(sensor_map)
+        _, angles, rate, info = xsens.bilateral_ankle_angles(p, smap)
+        files = {dev: f for f in p.glob("*.txt") for dev in smap.values() if f.name.upper().endswith(f"_{dev}.TXT")}
+        h = hashlib.sha256()
+        for seg in sorted(smap):
+            h.update(f"{seg}={_sha256(files[smap[seg]])}\n".encode())
+        notes = [f"{s}: neutral {np.degrees(info[s]['neutral']):.2f} deg from standing samples "
+                 f"{info[s]['standing']}, shank axes {info[s]['shank_axes']}, foot axes {info[s]['foot_axes']}"
+                 for s in SIDES]
+        return Bilateral(angles, rate, p, h.hexdigest(), "xsens", notes)
+    if p.suffix.lower() == ".mvnx":
+        from gaitlab.io import mvnx
+
+        rec = mvnx.read_mvnx_recording(p)
+        angles = {}
+        for side, joint in (("left", "jLeftAnkle"), ("right", "jRightAnkle")):
+            if joint not in rec.joint_angles:
+                raise InputError(p, f"no {joint} joint angles; found {sorted(rec.joint_angles)}", field="jointAngle")
+            angles[side] = rec.joint_angles[joint][:, 0]  # Z of ZXY: dorsiflexion +
+        return Bilateral(angles, rec.frame_rate, p, _sha256(p), "mvnx", ["MVNX jointAngle Z (dorsiflexion +)"])
+    from gaitlab.io.read import read_trial
+
+    trial = read_trial(p)
+    sha = trial.provenance.get("sha256") or (_sha256(p) if p.is_file() else hashlib.sha256(str(p).encode()).hexdigest())
+    angles = {}
+    for side in SIDES:
+        for name in PIG_ANKLE[side]:
+            if name in trial.model_outputs:
+                unit = trial.model_units.get(name, "")
+                if unit != "rad":
+                    raise InputError(p, f"{name} unit {unit!r}; expected rad", field=name)
+                angles[side] = np.asarray(trial.model_outputs[name], dtype=float)[:, 0]
+                break
+    if len(angles) == 2:
+        return Bilateral(angles, float(trial.point_rate), p, sha, "pig", ["Plug-in Gait AnkleAngles X"])
+    angles = {side: marker_ankle_angle(trial, side, p) for side in SIDES}
+    return Bilateral(angles, float(trial.point_rate), p, sha, "markers",
+                     ["ankle angle from knee/ankle/heel/toe markers in the X-Z plane, 90 deg = neutral"])
+
+
+def marker_ankle_angle(trial: Any, side: str, path: Path) -> np.ndarray:
+    """Sagittal ankle angle (rad, dorsiflexion +) from knee, ankle, heel and toe markers.
+
+    In the lab X–Z plane (X progression, Z up): ``θ = 90° − angle(ankle→knee, heel→toe)``.  The
+    heel→toe line is not the plantar surface, so θ carries a constant offset of a few degrees
+    (irrelevant to the echo estimate, which is trained on the same definition).
+    """
+    from gaitlab.signal import fill_gaps
+
+    s = "L" if side == "left" else "R"
+    try:
+        xyz = {k: trial.marker(*[f"{s}{n}" for n in names]) for k, names in MARKERS.items()}
+    except InputError:
+        raise InputError(path, f"no {side} ankle: neither Plug-in Gait {PIG_ANKLE[side][0]} nor the markers "
+                         f"{[s + n[0] for n in MARKERS.values()]}; expected a recording with both ankles",
+                         field="ankle angle") from None
+    shank = (xyz["knee"] - xyz["ankle"])[:, [0, 2]]
+    foot = (xyz["toe"] - xyz["heel"])[:, [0, 2]]
+    cross = shank[:, 0] * foot[:, 1] - shank[:, 1] * foot[:, 0]
+    ang = np.arctan2(np.abs(cross), np.sum(shank * foot, axis=1))
+    theta, unfilled = fill_gaps(np.pi / 2 - ang, max_gap=int(0.1 * trial.point_rate) + 1)
+    if unfilled or not np.all(np.isfinite(theta)):
+        raise InputError(path, f"{side} ankle markers have gaps longer than 0.1 s or at the ends; expected "
+                         "continuous knee/ankle/heel/toe trajectories", field="markers")
+    return theta
+
+
+def resampled(bil: Bilateral, rate: float) -> dict[str, np.ndarray]:
+    """Both angles (rad) resampled to ``rate`` Hz (cubic), after checking they are finite."""
+    from gaitlab.signal import require_finite, resample_rate
+
+    out = {}
+    for side in SIDES:
+        a = bil.angle[side]
+        require_finite(a, str(bil.source), f"{side} ankle angle")
+        out[side] = a if abs(rate - bil.rate) < 1e-9 else resample_rate(a, bil.rate, rate, "cubic")
+    return out
+
+
+# ============================================================================= model files
+def _model_paths(path: str | os.PathLike) -> tuple[Path, Path]:
+    p = Path(path)
+    base = p.with_suffix("") if p.suffix.lower() in (".npz", ".json") else p
+    return base.with_name(base.name + ".npz"), base.with_name(base.name + ".json")
+
+
+def save_model(path: str | os.PathLike, model: echo.EchoMLP, ridge: echo.RidgeWindows, info: dict[str, Any]) -> Path:
+    """Write ``PATH.npz`` (arrays) and ``PATH.json`` (config + ``info``) atomically; return the npz path."""
+    from gaitlab.io.atomic import atomic_open, write_json
+
+    npz, js = _model_paths(path)
+    arrays = {**model.to_arrays(), **ridge.to_arrays()}
+    with atomic_open(npz, "wb") as fh:
+        np.savez(fh, **arrays)
+    write_json(js, {**model.meta(), **info})
+    return npz
+
+
+def load_model(path: str | os.PathLike) -> tuple[echo.EchoMLP, echo.RidgeWindows, dict[str, Any]]:
+    """Read a model written by :func:`save_model` (``PATH``, ``PATH.npz`` or ``PATH.json``)."""
+    npz, js = _model_paths(path)
+    for f in (npz, js):
+        if not f.is_file():
+            raise InputError(f, "missing model file; expected the .npz and .json written by 'gaitlab echo train'")
+    try:
+        meta = json.loads(js.read_text(encoding="utf-8"))
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise InputError(js, f"invalid JSON ({exc}); expected an echo model description") from None
+    try:
+        with np.load(npz, allow_pickle=False) as z:
+            arrays = {k: z[k] for k in z.files}
+    except (ValueError, OSError) as exc:
+        raise InputError(npz, f"unreadable npz ({' '.join(str(exc).split())}); expected echo model arrays") from None
+    try:
+        model = echo.EchoMLP.from_arrays(arrays, meta)
+        ridge = echo.RidgeWindows.from_arrays(arrays)
+    except (KeyError, TypeError, ValueError) as exc:
+        raise InputError(npz, f"not a compatible echo model ({exc})", field="model") from None
+    return model, ridge, meta
+
+
+# ================================================================================ stiffness
+def default_stiffness_map(angle: np.ndarray) -> tuple[float, float]:
+    """Gain and offset mapping the angle range linearly onto the AVSPA CP-spring stiffness range.
+
+    ``angle`` (n,) rad.  Range: :data:`gaitlab.prosthesis.avspa.K_RANGE_CP_NM_DEG` (AVSPA Fig. 8,
+    N·m/°) converted to N·m/rad; most dorsiflexed -> stiffest.  Returns (gain N·m/rad per rad,
+    offset N·m/rad).  A gaitlab choice — the paper only states that the relation is linear.
+    """
+    from gaitlab.prosthesis.avspa import K_RANGE_CP_NM_DEG
+
+    k_lo, k_hi = (np.degrees(1.0) * k for k in K_RANGE_CP_NM_DEG)  # N·m/deg -> N·m/rad
+    a_lo, a_hi = float(np.min(angle)), float(np.max(angle))
+    if a_hi - a_lo < 1e-9:
+        return 0.0, float(k_lo)
+    gain = (k_hi - k_lo) / (a_hi - a_lo)
+    return float(gain), float(k_lo - gain * a_lo)
+
+
+# ==================================================================================== stage
+def _config(rate: float, window: int, horizon: int, seed: int, input_side: str, max_epochs: int,
+            train_fraction: float) -> echo.EchoConfig:
+    if input_side not in SIDES:
+        raise InputError(None, f"input side {input_side!r}; expected 'left' or 'right'", field="input-side")
+    if window < 2 or horizon < 0 or rate <= 0 or not 0 < train_fraction < 1 or max_epochs < 1:
+        raise InputError(None, f"window {window}, horizon {horizon}, rate {rate}, train fraction {train_fraction}, "
+                         f"max epochs {max_epochs}; expected window >= 2, horizon >= 0, rate > 0, "
+                         "0 < train fraction < 1, max epochs >= 1", field="options")
+    return echo.EchoConfig(rate=float(rate), window=int(window), horizon=int(horizon), seed=int(seed),
+                           input_side=input_side, max_epochs=int(max_epochs))
+
+
+def train(input: str | os.PathLike, model_path: str | os.PathLike, *, sensor_map: Any = None, rate: float = 80.0,
+          window: int = echo.WINDOW_AVSPA, horizon: int = 0, train_fraction: float = 0.7, seed: int = 0,
+          input_side: str = "left", max_epochs: int = 400, progress: Any = None) -> dict[str, Any]:
+    """Train on the first ``train_fraction`` of ``input``, write the model, return the evaluation."""
+    cfg = _config(rate, window, horizon, seed, input_side, max_epochs, train_fraction)
+    bil = load_bilateral(input, sensor_map)
+    ang = resampled(bil, cfg.rate)
+    x, y = ang[input_side], ang[OTHER[input_side]]
+    split = echo.Split.chronological(len(x), train_fraction)
+    try:
+        res = echo.evaluate_split(x, y, cfg.rate, cfg, split, progress=progress)
+    except ValueError as exc:
+        raise InputError(bil.source, f"{exc}; expected a longer walking recording "
+                         f"({len(x)} samples at {cfg.rate:g} Hz)") from None
+    gain, offset = default_stiffness_map(y[:split.n_train])
+    info = {"training": {"sha256": bil.sha256, "source": str(bil.source), "kind": bil.kind, "n": split.n,
+                         "n_train_samples": split.n_train, "train_fraction": train_fraction,
+                         "period_s": res["period_s"]},
+            "stiffness": {"gain": gain, "offset": offset, "unit": "N.m/rad"}}
+    save_model(model_path, res["model"], res["ridge"], info)
+    res.update(bilateral=bil, x=x, y=y, split=split, stiffness=(gain, offset))
+    return res
+
+
+def evaluate(model_path: str | os.PathLike, input: str | os.PathLike, *, sensor_map: Any = None,
+             whole: bool = False) -> dict[str, Any]:
+    """Score a saved model on ``input``: held-back part of the training recording, else all of it.
+
+    ``whole=True`` scores every window even of the training recording (used by :func:`predict`).
+    """
+    model, ridge, meta = load_model(model_path)
+    cfg = model.config
+    bil = load_bilateral(input, sensor_map)
+    ang = resampled(bil, cfg.rate)
+    x, y = ang[cfg.input_side], ang[OTHER[cfg.input_side]]
+    tr = meta.get("training", {})
+    same = tr.get("sha256") == bil.sha256 and tr.get("n") == len(x)
+    split = echo.Split(n=len(x), n_train=int(tr["n_train_samples"]) if same and not whole else 0)
+    try:
+        res = echo.evaluate_split(x, y, cfg.rate, cfg, split, model=model, ridge=ridge)
+    except ValueError as exc:
+        raise InputError(bil.source, f"{exc}; expected a longer recording") from None
+    st = meta.get("stiffness", {})
+    res.update(bilateral=bil, x=x, y=y, split=split, same_recording=same,
+               stiffness=(float(st.get("gain", 0.0)), float(st.get("offset", 0.0))))
+    return res
+
+
+def summary(res: dict[str, Any]) -> dict[str, Any]:
+    """The ``gaitlab echo evaluate --json`` object."""
+    return {"rmse_deg": res["rmse_deg"], "rmse_pct_range": res["rmse_pct_range"],
+            "baselines": {"phase_shift_rmse_deg": res["phase_shift_rmse_deg"],
+                          "ridge_rmse_deg": res["ridge_rmse_deg"]},
+            "n_train": res["n_train"], "n_test": res["n_test"], "rate": res["model"].config.rate}
+
+
+def write_estimates(res: dict[str, Any], outdir: Path) -> tuple[Path, Path]:
+    """``estimates.csv`` and ``echo_test.png`` for an evaluation result."""
+    import pandas as pd
+
+    from gaitlab.io.atomic import write_csv
+
+    cfg = res["model"].config
+    t = res["t_test"]
+    gain, offset = res["stiffness"]
+    k = echo.stiffness_command(res["pred"], gain, offset)
+    df = pd.DataFrame({"time_s": (t + cfg.horizon) / cfg.rate, f"{cfg.input_side}_input_rad": res["x"][t],
+                       f"{OTHER[cfg.input_side]}_true_rad": res["y_test"], "estimate_rad": res["pred"],
+                       "phase_shift_rad": res["phase"], "ridge_rad": res["ridge_pred"],
+                       "stiffness_nm_per_rad": k})
+    csv = write_csv(outdir / "estimates.csv", df)
+    png = _figure_test(res, outdir / "echo_test.png", k)
+    return csv, png
+
+
+def _figure_test(res: dict[str, Any], path: Path, k: np.ndarray) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from gaitlab.io.atomic import save_figure
+
+    cfg = res["model"].config
+    t = (res["t_test"] + cfg.horizon) / cfg.rate
+    other = OTHER[cfg.input_side]
+    fig, ax = plt.subplots(3, 1, figsize=(10, 8), sharex=True, constrained_layout=True)
+    ax[0].plot(t, np.degrees(res["x"][res["t_test"] + cfg.horizon]), color="0.3")
+    ax[0].set_ylabel(f"{cfg.input_side} ankle-foot\nangle (deg)")
+    ax[0].set_title(f"Echo control: {cfg.input_side} -> {other} ankle ({res['n_test']} test windows, "
+                    f"{cfg.rate:g} Hz, window {cfg.window})")
+    ax[1].plot(t, np.degrees(res["y_test"]), color="k", lw=2, label=f"true {other}")
+    ax[1].plot(t, np.degrees(res["pred"]), color="C3", label=f"ANN (RMSE {res['rmse_deg']:.2f} deg)")
+    ax[1].plot(t, np.degrees(res["phase"]), color="C0", ls="--", lw=1,
+               label=f"half-stride shift (RMSE {res['phase_shift_rmse_deg']:.2f} deg)")
+    ax[1].plot(t, np.degrees(res["ridge_pred"]), color="C2", ls=":", lw=1,
+               label=f"ridge (RMSE {res['ridge_rmse_deg']:.2f} deg)")
+    ax[1].set_ylabel(f"{other} ankle-foot\nangle (deg)")
+    ax[1].legend(loc="upper left", fontsize=8, ncol=2)
+    ax[2].plot(t, k, color="C4")
+    ax[2].set_ylabel("stiffness command\n(N·m/rad)")
+    ax[2].set_xlabel("time (s)")
+    for a in ax:
+        a.grid(alpha=0.3)
+    save_figure(fig, path)
+    plt.close(fig)
+    return path
+
+
+def _figure_training(model: echo.EchoMLP, path: Path) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from gaitlab.io.atomic import save_figure
+
+    fig, ax = plt.subplots(figsize=(6, 4), constrained_layout=True)
+    ep = np.arange(1, len(model.history_["train"]) + 1)
+    ax.semilogy(ep, model.history_["train"], label="training (dropout off)")
+    ax.semilogy(ep, model.history_["val"], label="validation")
+    ax.axvline(model.best_epoch_, color="k", ls=":", label=f"kept: epoch {model.best_epoch_}")
+    ax.set_xlabel("epoch")
+    ax.set_ylabel("loss (½·MSE, standardised, dimensionless)")
+    ax.legend()
+    ax.grid(alpha=0.3)
+    save_figure(fig, path)
+    plt.close(fig)
+    return path
+
+
+def checks(res: dict[str, Any]) -> list[dict[str, Any]]:
+    """Published numbers (AVSPA §IV.E) next to gaitlab's, and the must-beat-the-baselines checks."""
+    src = "AVSPA (Sun, He, Vujaklija) §IV.E"
+    return [
+        {"name": "echo ANN RMSE", "measured": res["rmse_deg"], "published": echo.RMSE_DEG_AVSPA, "unit": "deg",
+         "tolerance": echo.RMSE_DEG_AVSPA, "pass": abs(res["rmse_deg"] - echo.RMSE_DEG_AVSPA) <= echo.RMSE_DEG_AVSPA,
+         "source": src + " (different subject and recording: agreement is not expected to be close)"},
+        {"name": "echo ANN RMSE % of angle range", "measured": res["rmse_pct_range"],
+         "published": echo.RMSE_PCT_RANGE_AVSPA, "unit": "%", "tolerance": echo.RMSE_PCT_RANGE_AVSPA,
+         "pass": abs(res["rmse_pct_range"] - echo.RMSE_PCT_RANGE_AVSPA) <= echo.RMSE_PCT_RANGE_AVSPA, "source": src},
+        {"name": "ANN beats half-stride phase shift", "measured": res["rmse_deg"],
+         "published": res["phase_shift_rmse_deg"], "unit": "deg", "tolerance": 0.0,
+         "pass": res["rmse_deg"] < res["phase_shift_rmse_deg"], "source": "issue 5 §3 (baseline on the same split)"},
+        {"name": "ANN beats ridge regression", "measured": res["rmse_deg"], "published": res["ridge_rmse_deg"],
+         "unit": "deg", "tolerance": 0.0, "pass": res["rmse_deg"] < res["ridge_rmse_deg"],
+         "source": "issue 5 §3 (baseline on the same windows)"},
+    ]
+
+
+def run(input: Path, outdir: Path, **options: Any) -> dict[str, Any]:
+    """Train + evaluate + figures; write ``outdir/results.json`` and return the results dict.
+
+    Options: ``sensor_map``, ``rate`` (80), ``window`` (40), ``horizon`` (0), ``train_fraction`` (0.7),
+    ``seed`` (0), ``input_side`` ("left"), ``max_epochs`` (400), ``progress`` (callable or None).
+    """
+    from gaitlab.io.atomic import write_json
+
+    outdir = Path(outdir)
+    outdir.mkdir(parents=True, exist_ok=True)
+    known = {"sensor_map", "rate", "window", "horizon", "train_fraction", "seed", "input_side", "max_epochs",
+             "progress"}
+    unknown = set(options) - known
+    if unknown:
+        raise InputError(None, f"unknown echo options {sorted(unknown)}; expected {sorted(known)}", field="options")
+    res = train(input, outdir / "echo_model", **options)
+    model, bil = res["model"], res["bilateral"]
+    csv, png = write_estimates(res, outdir)
+    png_train = _figure_training(model, outdir / "echo_training.png")
+    warnings = []
+    if res["n_train"] < 5000:
+        warnings.append(f"only {res['n_train']} training windows ({res['n_train'] / model.config.rate:.1f} s): "
+                        "the estimator sees few strides")
+    for name, key in (("half-stride phase shift", "phase_shift_rmse_deg"), ("ridge regression", "ridge_rmse_deg")):
+        if res["rmse_deg"] >= res[key]:
+            warnings.append(f"ANN RMSE {res['rmse_deg']:.2f} deg does not beat the {name} baseline "
+                            f"({res[key]:.2f} deg) by {res['rmse_deg'] - res[key]:.2f} deg")
+    out = {
+        "stage": "echo", "input": str(bil.source), "input_kind": bil.kind, "input_sha256": bil.sha256,
+        **summary(res), "range_deg": res["range_deg"], "period_s": res["period_s"],
+        "ridge_alpha": res["ridge"].alpha_, "best_epoch": model.best_epoch_, "n_epochs": model.n_epochs_,
+        "config": model.config.to_dict(), "stiffness": {"gain": res["stiffness"][0], "offset": res["stiffness"][1],
+                                                        "unit": "N.m/rad"},
+        "model": {"npz": "echo_model.npz", "json": "echo_model.json"},
+        "notes": bil.notes, "checks": checks(res), "warnings": warnings,
+        "figures": [{"file": png.name, "caption": "Held-back test part: true vs ANN-estimated contralateral "
+                     "ankle-foot angle with both baselines, and the stiffness command."},
+                    {"file": png_train.name, "caption": "Training and validation loss per epoch (early stopping)."}],
+        "tables": [{"file": csv.name, "caption": "Test-part estimates (rad) and stiffness command (N·m/rad)."}],
+    }
+    write_json(outdir / "results.json", out)
+    return out
+
+
+def predict(model_path: str | os.PathLike, input: str | os.PathLike, outdir: str | os.PathLike, *,
+            sensor_map: Any = None) -> dict[str, Any]:
+    """Apply a saved model: ``estimates.csv`` + ``echo_test.png`` + ``results.json`` in ``outdir``."""
+    from gaitlab.io.atomic import write_json
+
+    outdir = Path(outdir)
+    outdir.mkdir(parents=True, exist_ok=True)
+    res = evaluate(model_path, input, sensor_map=sensor_map, whole=True)
+    csv, png = write_estimates(res, outdir)
+    out = {"stage": "echo-predict", "input": str(res["bilateral"].source), "same_recording": res["same_recording"],
+           **summary(res), "checks": [], "warnings": [],
+           "figures": [{"file": png.name, "caption": "True vs estimated contralateral angle, stiffness command."}],
+           "tables": [{"file": csv.name, "caption": "Estimates (rad) and stiffness command (N·m/rad)."}]}
+    write_json(outdir / "results.json", out)
+    return out
