@@ -169,7 +169,7 @@ def read_trc(path: str | Path, fix_handedness: bool = True) -> Trial:
         if abs(file_rate - rate) > 0.01 * rate:
             raise InputError(p, f"time column implies {file_rate:.4g} Hz but DataRate = {rate}", field="DataRate")
     scale = TRC_UNITS[units]
-    notes = [f"units {units} -> m", "OpenSim frame (Y up, X forward, Z right) rotated to gaitlab"]
+    notes = [f"units {units} -> m", "file frame (Y up, X forward, Z right) rotated to gaitlab"]
     markers: dict[str, np.ndarray] = {}
     for k, m in enumerate(names):
         xyz = data[:, 2 + 3 * k: 5 + 3 * k]
@@ -203,8 +203,9 @@ def write_trc(trial: Trial, path: str | Path, units: str = "mm") -> Path:
     ----------
     trial
         Markers (n, 3) m in gaitlab's frame; written as ``R_OPENSIM.T @ x`` scaled to ``units``.
-        A trial read with :func:`read_trc` is written back in its file frame (its ``lab_rotation``
-        is inverted), so read -> write -> read reproduces the markers.
+        The file is always in OpenSim's right-handed frame, whatever frame the trial was read from,
+        so read -> write -> read reproduces the markers (a mirrored Cortex file comes back
+        right-handed, with ``lab_rotation`` = :data:`R_OPENSIM`).
     units
         ``mm`` (default), ``cm`` or ``m``.  Values are written with ``repr`` precision; NaN -> empty.
     """
@@ -217,8 +218,7 @@ def write_trc(trial: Trial, path: str | Path, units: str = "mm") -> Path:
     bad = [n for n in names if not n or any(c in n for c in "\t\r\n")]
     if bad:
         raise InputError(p, f"marker names {bad} contain tabs/newlines or are empty", field="markers")
-    rot = np.asarray(trial.lab_rotation, dtype=float)
-    inv = rot.T if np.allclose(rot @ rot.T, np.eye(3), atol=1e-9) else R_OPENSIM
+    inv = R_OPENSIM.T  # gaitlab -> OpenSim frame (exact: a signed permutation)
     n = trial.n_frames
     scale = 1.0 / TRC_UNITS[units]
     arr = np.hstack([trial.markers[m] @ inv.T * scale for m in names])
@@ -409,12 +409,15 @@ def write_storage(df: pd.DataFrame, path: str | Path, header: Mapping[str, Any] 
             labels.append(base)
     else:
         labels = cols
-    name = str(header.pop("name", p.stem))
     comments = list(header.pop("comments", []))
-    header.pop("nRows", None)
-    header.pop("nColumns", None)
-    version = header.pop("version", "1")
-    out = [name, f"version={version}", f"nRows={len(arr)}", f"nColumns={len(labels)}"]
+    version = str(header.get("version", "1"))
+    name = header.pop("name", p.stem if version == "1" else None)
+    counts = {"nRows": str(len(arr)), "nColumns": str(len(labels))}
+    if version == "1":  # version-1 files always carry version, nRows, nColumns first
+        header = {"version": version, **counts, **{k: v for k, v in header.items() if k not in counts}}
+    else:  # OpenSim-4 style: keep the caller's keys and order, update counts if present
+        header = {k: (counts[k] if k in counts else v) for k, v in header.items() if k != "name"}
+    out = [] if name is None else [str(name)]
     out += [f"{k}={v}" for k, v in header.items()]
     out += comments
     out += ["endheader", "\t".join(labels)]
