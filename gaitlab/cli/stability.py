@@ -1,0 +1,85 @@
+"""``gaitlab stability lyapunov|mos`` — thin layer over :func:`gaitlab.stages.stability.run`."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+
+def _print(res: dict, key: str, as_json: bool) -> None:
+    from gaitlab.io.atomic import to_json
+
+    section = res.get(key, {})
+    if as_json:
+        click.echo(to_json(section), nl=False)
+        return
+    for w in res.get("warnings", []):
+        click.echo(f"gaitlab: warning: {w}", err=True)
+    for name, v in section.items():
+        if key == "lyapunov":
+            click.echo(f"{name}: delay {v['delay']}, dim {v['dim']}, lambda_S {v['lambda_s']:.4f} ± "
+                       f"{v['lambda_s_sd']:.4f}, lambda_L {v['lambda_l']:.4f} ± {v['lambda_l_sd']:.4f} "
+                       f"(<ln d>/stride, {v['n_windows']} windows of {v['n_strides']} strides)")
+        else:
+            ml, ap = v["ml"], v["ap"]
+            click.echo(f"{name}: MoS_ML {ml['mean']:.4f} ± {ml['sd']:.4f} m, MoS_AP {ap['mean']:.4f} ± "
+                       f"{ap['sd']:.4f} m ({ml['n']} steps), l = {v['l_m']:.3f} m")
+
+
+@click.group(name="stability")
+def stability() -> None:
+    """Lyapunov exponents and margins of stability (stability paper §II.E)."""
+
+
+@stability.command(name="lyapunov")
+@click.argument("input", type=click.Path(path_type=Path))
+@click.option("-o", "--outdir", type=click.Path(path_type=Path), required=True, help="Output directory.")
+@click.option("--signal", "signals", multiple=True,
+              help="com-ml | com-ap | com-vt | MARKER.x|y|z | COLUMN (repeatable; default: the three CoM velocities).")
+@click.option("--strides", type=int, default=150, show_default=True, help="Strides per window.")
+@click.option("--windows", type=int, default=25, show_default=True, help="Overlapping windows.")
+@click.option("--follow", type=float, default=10.0, show_default=True, help="Strides to follow neighbour pairs.")
+@click.option("--fit-short", default="0:1", show_default=True, help="lambda_S fit region, strides START:END.")
+@click.option("--fit-long", default="4:10", show_default=True, help="lambda_L fit region, strides START:END.")
+@click.option("--delay", type=int, default=None, help="Embedding delay in samples (default: AMI first minimum).")
+@click.option("--dim", type=int, default=None, help="Embedding dimension (default: false nearest neighbours).")
+@click.option("--stride-samples", type=int, default=None,
+              help="Series already normalised to N samples per stride (no heel strikes needed).")
+@click.option("--samples-per-stride", type=int, default=100, show_default=True,
+              help="Samples per stride of the time normalisation.")
+@click.option("--events", type=click.Path(path_type=Path), default=None, help="Heel strikes: CSV time, side, label.")
+@click.option("--side", type=click.Choice(["left", "right"]), default=None,
+              help="Foot whose heel strikes define strides.")
+@click.option("--min-tsep", type=int, default=None, help="Temporal neighbour exclusion, samples (default: 1 stride).")
+@click.option("--no-figures", is_flag=True, help="Skip the PNG figures.")
+@click.option("--json", "as_json", is_flag=True, help="Print the per-signal results as JSON.")
+def lyapunov(input: Path, outdir: Path, signals: tuple[str, ...], strides: int, windows: int, follow: float,
+             fit_short: str, fit_long: str, delay: int | None, dim: int | None, stride_samples: int | None,
+             samples_per_stride: int, events: Path | None, side: str | None, min_tsep: int | None,
+             no_figures: bool, as_json: bool) -> None:
+    """Short- and long-term maximum Lyapunov exponents (Rosenstein) of INPUT."""
+    from gaitlab.stages.stability import run
+
+    res = run(input, outdir, analysis="lyapunov", signals=list(signals) or None, strides=strides, windows=windows,
+              follow=follow, fit_short=fit_short, fit_long=fit_long, delay=delay, dim=dim,
+              stride_samples=stride_samples, samples_per_stride=samples_per_stride, events=events, side=side,
+              min_tsep=min_tsep, figures=not no_figures)
+    _print(res, "lyapunov", as_json)
+
+
+@stability.command(name="mos")
+@click.argument("input", type=click.Path(path_type=Path))
+@click.option("-o", "--outdir", type=click.Path(path_type=Path), required=True, help="Output directory.")
+@click.option("--events", type=click.Path(path_type=Path), default=None, help="Heel strikes: CSV time, side, label.")
+@click.option("--side", type=click.Choice(["left", "right"]), default=None, help="Only this side (default: both).")
+@click.option("--cutoff", type=float, default=5.0, show_default=True, help="Low-pass cutoff, Hz.")
+@click.option("--no-figures", is_flag=True, help="Skip the PNG figure.")
+@click.option("--json", "as_json", is_flag=True, help="Print the per-side results as JSON.")
+def mos(input: Path, outdir: Path, events: Path | None, side: str | None, cutoff: float, no_figures: bool,
+        as_json: bool) -> None:
+    """Margins of stability (Hof 2005) per step and side of INPUT, in m."""
+    from gaitlab.stages.stability import run
+
+    res = run(input, outdir, analysis="mos", events=events, side=side, cutoff=cutoff, figures=not no_figures)
+    _print(res, "mos", as_json)
