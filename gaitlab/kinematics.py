@@ -1,0 +1,787 @@
+"""Sagittal-plane kinematics from markers (and from OpenSim IK coordinates).
+
+Pure functions: arrays in, arrays out; SI units; gaitlab lab frame (X = progression,
+Y = left, Z = up).  The output, :class:`SagittalKinematics`, carries what the sagittal
+7-link model of :mod:`gaitlab.model.sagittal` needs: ``q`` in that model's coordinate
+order (:meth:`SagittalKinematics.to_q`), segment lengths measured on the trial, joint
+centres, foot points for assigning force-plate contacts.
+
+Conventions
+-----------
+Viewed from the subject's **left** (+Y, towards -Y) X points to the viewer's left and Z up;
+the figure in ``docs/methods/kinematics.md`` is drawn that way::
+
+            Z (up)
+            ^     pitch > 0: trunk / pelvis lean forward
+            |
+     X  <---o  Y (left, towards the viewer)
+
+* **Segment angle** ``φ`` (:attr:`SagittalKinematics.segment_angles`): absolute angle of the
+  segment's long axis in the X–Z plane, measured from +X, positive as a right-handed
+  rotation about +Y — counter-clockwise when viewed from the subject's left (+Y):
+  ``φ = atan2(-Δz, Δx)``.  A foot pointing forward has φ = 0, a thigh or shank pointing
+  down (proximal -> distal) φ = +90°, the trunk pointing up (hip -> shoulder) φ = -90°.
+  Long axes: thigh hip -> knee, shank knee -> ankle, foot heel -> toe (the marker line),
+  HAT hip -> shoulder / rib / C7, pelvis posterior -> anterior (mid-PSIS -> mid-ASIS).
+* **Model angle** ``θ`` (the sagittal model's segment frame rotation about +Y): the same
+  rotation measured from the neutral pose — ``θ = φ - 90°`` (thigh, shank), ``θ = φ + 90°``
+  (HAT), ``θ = φ`` (foot, pelvis).
+* **Joint angles** (:attr:`SagittalKinematics.joint_angles`), rad: hip flexion +,
+  knee flexion +, ankle dorsiflexion +::
+
+      hip   = pitch   - θ_thigh      (thigh forward of the trunk / pelvis axis: flexion)
+      knee  = θ_shank - θ_thigh      (shank behind the thigh line: flexion)
+      ankle = θ_shank - θ_foot - foot_offset
+
+  Anatomical neutral: hip 0 when the thigh is parallel to the HAT (or perpendicular to the
+  pelvis' PSIS -> ASIS line when the pelvis gives the pitch), knee 0 when thigh and shank
+  are collinear, **ankle 0 when the foot's marker line (heel -> toe) is perpendicular to
+  the shank**, minus ``foot_offset`` (default 0).  A static / standing offset is applied by
+  passing ``foot_offset`` = the ankle angle measured in standing (:func:`neutral_offsets`),
+  or the lab's own static offset (e.g. Plug-in Gait ``PROCESSING:*StaticPlantFlex``).
+* ``pitch`` (the model's base rotation): from the trunk markers when present
+  (``pitch_from="trunk"``) — the HAT frame —, otherwise (or with ``pitch_from="pelvis"``)
+  from the pelvis markers, in which case the hip angle is relative to the pelvis as in
+  Plug-in Gait and OpenSim.
+
+Joint centres per marker set (sagittal projection = the (x, z) of the 3-D point after the
+progression rotation):
+
+==========  ==================================  ===========  =================  ============
+set         hip                                  knee         ankle              foot (heel, toe)
+==========  ==================================  ===========  =================  ============
+winter      RHIP (greater trochanter)            RKNE         RANK               RHEE, RTOE (+RMT5)
+leg2d       RGTRO                                RLEK         RLM                RHEE, RMT5
+pig         regression on ASIS/PSIS (or SACR)    KNE          ANK                HEE, TOE
+isb         regression on IAS / IPS              FLE–FME mid  FAL–TAM mid        FCC, FM1–FM5 mid
+==========  ==================================  ===========  =================  ============
+
+HAT markers: winter RRIB, leg2d RSHO, pig C7 (if present), isb CV7.
+
+Hip joint centre regressions (pelvis frame: origin mid-ASIS, X anterior in the ASIS–PSIS
+plane, Y left along RASI -> LASI, Z up; mm):
+
+* Harrington et al. 2007 (default; markers only): :data:`HARRINGTON_2007`.
+* Davis et al. 1991 (Plug-in Gait's; needs leg length, ASIS–trochanter distance, marker
+  radius): :data:`DAVIS_1991_THETA_RAD`, :data:`DAVIS_1991_BETA_RAD`, :func:`hjc_davis`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from gaitlab.errors import InputError
+
+SIDES = ("left", "right")
+JOINTS = ("hip", "knee", "ankle")
+
+#: Harrington, Zavatsky, Lawson, Yuan & Theologis (2007), "Prediction of the hip joint centre
+#: in adults, children, and patients with cerebral palsy based on magnetic resonance imaging",
+#: J. Biomech. 40:595–602, regression on pelvic width PW (inter-ASIS distance) and pelvic
+#: depth PD (mid-ASIS to mid-PSIS distance), mm, ISB pelvis frame
+#: (x anterior, y superior, z lateral): x = -0.24 PD - 9.9, y = -0.30 PW - 10.9,
+#: z = 0.33 PW + 7.3.  Stored as (coefficient, intercept_mm) per axis.
+HARRINGTON_2007 = {"anterior": ("PD", -0.24, -9.9), "superior": ("PW", -0.30, -10.9),
+                   "lateral": ("PW", 0.33, 7.3)}
+
+#: Davis, Õunpuu, Tyburski & Gage (1991), "A gait analysis data collection and reduction
+#: technique", Hum. Mov. Sci. 10:575–587: hip centre on a line at θ = 28.4° (from the
+#: sagittal plane) and β = 18° (pelvis frame), at distance C = 0.115 · leg length - 15.3 mm.
+DAVIS_1991_THETA_RAD = np.deg2rad(28.4)
+DAVIS_1991_BETA_RAD = np.deg2rad(18.0)
+#: Davis et al. 1991: C = 0.115 · leg length − 15.3 (mm).
+DAVIS_1991_C = (0.115, -15.3)
+#: Davis et al. 1991: ASIS-to-greater-trochanter distance = 0.1288 · leg length − 48.56 (mm),
+#: used when it was not measured.
+DAVIS_1991_ASIS_TROCHANTER = (0.1288, -48.56)
+#: Plug-in Gait's default marker diameter, mm (Vicon Plug-in Gait Reference Guide) — the
+#: Davis offsets are to the skin, so half of it is added to the ASIS–trochanter distance.
+PIG_MARKER_DIAMETER_MM = 14.0
+
+#: Markers of each supported marker set: role -> candidate names (first present wins).
+#: ``{s}`` is the side prefix (``L``/``R`` or ``L_``/``R_``).
+MARKER_SETS: dict[str, dict[str, tuple[str, ...]]] = {
+    "winter": {"hip": ("{s}HIP",), "knee": ("{s}KNE",), "ankle": ("{s}ANK",), "heel": ("{s}HEE",),
+               "toe": ("{s}TOE",), "mt5": ("{s}MT5",), "trunk": ("{s}RIB",)},
+    "leg2d": {"hip": ("{s}GTRO",), "knee": ("{s}LEK",), "ankle": ("{s}LM",), "heel": ("{s}HEE",),
+              "toe": ("{s}MT5",), "trunk": ("{s}SHO",)},
+    "pig": {"asis": ("{s}ASI",), "psis": ("{s}PSI",), "knee": ("{s}KNE",), "ankle": ("{s}ANK",),
+            "heel": ("{s}HEE",), "toe": ("{s}TOE",), "sacrum": ("SACR",), "trunk": ("C7",)},
+    "isb": {"asis": ("{s}IAS",), "psis": ("{s}IPS",), "knee": ("{s}FLE", "{s}FME"), "ankle": ("{s}FAL", "{s}TAM"),
+            "heel": ("{s}FCC",), "toe": ("{s}FM1", "{s}FM5"), "trunk": ("CV7",)},
+}
+#: Roles whose candidate markers are averaged (midpoints) rather than taken first-present.
+_MIDPOINT_ROLES = {("isb", "knee"), ("isb", "ankle"), ("isb", "toe")}
+_PREFIX = {"winter": {"left": "L", "right": "R"}, "leg2d": {"left": "L", "right": "R"},
+           "pig": {"left": "L", "right": "R"}, "isb": {"left": "L_", "right": "R_"}}
+#: Neutral world angle φ0 of each model segment: θ = φ - φ0.
+_PHI_NEUTRAL = {"thigh": np.pi / 2, "shank": np.pi / 2, "foot": 0.0, "hat": -np.pi / 2, "pelvis": 0.0}
+
+
+# ----------------------------------------------------------------------------- small helpers
+
+
+def segment_angle(proximal: np.ndarray, distal: np.ndarray) -> np.ndarray:
+    """Absolute sagittal angle φ of the vector proximal -> distal (module docstring), rad.
+
+    Parameters
+    ----------
+    proximal, distal
+        (n, 2) ``(x, z)`` or (n, 3) ``(x, y, z)`` lab positions, m.
+
+    Returns
+    -------
+    (n,) rad in (-π, π], ``atan2(-Δz, Δx)``: right-handed about +Y from +X.
+    """
+    d = np.asarray(distal, dtype=float) - np.asarray(proximal, dtype=float)
+    dz = d[..., -1]
+    return np.arctan2(-dz, d[..., 0])
+
+
+def wrap(a: np.ndarray) -> np.ndarray:
+    """Angles wrapped to (-π, π]."""
+    return np.pi - np.mod(np.pi - np.asarray(a, dtype=float), 2.0 * np.pi)
+
+
+def _rotate_about_y(theta: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Rotate (n, 2) ``(x, z)`` vectors by ``-theta`` about +Y (express lab vectors in a segment frame)."""
+    c, s = np.cos(theta), np.sin(theta)
+    x, z = v[..., 0], v[..., 1]
+    return np.stack([x * c - z * s, x * s + z * c], axis=-1)
+
+
+def progression_rotation(pelvis: np.ndarray) -> np.ndarray:
+    """Rotation about Z taking the mean horizontal pelvis displacement to +X (exact heading).
+
+    Parameters
+    ----------
+    pelvis
+        (n, 3) m, any pelvis / trunk point in a Z-up lab frame (NaN allowed).
+
+    Returns
+    -------
+    (3, 3) ``R`` with ``x_sagittal = R @ x``; identity when the pelvis moves < 5 cm
+    horizontally (treadmill, standing) or has < 2 valid samples.
+    """
+    p = np.asarray(pelvis, dtype=float)
+    ok = np.all(np.isfinite(p), axis=1)
+    if ok.sum() < 2:
+        return np.eye(3)
+    p = p[ok]
+    d = p[-1, :2] - p[0, :2]
+    if np.hypot(*d) < 0.05:
+        return np.eye(3)
+    a = np.arctan2(d[1], d[0])
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def apply_rotation(x: np.ndarray, R: np.ndarray) -> np.ndarray:
+    """``x @ R.T`` for (n, 3) arrays (markers, forces, COP, moments), NaN preserved."""
+    return np.asarray(x, dtype=float) @ np.asarray(R, dtype=float).T
+
+
+# ----------------------------------------------------------------------------- hip joint centre
+
+
+def pelvis_frame(lasis: np.ndarray, rasis: np.ndarray, mid_psis: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Pelvis frame from the ASIS and the mid-PSIS (or sacrum) markers, lab frame.
+
+    Parameters
+    ----------
+    lasis, rasis, mid_psis
+        (n, 3) m.
+
+    Returns
+    -------
+    origin (n, 3) m (mid-ASIS), ex (anterior), ey (left), ez (up): (n, 3) unit vectors.
+    """
+    origin = 0.5 * (lasis + rasis)
+    ey = lasis - rasis
+    ey = ey / np.linalg.norm(ey, axis=1, keepdims=True)
+    fwd = origin - mid_psis
+    ex = fwd - np.sum(fwd * ey, axis=1, keepdims=True) * ey
+    ex = ex / np.linalg.norm(ex, axis=1, keepdims=True)
+    ez = np.cross(ex, ey)
+    return origin, ex, ey, ez
+
+
+def hjc_harrington(lasis: np.ndarray, rasis: np.ndarray, mid_psis: np.ndarray) -> dict[str, np.ndarray]:
+    """Hip joint centres by Harrington et al. 2007 (:data:`HARRINGTON_2007`).
+
+    Pelvic width PW and depth PD are the per-trial medians of the marker distances.
+
+    Parameters
+    ----------
+    lasis, rasis, mid_psis
+        (n, 3) lab positions, m.
+
+    Returns
+    -------
+    ``{"left": (n, 3), "right": (n, 3)}`` lab positions, m.
+    """
+    origin, ex, ey, ez = pelvis_frame(lasis, rasis, mid_psis)
+    pw = float(np.nanmedian(np.linalg.norm(lasis - rasis, axis=1))) * 1e3
+    pd_ = float(np.nanmedian(np.linalg.norm(origin - mid_psis, axis=1))) * 1e3
+    dims = {"PW": pw, "PD": pd_}
+    off = {k: (c * dims[var] + b) * 1e-3 for k, (var, c, b) in HARRINGTON_2007.items()}
+    out = {}
+    for side, sgn in (("left", 1.0), ("right", -1.0)):
+        out[side] = origin + off["anterior"] * ex + off["superior"] * ez + sgn * off["lateral"] * ey
+    return out
+
+
+def hjc_davis(lasis: np.ndarray, rasis: np.ndarray, mid_psis: np.ndarray, leg_length: Mapping[str, float], *,
+              asis_trochanter: Mapping[str, float] | None = None, inter_asis: float | None = None,
+              marker_diameter: float = PIG_MARKER_DIAMETER_MM * 1e-3,
+              theta: float = DAVIS_1991_THETA_RAD, beta: float = DAVIS_1991_BETA_RAD) -> dict[str, np.ndarray]:
+    """Hip joint centres by Davis et al. 1991 (the Plug-in Gait regression).
+
+    Parameters
+    ----------
+    lasis, rasis, mid_psis
+        (n, 3) lab positions, m.
+    leg_length
+        ``{"left": m, "right": m}`` (ASIS to medial malleolus).
+    asis_trochanter
+        ``{"left": m, "right": m}``; default :data:`DAVIS_1991_ASIS_TROCHANTER` of leg length.
+    inter_asis
+        m; default the median LASI–RASI distance.
+    marker_diameter
+        m (half of it is added to the ASIS–trochanter distance).
+    theta, beta
+        rad, the regression angles (Plug-in Gait uses 0.5 and 0.314 rad).
+
+    Returns
+    -------
+    ``{"left": (n, 3), "right": (n, 3)}`` lab positions, m.
+    """
+    origin, ex, ey, ez = pelvis_frame(lasis, rasis, mid_psis)
+    aa = 0.5 * (inter_asis if inter_asis is not None
+                else float(np.nanmedian(np.linalg.norm(lasis - rasis, axis=1))))
+    out = {}
+    for side, sgn in (("left", 1.0), ("right", -1.0)):
+        ll_mm = leg_length[side] * 1e3
+        c = (DAVIS_1991_C[0] * ll_mm + DAVIS_1991_C[1]) * 1e-3
+        at = (asis_trochanter[side] if asis_trochanter is not None
+              else (DAVIS_1991_ASIS_TROCHANTER[0] * ll_mm + DAVIS_1991_ASIS_TROCHANTER[1]) * 1e-3)
+        r = at + 0.5 * marker_diameter
+        x = c * np.cos(theta) * np.sin(beta) - r * np.cos(beta)
+        y = -(c * np.sin(theta) - aa)
+        z = -c * np.cos(theta) * np.cos(beta) - r * np.sin(beta)
+        out[side] = origin + x * ex + sgn * y * ey + z * ez
+    return out
+
+
+# ----------------------------------------------------------------------------- the result
+
+
+@dataclass(frozen=True)
+class SagittalKinematics:
+    """Sagittal kinematics of one trial (lab frame after :attr:`rotation`; SI).
+
+    Attributes
+    ----------
+    time : (n,) s.
+    marker_set : 'winter' / 'leg2d' / 'pig' / 'isb' / 'opensim'.
+    legs : legs present, subset of ("left", "right").
+    base : (n, 3) ``[x m, z m, pitch rad]``: the pelvis point (mean hip joint centre) and the
+        rotation of the HAT / pelvis frame about +Y (forward lean +).
+    segment_angles : ``"hat"``, ``"pelvis"``, ``"l_thigh"``, ``"l_shank"``, ``"l_foot"``, ... ->
+        (n,) rad, absolute φ (module docstring), unwrapped in time.
+    joint_angles : ``"l_hip"``, ``"l_knee"``, ``"l_ankle"``, ... -> (n,) rad (hip flexion,
+        knee flexion, ankle dorsiflexion +).
+    joint_centres : ``"pelvis"``, ``"l_hip"``, ``"l_knee"``, ``"l_ankle"``, ... -> (n, 2) ``(x, z)`` m.
+    foot_points : ``"l_heel"``, ``"l_toe"`` -> (n, 2) ``(x, z)`` m.
+    foot_markers : side -> (n, k, 3) m: 3-D ankle, heel, toe points (for assigning
+        force-plate contacts by COP distance; same frame as everything else).
+    segment_lengths : ``"l_thigh"``, ``"l_shank"``, ``"l_foot"`` (heel–toe), ``"hat"`` -> m, the
+        per-trial medians.
+    foot_offset : side -> rad, subtracted from the ankle angle.
+    rotation : (3, 3) applied to the input markers (``x_here = R @ x_input``); rotate force
+        plates by it too (:func:`apply_rotation`).
+    pitch_from : 'trunk' / 'pelvis'.
+    notes : what was assumed.
+    """
+
+    time: np.ndarray
+    marker_set: str
+    legs: tuple[str, ...]
+    base: np.ndarray
+    segment_angles: dict[str, np.ndarray]
+    joint_angles: dict[str, np.ndarray]
+    joint_centres: dict[str, np.ndarray]
+    foot_points: dict[str, np.ndarray]
+    foot_markers: dict[str, np.ndarray]
+    segment_lengths: dict[str, float]
+    foot_offset: dict[str, float]
+    rotation: np.ndarray
+    pitch_from: str
+    notes: tuple[str, ...] = field(default_factory=tuple)
+
+    @property
+    def n_frames(self) -> int:
+        return int(self.time.shape[0])
+
+    def model_lengths(self, hat_length: float | None = None) -> dict[str, float]:
+        """Segment lengths for :func:`gaitlab.model.anthropometry.segment_parameters`, m.
+
+        Thigh / shank / foot: mean of the legs present; ``hat``: measured (hip to the trunk
+        marker) or ``hat_length`` (required when the trial has no trunk marker).
+        """
+        out = {}
+        for seg in ("thigh", "shank", "foot"):
+            out[seg] = float(np.mean([self.segment_lengths[f"{s[0]}_{seg}"] for s in self.legs]))
+        if hat_length is not None:
+            out["hat"] = float(hat_length)
+        elif "hat" in self.segment_lengths:
+            out["hat"] = self.segment_lengths["hat"]
+        return out
+
+    def foot_com(self, fraction: float = 0.5, side: str | None = None) -> tuple[float, float]:
+        """Foot centre of mass in the model's foot frame (origin ankle, X forward at neutral), m.
+
+        The COM is put at ``fraction`` of the heel -> toe marker line (Winter / leg2d: 0.5 of
+        heel–MT5) and expressed in the foot frame (median over frames; mean of the legs).
+        """
+        vals = []
+        for s in (self.legs if side is None else (side,)):
+            k = s[0]
+            heel, toe = self.foot_points[f"{k}_heel"], self.foot_points[f"{k}_toe"]
+            com = heel + fraction * (toe - heel)
+            th = self.segment_angles[f"{k}_foot"]
+            local = _rotate_about_y(th, com - self.joint_centres[f"{k}_ankle"])
+            vals.append(np.nanmedian(local, axis=0))
+        v = np.mean(vals, axis=0)
+        return float(v[0]), float(v[1])
+
+    def model_angles(self) -> dict[str, np.ndarray]:
+        """θ (rad, rotation about +Y from the neutral pose) of every segment, incl. ``"pitch"``."""
+        out = {"pitch": self.base[:, 2]}
+        for s in self.legs:
+            for seg in ("thigh", "shank", "foot"):
+                key = f"{s[0]}_{seg}"
+                out[key] = self.segment_angles[key] - _PHI_NEUTRAL[seg]
+        return out
+
+    def translations(self, lengths: Mapping[str, Mapping[str, float]] | Mapping[str, float]) -> dict[str, np.ndarray]:
+        """Joint-centre translations for the model's sliding knee / ankle joints, m.
+
+        The model places the knee at ``pelvis + R(θ_thigh) (0, -L_thigh)`` and the ankle at
+        ``knee + R(θ_shank) (0, -L_shank)``; the measured centres differ (per-side lengths,
+        skin motion, the two hips projected onto one pelvis point).  These translations, along
+        the parent segment's X and Z axes, make the model's knee and ankle coincide with the
+        measured ones.
+
+        Parameters
+        ----------
+        lengths
+            Nominal model lengths: ``{"thigh": m, "shank": m}`` or per side
+            ``{"left": {"thigh": m, "shank": m}, ...}``.
+
+        Returns
+        -------
+        ``{"l_knee_tx", "l_knee_tz", "l_ankle_tx", "l_ankle_tz", ...}`` -> (n,) m.
+        """
+        th = self.model_angles()
+        out = {}
+        pelvis = self.joint_centres["pelvis"]
+        for side in self.legs:
+            s = side[0]
+            lens = lengths[side] if side in lengths else lengths
+            for joint, parent, origin in (("knee", "thigh", pelvis), ("ankle", "shank", None)):
+                org = origin if origin is not None else self.joint_centres[f"{s}_knee"]
+                local = _rotate_about_y(th[f"{s}_{parent}"], self.joint_centres[f"{s}_{joint}"] - org)
+                out[f"{s}_{joint}_tx"] = local[:, 0]
+                out[f"{s}_{joint}_tz"] = local[:, 1] + float(lens[parent])
+        return out
+
+    def to_q(self, model: Any) -> np.ndarray:
+        """Coordinates ``q`` (n, nq) for a :class:`gaitlab.model.sagittal.SagittalModel`.
+
+        The order is the model's ``coordinate_names``; joint angles in gaitlab conventions;
+        sliding translations (if the model has sliding joints) from :meth:`translations`
+        with the model's segment lengths.
+        """
+        angles = dict(self.joint_angles)
+        missing = [s for s in model.legs if s not in self.legs]
+        if missing:
+            raise InputError(None, f"model has legs {model.legs} but the kinematics only {self.legs}", field="legs")
+        trans = None
+        if model.sliding:
+            lens = {side: {seg: model.params.segment(side, seg).length for seg in ("thigh", "shank")}
+                    for side in model.legs}
+            trans = self.translations(lens)
+        return model.pack(self.base, angles, trans)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready summary (lengths, offsets, notes) — no time series."""
+        return {"marker_set": self.marker_set, "legs": list(self.legs), "frames": self.n_frames,
+                "segment_lengths_m": self.segment_lengths, "foot_offset_rad": self.foot_offset,
+                "pitch_from": self.pitch_from, "rotation": np.asarray(self.rotation).tolist(),
+                "notes": list(self.notes)}
+
+
+# ----------------------------------------------------------------------------- marker sets
+
+
+def _side_names(marker_set: str, side: str, role: str) -> list[str]:
+    pre = _PREFIX[marker_set][side]
+    return [n.format(s=pre) for n in MARKER_SETS[marker_set].get(role, ())]
+
+
+def _lookup(markers: Mapping[str, np.ndarray]) -> dict[str, str]:
+    return {k.upper(): k for k in markers}
+
+
+def _get(markers: Mapping[str, np.ndarray], lut: dict[str, str], marker_set: str, side: str, role: str,
+         path: Any = None, required: bool = True) -> np.ndarray | None:
+    names = _side_names(marker_set, side, role)
+    present = [lut[n.upper()] for n in names if n.upper() in lut]
+    if (marker_set, role) in _MIDPOINT_ROLES:
+        if len(present) == len(names):
+            return np.mean([np.asarray(markers[p], dtype=float) for p in present], axis=0)
+        present = present[:1] if present else []
+    if present:
+        return np.asarray(markers[present[0]], dtype=float)
+    if required:
+        raise InputError(path, f"marker set '{marker_set}' needs {' + '.join(names)} for the {side} {role}; "
+                         f"available: {sorted(markers)[:40]}", field="markers")
+    return None
+
+
+def detect_marker_set(names: list[str] | tuple[str, ...] | Mapping[str, Any]) -> str:
+    """The marker set of a trial from its marker names: 'pig', 'isb', 'winter' or 'leg2d'.
+
+    Raises
+    ------
+    InputError
+        When no supported set is complete for at least one leg.
+    """
+    up = {n.upper() for n in names}
+    for ms in ("pig", "isb", "leg2d", "winter"):
+        for side in SIDES:
+            roles = [r for r in MARKER_SETS[ms] if r not in ("trunk", "mt5", "sacrum", "psis")]
+            if all(any(n.upper() in up for n in _side_names(ms, side, r)) for r in roles):
+                if ms == "pig" and not (any(n.upper() in up for n in _side_names(ms, side, "psis"))
+                                        or "SACR" in up):
+                    continue
+                if ms == "isb" and not any(n.upper() in up for n in _side_names(ms, side, "psis")):
+                    continue
+                return ms
+    raise InputError(None, "no supported marker set (Plug-in Gait, ISB, leg2d, Winter) is complete for either "
+                     f"leg; markers: {sorted(names)[:40]}", field="markers")
+
+
+def _legs_present(markers: Mapping[str, np.ndarray], marker_set: str) -> tuple[str, ...]:
+    lut = _lookup(markers)
+    legs = []
+    for side in SIDES:
+        roles = ["knee", "ankle", "heel", "toe"] + (["hip"] if marker_set in ("winter", "leg2d") else [])
+        def ok(r: str, side: str = side) -> bool:
+            hits = [n.upper() in lut for n in _side_names(marker_set, side, r)]
+            return all(hits) if (marker_set, r) in _MIDPOINT_ROLES else any(hits)
+
+        if all(ok(r) for r in roles):
+            legs.append(side)
+    return tuple(legs)
+
+
+def sagittal_kinematics(markers: Mapping[str, np.ndarray], rate: float, *, marker_set: str = "auto",
+                        legs: tuple[str, ...] | None = None, hjc: str = "harrington",
+                        hjc_params: Mapping[str, Any] | None = None, pitch_from: str = "auto",
+                        foot_offset: Mapping[str, float] | float = 0.0, progression: str | np.ndarray = "auto",
+                        path: Any = None) -> SagittalKinematics:
+    """Sagittal kinematics from marker trajectories.
+
+    Parameters
+    ----------
+    markers
+        name -> (n, 3) m, lab frame with Z up (e.g. :attr:`gaitlab.trial.Trial.markers`).
+        Filter them beforehand if wanted (:func:`gaitlab.signal.butter_lowpass`); gaps (NaN)
+        propagate to the outputs.
+    rate
+        Hz.
+    marker_set
+        'auto' (:func:`detect_marker_set`), 'winter', 'leg2d', 'pig' or 'isb'.
+    legs
+        Legs to compute (default: every leg whose markers are present).
+    hjc
+        Hip joint centre for 'pig' / 'isb': 'harrington' (default) or 'davis' (needs
+        ``hjc_params={"leg_length": {"left": m, "right": m}}``, optionally ``asis_trochanter``,
+        ``inter_asis``, ``marker_diameter`` in m).
+    pitch_from
+        'auto' (trunk marker if present, else pelvis), 'trunk' or 'pelvis'.
+    foot_offset
+        rad, subtracted from the ankle angle (per side mapping or one value).
+    progression
+        'auto' (heading of the pelvis motion, :func:`progression_rotation`), 'none', or a (3, 3)
+        rotation to apply.
+    path
+        Source file, for error messages.
+
+    Returns
+    -------
+    SagittalKinematics
+    """
+    if rate <= 0 or not np.isfinite(rate):
+        raise InputError(path, f"rate {rate!r}; expected > 0 Hz", field="rate")
+    if not markers:
+        raise InputError(path, "no markers; expected marker trajectories", field="markers")
+    ms = detect_marker_set(list(markers)) if marker_set == "auto" else marker_set
+    if ms not in MARKER_SETS:
+        raise InputError(path, f"marker set {ms!r}; expected one of {sorted(MARKER_SETS)} or 'auto'",
+                         field="marker_set")
+    for k, v in markers.items():
+        a = np.asarray(v)
+        if a.ndim != 2 or a.shape[1] != 3:
+            raise InputError(path, f"marker {k} has shape {a.shape}; expected (n, 3) m", field=k)
+    n = next(iter(markers.values())).shape[0]
+    lut = _lookup(markers)
+    present = _legs_present(markers, ms)
+    legs = tuple(s for s in SIDES if s in (legs if legs is not None else present))
+    if not legs or any(s not in present for s in legs):
+        raise InputError(path, f"legs {legs or '()'} requested but marker set '{ms}' is complete for {present}",
+                         field="legs")
+    notes: list[str] = []
+
+    # pelvis and hips ---------------------------------------------------------------
+    raw: dict[str, np.ndarray] = {}
+    pelvis_markers = None
+    if ms in ("pig", "isb"):
+        la = _get(markers, lut, ms, "left", "asis", path)
+        ra = _get(markers, lut, ms, "right", "asis", path)
+        lp = _get(markers, lut, ms, "left", "psis", path, required=False)
+        rp = _get(markers, lut, ms, "right", "psis", path, required=False)
+        if lp is not None and rp is not None:
+            mid_psis = 0.5 * (lp + rp)
+        else:
+            sacr = _get(markers, lut, "pig", "left", "sacrum", path, required=False)
+            if sacr is None:
+                raise InputError(path, "need LPSI + RPSI (or SACR) for the pelvis; expected posterior pelvis markers",
+                                 field="markers")
+            mid_psis = sacr
+            notes.append("mid-PSIS taken from SACR")
+        pelvis_markers = (la, ra, mid_psis)
+        progression_point = 0.5 * (la + ra)
+    else:
+        progression_point = _get(markers, lut, ms, legs[0], "hip", path)
+    if isinstance(progression, str):
+        if progression not in ("auto", "none"):
+            raise InputError(path, f"progression {progression!r}; expected 'auto', 'none' or a 3x3 rotation",
+                             field="progression")
+        R = progression_rotation(progression_point) if progression == "auto" else np.eye(3)
+    else:
+        R = np.asarray(progression, dtype=float)
+        if R.shape != (3, 3) or not np.allclose(R @ R.T, np.eye(3), atol=1e-9):
+            raise InputError(path, "progression is not a 3x3 rotation matrix", field="progression")
+    rot = {k: apply_rotation(v, R) for k, v in markers.items()}
+    if pelvis_markers is not None:
+        la, ra, mid_psis = (apply_rotation(v, R) for v in pelvis_markers)
+        if hjc == "harrington":
+            hips = hjc_harrington(la, ra, mid_psis)
+            notes.append("hip joint centres: Harrington et al. 2007 regression (PW, PD)")
+        elif hjc == "davis":
+            if not hjc_params or "leg_length" not in hjc_params:
+                raise InputError(path, "hjc='davis' needs hjc_params['leg_length'] = {'left': m, 'right': m}",
+                                 field="hjc_params")
+            hp = dict(hjc_params)
+            hips = hjc_davis(la, ra, mid_psis, hp.pop("leg_length"), **hp)
+            notes.append("hip joint centres: Davis et al. 1991 regression")
+        else:
+            raise InputError(path, f"hjc {hjc!r}; expected 'harrington' or 'davis'", field="hjc")
+        for side in legs:
+            raw[f"{side[0]}_hip"] = hips[side]
+        raw["pelvis_ant"] = 0.5 * (la + ra)
+        raw["pelvis_post"] = mid_psis
+    else:
+        for side in legs:
+            raw[f"{side[0]}_hip"] = _get(rot, _lookup(rot), ms, side, "hip", path)
+    rl = _lookup(rot)
+    for side in legs:
+        s = side[0]
+        for role in ("knee", "ankle", "heel", "toe"):
+            raw[f"{s}_{role}"] = _get(rot, rl, ms, side, role, path)
+    trunk = None
+    for side in (legs + tuple(x for x in SIDES if x not in legs)):
+        trunk = _get(rot, rl, ms, side, "trunk", path, required=False)
+        if trunk is not None:
+            break
+
+    def xz(a: np.ndarray) -> np.ndarray:
+        return a[:, [0, 2]]
+
+    centres = {k: xz(raw[f"{side[0]}_{j}"]) for side in legs for j in JOINTS for k in [f"{side[0]}_{j}"]}
+    pelvis_pt = np.mean([centres[f"{s[0]}_hip"] for s in legs], axis=0)
+    centres["pelvis"] = pelvis_pt
+    seg: dict[str, np.ndarray] = {}
+    for side in legs:
+        s = side[0]
+        seg[f"{s}_thigh"] = segment_angle(centres[f"{s}_hip"], centres[f"{s}_knee"])
+        seg[f"{s}_shank"] = segment_angle(centres[f"{s}_knee"], centres[f"{s}_ankle"])
+        seg[f"{s}_foot"] = segment_angle(xz(raw[f"{s}_heel"]), xz(raw[f"{s}_toe"]))
+    if trunk is not None:
+        seg["hat"] = segment_angle(pelvis_pt, xz(trunk))
+    if pelvis_markers is not None:
+        seg["pelvis"] = segment_angle(xz(raw["pelvis_post"]), xz(raw["pelvis_ant"]))
+    seg = {k: _unwrap(v) for k, v in seg.items()}
+
+    if pitch_from == "auto":
+        pitch_from = "trunk" if "hat" in seg else "pelvis"
+    if pitch_from == "trunk":
+        if "hat" not in seg:
+            raise InputError(path, f"pitch_from='trunk' but marker set '{ms}' has no trunk marker here",
+                             field="pitch_from")
+        pitch = seg["hat"] - _PHI_NEUTRAL["hat"]
+    elif pitch_from == "pelvis":
+        if "pelvis" not in seg:
+            raise InputError(path, f"pitch_from='pelvis' but marker set '{ms}' has no pelvis markers",
+                             field="pitch_from")
+        pitch = seg["pelvis"] - _PHI_NEUTRAL["pelvis"]
+        notes.append("pitch from the pelvis (PSIS -> ASIS line); hip angles are pelvis-relative")
+    else:
+        raise InputError(path, f"pitch_from {pitch_from!r}; expected 'auto', 'trunk' or 'pelvis'",
+                         field="pitch_from")
+    offsets = {side: float(foot_offset[side] if isinstance(foot_offset, Mapping) else foot_offset) for side in legs}
+    ja: dict[str, np.ndarray] = {}
+    for side in legs:
+        s = side[0]
+        th_thigh = seg[f"{s}_thigh"] - _PHI_NEUTRAL["thigh"]
+        th_shank = seg[f"{s}_shank"] - _PHI_NEUTRAL["shank"]
+        th_foot = seg[f"{s}_foot"] - _PHI_NEUTRAL["foot"]
+        ja[f"{s}_hip"] = wrap(pitch - th_thigh)
+        ja[f"{s}_knee"] = wrap(th_shank - th_thigh)
+        ja[f"{s}_ankle"] = wrap(th_shank - th_foot - offsets[side])
+    ja = {k: _unwrap(v) for k, v in ja.items()}
+    lengths: dict[str, float] = {}
+    for side in legs:
+        s = side[0]
+        lengths[f"{s}_thigh"] = _median_dist(centres[f"{s}_hip"], centres[f"{s}_knee"])
+        lengths[f"{s}_shank"] = _median_dist(centres[f"{s}_knee"], centres[f"{s}_ankle"])
+        lengths[f"{s}_foot"] = _median_dist(xz(raw[f"{s}_heel"]), xz(raw[f"{s}_toe"]))
+    if trunk is not None:
+        lengths["hat"] = _median_dist(pelvis_pt, xz(trunk))
+    feet = {side: np.stack([raw[f"{side[0]}_ankle"], raw[f"{side[0]}_heel"], raw[f"{side[0]}_toe"]], axis=1)
+            for side in legs}
+    fpts = {f"{side[0]}_{r}": xz(raw[f"{side[0]}_{r}"]) for side in legs for r in ("heel", "toe")}
+    base = np.column_stack([pelvis_pt, pitch])
+    return SagittalKinematics(time=np.arange(n) / rate, marker_set=ms, legs=legs, base=base, segment_angles=seg,
+                              joint_angles=ja, joint_centres=centres, foot_points=fpts, foot_markers=feet,
+                              segment_lengths=lengths, foot_offset=offsets, rotation=R, pitch_from=pitch_from,
+                              notes=tuple(notes))
+
+
+def _median_dist(a: np.ndarray, b: np.ndarray) -> float:
+    d = np.linalg.norm(b - a, axis=-1)
+    return float(np.nanmedian(d)) if np.any(np.isfinite(d)) else float("nan")
+
+
+def _unwrap(a: np.ndarray) -> np.ndarray:
+    """Unwrap an angle series in time across NaN gaps (NaN kept); first valid sample in (-π, π]."""
+    a = np.asarray(a, dtype=float)
+    ok = np.isfinite(a)
+    out = a.copy()
+    if ok.sum() > 1:
+        out[ok] = np.unwrap(a[ok])
+    return out
+
+
+def neutral_offsets(static: SagittalKinematics) -> dict[str, float]:
+    """Ankle offsets from a static (standing) trial: its median ankle angle per side, rad.
+
+    Pass the result as ``foot_offset`` to :func:`sagittal_kinematics` so that standing is
+    ankle 0 (the "static offset" alternative to the heel–toe line at 90°).
+    """
+    return {side: float(np.nanmedian(static.joint_angles[f"{side[0]}_ankle"]) + static.foot_offset[side])
+            for side in static.legs}
+
+
+def kinematics_from_trial(trial: Any, **options: Any) -> SagittalKinematics:
+    """:func:`sagittal_kinematics` of a :class:`gaitlab.trial.Trial` (its markers and point rate)."""
+    return sagittal_kinematics(trial.markers, trial.point_rate, path=trial.provenance.get("source"), **options)
+
+
+# ----------------------------------------------------------------------------- OpenSim IK
+
+
+#: OpenSim IK coordinate -> (gaitlab joint key, sign) for gait10dof18musc / gait2354: hip_flexion
+#: + = flexion; knee_angle + = extension (coordinate range -120°..+10° in subject01.osim), so
+#: knee flexion = -knee_angle; ankle_angle + = dorsiflexion.
+OPENSIM_IK_MAP: dict[str, tuple[str, float]] = {
+    "hip_flexion_l": ("l_hip", 1.0), "knee_angle_l": ("l_knee", -1.0), "ankle_angle_l": ("l_ankle", 1.0),
+    "hip_flexion_r": ("r_hip", 1.0), "knee_angle_r": ("r_knee", -1.0), "ankle_angle_r": ("r_ankle", 1.0),
+}
+
+
+def from_ik_mot(df: Any, *, in_degrees: bool = True, hip_in_pelvis: tuple[float, float] | None = None,
+                path: Any = None) -> SagittalKinematics:
+    """gaitlab kinematics from an OpenSim IK table (gait10dof18musc / gait2354 coordinates).
+
+    Parameters
+    ----------
+    df
+        pandas DataFrame with ``time`` and the coordinates ``pelvis_tilt``, ``pelvis_tx``,
+        ``pelvis_ty``, ``hip_flexion_r/l``, ``knee_angle_r/l``, ``ankle_angle_r/l``, optionally
+        ``lumbar_extension`` (the columns of ``subject01_walk_IK.mot``).
+    in_degrees
+        Angles in degrees (the .mot header ``inDegrees=yes``); translations are m either way.
+    hip_in_pelvis
+        Optional ``(x, y)`` m of the hip joint centre in the OpenSim pelvis frame (X forward,
+        Y up; e.g. ``(-0.0724, -0.0677)`` from subject01.osim ``hip_r``): then ``base`` is the
+        hip centre; otherwise the pelvis origin (noted).
+
+    Returns
+    -------
+    SagittalKinematics
+        ``marker_set='opensim'``; joint angles mapped by :data:`OPENSIM_IK_MAP`; ``pitch`` =
+        ``-pelvis_tilt`` (OpenSim rotates about its +Z = gaitlab -Y), pelvis-relative hips as in
+        OpenSim; ``segment_angles``: ``pelvis`` (= pitch), ``torso`` (pitch - lumbar_extension)
+        when present; no joint centres besides ``pelvis`` and no foot points.
+    """
+    cols = set(df.columns)
+    need = {"time", "pelvis_tilt", "pelvis_tx", "pelvis_ty"}
+    if not need <= cols:
+        raise InputError(path, f"missing columns {sorted(need - cols)}; expected OpenSim IK coordinates",
+                         field="columns")
+    scale = np.pi / 180.0 if in_degrees else 1.0
+    t = df["time"].to_numpy(dtype=float)
+    if t.size < 2 or np.any(np.diff(t) <= 0):
+        raise InputError(path, "time not strictly increasing; expected sample times", field="time")
+    legs = tuple(side for side in SIDES if all(f"{c}_{side[0]}" in cols
+                                                   for c in ("hip_flexion", "knee_angle", "ankle_angle")))
+    if not legs:
+        raise InputError(path, "no complete leg (hip_flexion_*, knee_angle_*, ankle_angle_*); expected "
+                         "gait10dof18musc / gait2354 coordinates", field="columns")
+    for c in cols:
+        v = df[c].to_numpy(dtype=float)
+        if not np.all(np.isfinite(v)):
+            raise InputError(path, "non-finite values; expected finite coordinates", field=c)
+    tilt = df["pelvis_tilt"].to_numpy(dtype=float) * scale
+    pitch = -tilt
+    x = df["pelvis_tx"].to_numpy(dtype=float)
+    z = df["pelvis_ty"].to_numpy(dtype=float)
+    notes = ["pitch = -pelvis_tilt (OpenSim +Z = gaitlab -Y); hip angles relative to the pelvis"]
+    if hip_in_pelvis is not None:
+        hx, hy = hip_in_pelvis
+        c, s = np.cos(tilt), np.sin(tilt)  # OpenSim: rotation by tilt about +Z in the X-Y (forward-up) plane
+        x = x + c * hx - s * hy
+        z = z + s * hx + c * hy
+    else:
+        notes.append("base = OpenSim pelvis origin (no hip_in_pelvis given)")
+    ja = {}
+    for name, (key, sign) in OPENSIM_IK_MAP.items():
+        if name in cols and key[0] in {s[0] for s in legs}:
+            ja[key] = sign * df[name].to_numpy(dtype=float) * scale
+    seg = {"pelvis": pitch}
+    if "lumbar_extension" in cols:
+        seg["torso"] = pitch - df["lumbar_extension"].to_numpy(dtype=float) * scale
+    return SagittalKinematics(time=t, marker_set="opensim", legs=legs,
+                              base=np.column_stack([x, z, pitch]), segment_angles=seg, joint_angles=ja,
+                              joint_centres={"pelvis": np.column_stack([x, z])}, foot_points={}, foot_markers={},
+                              segment_lengths={}, foot_offset={s: 0.0 for s in legs}, rotation=np.eye(3),
+                              pitch_from="pelvis", notes=tuple(notes))
