@@ -200,3 +200,144 @@ def test_leg2d_reference_bad_input(tmp_path):
     m.write_bytes(b"MATLAB 5.0 MAT-file garbage" + bytes(200))
     with pytest.raises(InputError, match="mat"):
         read_leg2d_reference(m)
+
+
+# ----------------------------------------------------------------------------- gaitmap
+def test_gaitmap_mocap(shared):
+    """mocap_sample.csv: 3870 frames, 6 markers; row 0 L_TOE = (33006.83984375, 10512.23828125, 55.702339...) mm."""
+    t = tables.read_gaitmap_mocap(shared("gaitmap", "mocap_sample.csv"))
+    assert t.n_frames == 3870 and t.point_rate == 100.0
+    assert list(t.markers) == ["L_TOE", "R_TOE", "L_FCC", "R_FCC", "R_FM5", "L_FM5"]
+    np.testing.assert_allclose(t.markers["L_TOE"][0], [33.00683984375, 10.51223828125, 0.05570233917236328])
+    # heels near the floor (Z up, m): 3-30 cm
+    assert 0.02 < np.nanmin(t.markers["L_FCC"][:, 2]) < np.nanmax(t.markers["L_FCC"][:, 2]) < 0.35
+
+
+def test_gaitmap_imu(shared):
+    """imu_sample.csv: 2 sensors x 7928 samples at 204.8 Hz; row 0 left gyr_x -0.11240170597252427 deg/s -> rad/s."""
+    d = tables.read_gaitmap_imu(shared("gaitmap", "imu_sample.csv"))
+    assert list(d) == ["left_sensor", "right_sensor"]
+    left = d["left_sensor"]
+    assert left.shape == (7928, 7) and left.attrs["rate"] == 204.8
+    assert left["acc_x"].iloc[0] == 0.8808107066241624
+    assert left["gyr_x"].iloc[0] == pytest.approx(np.deg2rad(-0.11240170597252427), rel=1e-15)
+    assert left["time"].iloc[-1] == pytest.approx(7927 / 204.8)
+    # a foot at rest at the start: |acc| ~ g
+    assert abs(np.linalg.norm(left[["acc_x", "acc_y", "acc_z"]].iloc[0]) - 9.81) < 0.5
+
+
+def test_gaitmap_imu_ms(shared):
+    """imu_sample_ms_left.csv: one sensor, 7000 samples (index 23000-29999), 102.4 Hz default."""
+    d = tables.read_gaitmap_imu(shared("gaitmap", "imu_sample_ms_left.csv"))
+    df = d["left_sensor"]
+    assert df.shape == (7000, 8) and df.attrs["rate"] == 102.4
+    assert df["sample"].iloc[0] == 23000 and df["sample"].iloc[-1] == 29999
+    assert df["gyr_y"].iloc[0] == pytest.approx(np.deg2rad(55.376219390326014), rel=1e-15)
+
+
+def test_gaitmap_events(shared):
+    """stride_events_sample.csv: 57 rows (s_id 0-56), first left stride ic = 657 samples = 657/204.8 s."""
+    e = tables.read_gaitmap_events(shared("gaitmap", "stride_events_sample.csv"))
+    assert len(e) == 57 and list(e.columns[:8]) == ["s_id", "foot", "start", "end", "ic", "tc", "min_vel", "pre_ic"]
+    assert e["ic"].iloc[0] == 657 and e["ic_s"].iloc[0] == pytest.approx(657 / 204.8)
+    assert set(e["foot"]) == {"left", "right"}
+    b = tables.read_gaitmap_events(shared("gaitmap", "stride_borders_sample.csv"))
+    assert len(b) == 58 and "gsd_id_s" not in b.columns and b["end"].iloc[-1] == 7273
+
+
+# ----------------------------------------------------------------------------- BiomecII
+def test_biomec(shared):
+    """BiomecII2018_gait_n.txt: 182 rows at 150 Hz; row 1 CA = (194.82722, 40.29632, -297.35703) mm (Y up)."""
+    t = tables.read_biomec(shared("bmc", "BiomecII2018_gait_n.txt"))
+    assert t.n_frames == 182 and t.point_rate == 150.0 and tuple(t.markers) == tables.BIOMEC_MARKERS
+    np.testing.assert_allclose(t.markers["CA"][0], [0.19482722, 0.29735703, 0.04029632])
+    fp = t.force_plates[0]
+    assert np.max(fp.force[:, 2]) == pytest.approx(773.44)  # max Fy in the file
+    loaded = np.abs(fp.force[:, 2]) >= 20.0
+    np.testing.assert_allclose(fp.cop[loaded, 2], 0.0)  # COPy = 0 in the file: the plate surface
+    assert np.max(np.abs(fp.free_moment[:, 2])) == pytest.approx(3.3596)  # max |My| 3359.6 N.mm
+    # the lateral malleolus is on the right of the medial one (right leg)
+    assert np.mean(t.markers["LM"][:, 1] - t.markers["MM"][:, 1]) < 0
+    d = tables.read_biomec(shared("bmc", "BiomecII2018_gait_d.txt"))
+    assert d.n_frames == 159
+
+
+# ----------------------------------------------------------------------------- Bruijn CoP
+def test_bruijn_cop(shared):
+    """ExampleCoP.csv: 24684 rows, 200 Hz; row 1 ML 0.483560142347012 (+right), AP 0.725746651821027 m."""
+    df = tables.read_bruijn_cop(shared("bruijn_gaitevents", "ExampleCoP.csv"))
+    assert len(df) == 24684 and df.attrs["rate"] == 200.0
+    assert df["cop_x"].iloc[0] == 0.725746651821027
+    assert df["cop_y"].iloc[0] == -0.483560142347012
+    assert df["time"].iloc[-1] == pytest.approx(24683 / 200.0)
+
+
+# ----------------------------------------------------------------------------- D-Flow GRF
+def test_vertical_grf_resampled(shared):
+    """example_vertical_grf.csv: 5559 irregular stamps 534.133513-589.712359 s -> uniform 100 Hz, 5558 samples.
+
+    The first sample equals the file's first row (235.311661 N); interpolation error is bounded by the
+    file's own values (no overshoot beyond the data range).
+    """
+    df = tables.read_vertical_grf(shared("gaitanalysistoolkit", "example_vertical_grf.csv"))
+    assert df.attrs["rate"] == 100.0 and df.attrs["resampled"] is True
+    assert len(df) == 5558
+    assert df["time"].iloc[0] == 534.133513 and df["fz"].iloc[0] == 235.311661
+    np.testing.assert_allclose(np.diff(df["time"]), 0.01, atol=1e-9)
+    assert df.attrs["original_step_min"] < 0.0090 and df.attrs["original_step_max"] > 0.0110
+    assert -22.868259 <= df["fz"].min() and df["fz"].max() <= 1039.510986
+
+
+def test_vertical_grf_gap(tmp_path):
+    p = _write(tmp_path, "g.csv", "\n".join(f"{t:.3f},{700.0}" for t in [0, 0.01, 0.02, 0.5, 0.51]))
+    with pytest.raises(InputError, match="time: gap of 0.48 s"):
+        tables.read_vertical_grf(p)
+
+
+# ----------------------------------------------------------------------------- gaitkit JSON
+def test_gaitkit_json(shared):
+    """example_healthy.json: 150 Hz, 374 frames; frame 0: left_hip_angle 97.2471 deg.
+
+    Frame 0 left heel (-146.3274, 39.228, -142.2176) mm (X forward, Y up, Z right).
+
+    Ground truth (file): left HS frames [13, 163, 177, 340], right HS [83, 246]; 163/177 are 0.093 s apart
+    and must be flagged.
+    """
+    t = tables.read_gaitkit_json(shared("gaitkit", "example_healthy.json"))
+    assert t.point_rate == 150.0 and t.n_frames == 374
+    assert "left_shoulder" not in t.markers and len(t.markers) == 10
+    np.testing.assert_allclose(t.markers["left_heel"][0], [-0.1463274, 0.1422176, 0.039228])
+    assert t.model_outputs["LHipAngles"][0, 0] == pytest.approx(np.deg2rad(97.2471))
+    assert np.all(np.isnan(t.model_outputs["LHipAngles"][:, 1:]))
+    hs_left = [round(e.time * 150) for e in t.events_for("left", "Foot Strike")]
+    assert hs_left == [13, 163, 177, 340]
+    assert any("frames 163 and 177" in n for n in t.provenance["notes"])
+    assert "TrunkAngles" not in t.model_outputs
+
+
+def test_gaitkit_bad_json(tmp_path):
+    with pytest.raises(InputError, match="invalid JSON"):
+        tables.read_gaitkit_json(_write(tmp_path, "a.json", "{"))
+    with pytest.raises(InputError, match="fps: missing"):
+        tables.read_gaitkit_json(_write(tmp_path, "b.json", '{"angle_frames": []}'))
+    frames = [{"frame_index": i, "left_hip_angle": "x", "landmark_positions": {}} for i in range(3)]
+    import json
+    with pytest.raises(InputError, match="left_hip_angle: 'x'; expected a finite number"):
+        tables.read_gaitkit_json(_write(tmp_path, "c.json", json.dumps({"fps": 100, "angle_frames": frames})))
+
+
+def test_gaitmap_and_biomec_bad_input(tmp_path):
+    with pytest.raises(InputError, match="header"):
+        tables.read_gaitmap_mocap(_write(tmp_path, "m.csv", ",A,A\n,x,y\n0,1,2\n1,1,2\n"))
+    with pytest.raises(InputError, match="index: index column is not consecutive"):
+        tables.read_gaitmap_mocap(_write(tmp_path, "m2.csv", ",A,A,A\n,x,y,z\n0,1,2,3\n2,1,2,3\n"))
+    with pytest.raises(InputError, match="foot: line 2: foot 'middle'"):
+        tables.read_gaitmap_events(_write(tmp_path, "e.csv", "s_id,foot,start,end\n0,middle,1,2\n"))
+    with pytest.raises(InputError, match="start: expected non-negative whole sample numbers"):
+        tables.read_gaitmap_events(_write(tmp_path, "e2.csv", "s_id,foot,start,end\n0,left,1.5,2\n"))
+    with pytest.raises(InputError, match="header"):
+        tables.read_biomec(_write(tmp_path, "b.txt", "Time\tFHx\n0\t1\n"))
+    with pytest.raises(InputError, match="third column is not all zeros"):
+        tables.read_bruijn_cop(_write(tmp_path, "c.csv", "0.1,0.2,1\n0.1,0.2,0\n"))
+    with pytest.raises(InputError, match="sampling rate 0.0 Hz"):
+        tables.read_bruijn_cop(_write(tmp_path, "c2.csv", "0.1,0.2,0\n0.1,0.2,0\n"), rate=0.0)
