@@ -1,0 +1,286 @@
+"""Echo-control ANN: windows, gradients, scikit-learn cross-check, persistence, streaming, stage and CLI."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from gaitlab import echo
+from gaitlab.errors import InputError
+from gaitlab.stages import echo as stage
+
+OPENSENSE_MAP = "tibia_r = 00B4227D\ntibia_l = 00B421ED\ncalcn_r = 00B421EF\ncalcn_l = 00B421E6\n"
+
+
+def gait_like(n: int = 2400, rate: float = 80.0, period: float = 1.1, seed: int = 0):
+    """Left angle: a few harmonics with slowly varying stride time; right: left half a stride later,
+    slightly distorted, plus noise (rad)."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(n) / rate
+    phase = 2 * np.pi * np.cumsum(1 + 0.03 * np.sin(2 * np.pi * t / 17)) / rate / period
+
+    def ang(ph):
+        return 0.15 * np.sin(ph) + 0.08 * np.sin(2 * ph + 0.5) + 0.04 * np.sin(3 * ph + 1.0)
+
+    left = ang(phase)
+    right = 1.1 * ang(phase - np.pi) + 0.02 + rng.normal(0, 0.005, n)
+    return left, right
+
+
+# -------------------------------------------------------------------------------------- windows
+def test_windows_are_causal_and_stay_inside_the_range():
+    x = np.arange(20.0)
+    y = 100 + np.arange(20.0)
+    X, Y, t = echo.make_windows(x, y, window=4, horizon=2, start=5, stop=15)
+    assert t[0] == 8 and t[-1] == 12  # inputs 5..8 first, target 14 last
+    np.testing.assert_array_equal(X[0], [5, 6, 7, 8])
+    np.testing.assert_array_equal(Y, 100 + t + 2)
+    assert X.min() >= 5 and (t + 2).max() < 15
+    split = echo.Split.chronological(200, 0.7)
+    _, _, ttr = echo.make_windows(np.zeros(200), np.zeros(200), 40, 0, 0, split.n_train)
+    _, _, tte = echo.make_windows(np.zeros(200), np.zeros(200), 40, 0, split.n_train, 200)
+    assert ttr.max() == 139 and (tte - 39).min() == 140 and tte.max() == 199  # no window crosses the split
+
+
+# ------------------------------------------------------------------------------------ gradients
+def test_gradient_matches_finite_differences():
+    """Central differences (h = 1e-6) vs backpropagation, with dropout masks and L2: relative error < 1e-6."""
+    rng = np.random.default_rng(3)
+    params = echo.init_params([6, 5, 4, 1], rng)
+    params = [p + rng.normal(0, 0.1, p.shape) for p in params]  # non-zero biases
+    X, y = rng.normal(size=(9, 6)), rng.normal(size=9)
+    masks = [(rng.random((9, 5)) < 0.8) / 0.8, (rng.random((9, 4)) < 0.8) / 0.8]
+    for m in (None, masks):
+        _, grads = echo.loss_and_grad(params, X, y, m, l2=0.3)
+        for p, g in zip(params, grads, strict=True):
+            num = np.zeros_like(p)
+            for idx in np.ndindex(p.shape):
+                old = p[idx]
+                p[idx] = old + 1e-6
+                lp, _ = echo.loss_and_grad(params, X, y, m, l2=0.3)
+                p[idx] = old - 1e-6
+                lm, _ = echo.loss_and_grad(params, X, y, m, l2=0.3)
+                p[idx] = old
+                num[idx] = (lp - lm) / 2e-6
+            assert np.abs(num - g).max() <= 1e-6 * max(1.0, np.abs(num).max())
+
+
+@pytest.mark.filterwarnings("ignore::sklearn.exceptions.ConvergenceWarning")
+def test_matches_scikit_learn_mlp_without_dropout():
+    """Same windows, same architecture (2x128 ReLU), Adam lr 1e-3, batch 64, no dropout, no early stopping,
+    150 epochs: test RMSE of gaitlab's MLP within 30 % (+0.2 deg) of scikit-learn's MLPRegressor; both far
+    better than predicting the mean.  Tolerance: different random streams, so weights differ."""
+    from sklearn.neural_network import MLPRegressor
+
+    left, right = gait_like()
+    split = echo.Split.chronological(len(left), 0.7)
+    Xtr, ytr, _ = echo.make_windows(left, right, 40, 0, 0, split.n_train)
+    Xte, yte, _ = echo.make_windows(left, right, 40, 0, split.n_train, split.n)
+    cfg = echo.EchoConfig(dropout=0.0, max_epochs=150, patience=1000, validation_fraction=0.0, seed=1)
+    ours = echo.EchoMLP(cfg).fit(Xtr, ytr)
+    mx, sx, my, sy = ours.x_mean_, ours.x_std_, ours.y_mean_, ours.y_std_
+    sk = MLPRegressor(hidden_layer_sizes=(128, 128), activation="relu", solver="adam", alpha=0.0, batch_size=64,
+                      learning_rate_init=1e-3, max_iter=150, shuffle=True, random_state=1, tol=0.0,
+                      n_iter_no_change=10_000).fit((Xtr - mx) / sx, (ytr - my) / sy)
+    r_ours = np.degrees(echo.rmse(ours.predict(Xte), yte))
+    r_sk = np.degrees(echo.rmse(sk.predict((Xte - mx) / sx) * sy + my, yte))
+    r_mean = np.degrees(echo.rmse(np.full_like(yte, ytr.mean()), yte))
+    print(f"gaitlab {r_ours:.3f} deg, scikit-learn {r_sk:.3f} deg, mean predictor {r_mean:.3f} deg")
+    assert abs(r_ours - r_sk) <= 0.3 * r_sk + 0.2, (r_ours, r_sk)
+    assert r_ours < 0.2 * r_mean and r_sk < 0.2 * r_mean
+
+
+# -------------------------------------------------------------------------------- determinism
+def test_deterministic_for_a_seed_and_dropout_only_in_training():
+    left, right = gait_like(1200)
+    X, y, _ = echo.make_windows(left, right, 40)
+    cfg = echo.EchoConfig(max_epochs=5, seed=7)
+    a, b = echo.EchoMLP(cfg).fit(X, y), echo.EchoMLP(cfg).fit(X, y)
+    c = echo.EchoMLP(echo.EchoConfig(max_epochs=5, seed=8)).fit(X, y)
+    for pa, pb, pc in zip(a.params_, b.params_, c.params_, strict=True):
+        np.testing.assert_array_equal(pa, pb)
+        assert not np.array_equal(pa, pc) or pa.ndim == 1
+    np.testing.assert_array_equal(a.predict(X), a.predict(X))  # no dropout at prediction
+    assert len(a.history_["val"]) == a.n_epochs_ and 1 <= a.best_epoch_ <= 5
+
+
+def test_early_stopping_keeps_the_best_validation_epoch():
+    left, right = gait_like(1500)
+    X, y, _ = echo.make_windows(left, right, 40)
+    m = echo.EchoMLP(echo.EchoConfig(max_epochs=300, patience=5, seed=0)).fit(X, y)
+    val = np.array(m.history_["val"])
+    assert m.best_epoch_ == int(np.argmin(val)) + 1
+    assert m.n_epochs_ == min(300, m.best_epoch_ + 5)
+
+
+# ----------------------------------------------------------------------------------- baselines
+def test_stride_period_and_phase_shift_are_exact_on_a_periodic_signal():
+    rate, period = 80.0, 1.2
+    t = np.arange(2000) / rate
+    x = np.sin(2 * np.pi * t / period) + 0.3 * np.sin(4 * np.pi * t / period)
+    assert abs(echo.stride_period(x, rate) - period) < 0.01 * period
+    y = np.interp(t - period / 2, t, x)
+    idx = np.arange(200, 2000)
+    pred = echo.phase_shift_predict(x, idx, period, rate)
+    assert echo.rmse(pred, y[idx]) < 1e-3
+
+
+def test_ridge_recovers_a_linear_window_map():
+    rng = np.random.default_rng(0)
+    x = rng.normal(size=3000)
+    w = rng.normal(size=8)
+    X, _, t = echo.make_windows(x, None, 8)
+    y_full = np.zeros_like(x)
+    y_full[t] = X @ w + 0.5
+    _, Y, _ = echo.make_windows(x, y_full, 8)
+    r = echo.RidgeWindows(alphas=(1e-8,), gap=7).fit(X, Y)
+    np.testing.assert_allclose(r.predict(X), Y, atol=1e-6)
+
+
+# --------------------------------------------------------------------------- streaming controller
+def test_controller_steps_equal_batch_prediction():
+    left, right = gait_like(900)
+    X, y, t = echo.make_windows(left, right, 40)
+    m = echo.EchoMLP(echo.EchoConfig(max_epochs=3)).fit(X, y)
+    ctl = echo.EchoController(m, gain=100.0, offset=5.0)
+    buf = ctl._buf
+    est = np.array([ctl.step(v) for v in left])
+    assert ctl._buf is buf and ctl.ready
+    np.testing.assert_allclose(est[t], m.predict(X), rtol=0, atol=1e-12)
+    ctl.reset()
+    first = ctl.step(left[0])
+    assert not ctl.ready
+    np.testing.assert_allclose(first, m.predict(np.full((1, 40), left[0]))[0], atol=1e-12)
+    assert ctl.stiffness(0.1) == pytest.approx(15.0)
+
+
+def test_stiffness_command_is_linear_and_clipped():
+    a = np.array([-0.2, 0.0, 0.1])
+    np.testing.assert_allclose(echo.stiffness_command(a, 50.0, 10.0), [0.0, 10.0, 15.0])
+    np.testing.assert_allclose(echo.stiffness_command(a, 50.0, 10.0, k_min=2.0, k_max=12.0), [2.0, 10.0, 12.0])
+    assert echo.stiffness_command(0.1, 50.0, 10.0) == pytest.approx(15.0)
+
+
+# ---------------------------------------------------------------------------------- model files
+def test_model_files_round_trip_and_refuse_bad_files(tmp_path):
+    left, right = gait_like(1200)
+    X, y, _ = echo.make_windows(left, right, 40)
+    m = echo.EchoMLP(echo.EchoConfig(max_epochs=3, horizon=0)).fit(X, y)
+    r = echo.RidgeWindows().fit(X, y)
+    npz = stage.save_model(tmp_path / "m", m, r, {"training": {"sha256": "x"}})
+    assert npz.name == "m.npz" and (tmp_path / "m.json").is_file()
+    with np.load(npz, allow_pickle=False) as z:
+        assert all(z[k].dtype.kind in "fi" for k in z.files)
+    m2, r2, meta = stage.load_model(tmp_path / "m.json")
+    np.testing.assert_array_equal(m2.predict(X), m.predict(X))
+    np.testing.assert_array_equal(r2.predict(X), r.predict(X))
+    assert meta["format_version"] == echo.MODEL_FORMAT_VERSION and meta["config"]["window"] == 40
+    bad = json.loads((tmp_path / "m.json").read_text())
+    bad["format_version"] = 99
+    (tmp_path / "m.json").write_text(json.dumps(bad))
+    with pytest.raises(InputError, match="format_version"):
+        stage.load_model(tmp_path / "m")
+    (tmp_path / "m.npz").write_bytes(b"not a zip")
+    with pytest.raises(InputError, match="unreadable npz"):
+        stage.load_model(tmp_path / "m")
+    with pytest.raises(InputError, match="missing model file"):
+        stage.load_model(tmp_path / "absent")
+
+
+# --------------------------------------------------------------------------------- real recording
+@pytest.fixture(scope="module")
+def opensense_run(tmp_path_factory):
+    from gaitlab import datasets
+
+    try:
+        d = datasets.path("xsens_opensense", "MT_012005D6_009-001_00B4227D.txt").parent
+    except Exception as exc:  # DatasetMissing
+        pytest.skip(f"xsens_opensense not available: {exc}")
+    out = tmp_path_factory.mktemp("echo")
+    smap = out / "opensense.map"
+    smap.write_text(OPENSENSE_MAP)
+    res = stage.run(d, out / "stage", sensor_map=smap)
+    return d, smap, out, res
+
+
+def test_stage_on_xsens_opensense(opensense_run):
+    """Reference run on xsens_opensense (24 s, bilateral ankle-foot angles from shank + foot sensors, 80 Hz).
+    Published AVSPA §IV.E: 1.8 deg / 6 % on a different subject; here the ANN must beat ridge regression
+    on the same windows and stay within 1.5x the half-stride phase shift (measured: 6.90 vs 6.42 deg,
+    ridge 8.30 deg, seed 0); the comparison with the phase shift is reported in the checks."""
+    _, _, out, res = opensense_run
+    d = out / "stage"
+    assert (d / "results.json").is_file() and (d / "echo_model.npz").is_file() and (d / "echo_test.png").is_file()
+    saved = json.loads((d / "results.json").read_text())
+    assert saved["rmse_deg"] == pytest.approx(res["rmse_deg"], rel=1e-8)
+    assert res["rate"] == 80.0 and res["n_train"] > 1000 and res["n_test"] > 400
+    assert res["rmse_deg"] < res["baselines"]["ridge_rmse_deg"]
+    assert res["rmse_deg"] < 1.5 * res["baselines"]["phase_shift_rmse_deg"]
+    assert 1.2 < res["period_s"] < 1.7  # stride period of the OpenSense walk (autocorrelation)
+    names = {c["name"] for c in res["checks"]}
+    assert {"echo ANN RMSE", "ANN beats half-stride phase shift"} <= names
+    assert all(set(c) >= {"name", "measured", "published", "unit", "tolerance", "pass", "source"}
+               for c in res["checks"])
+    assert {f["file"] for f in res["figures"]} == {"echo_test.png", "echo_training.png"}
+
+
+def test_cli_evaluate_recognises_the_training_recording(opensense_run):
+    from gaitlab.cli import cli
+
+    d, smap, out, res = opensense_run
+    runner = CliRunner()
+    r = runner.invoke(cli, ["echo", "evaluate", str(out / "stage" / "echo_model"), str(d), "--sensor-map",
+                            str(smap), "--json"])
+    assert r.exit_code == 0, r.output
+    j = json.loads(r.output)
+    assert set(j) == {"rmse_deg", "rmse_pct_range", "baselines", "n_train", "n_test", "rate"}
+    assert j["n_train"] == res["n_train"] and j["n_test"] == res["n_test"]
+    assert j["rmse_deg"] == pytest.approx(res["rmse_deg"], rel=1e-9)
+    r = runner.invoke(cli, ["echo", "predict", str(out / "stage" / "echo_model.npz"), str(d), "--sensor-map",
+                            str(smap), "-o", str(out / "pred")])
+    assert r.exit_code == 0, r.output
+    import pandas as pd
+
+    est = pd.read_csv(out / "pred" / "estimates.csv")
+    assert {"time_s", "estimate_rad", "right_true_rad", "stiffness_nm_per_rad"} <= set(est.columns)
+    assert len(est) > 1800 and np.all(np.isfinite(est.to_numpy()))
+
+
+def test_cli_train_writes_model_and_errors_are_one_line(tmp_path, opensense_run):
+    from gaitlab.cli import main
+
+    d, smap, _, _ = opensense_run
+    with pytest.raises(SystemExit) as exc:
+        main(["echo", "train", str(d), "-o", str(tmp_path / "m"), "--max-epochs", "3"])
+    assert exc.value.code == 3  # directory without a sensor map
+    with pytest.raises(SystemExit) as exc:
+        main(["echo", "evaluate", str(tmp_path / "nothing"), str(d), "--sensor-map", str(smap)])
+    assert exc.value.code == 3
+    from gaitlab.cli import cli
+
+    r = CliRunner().invoke(cli, ["echo", "train", str(d), "--sensor-map", str(smap), "-o", str(tmp_path / "m"),
+                                 "--max-epochs", "3", "--json"])
+    assert r.exit_code == 0, r.output
+    assert (tmp_path / "m.npz").is_file() and json.loads(r.output)["n_train"] > 0
+
+
+def test_stage_refuses_bad_options(tmp_path):
+    with pytest.raises(InputError, match="unknown echo options"):
+        stage.run(tmp_path, tmp_path / "o", windw=3)
+    with pytest.raises(InputError, match="no such file"):
+        stage.run(tmp_path / "absent.c3d", tmp_path / "o")
+    with pytest.raises(InputError, match="input side"):
+        stage.train(tmp_path, tmp_path / "m", input_side="middle")
+
+
+def test_pig_c3d_input(shared, tmp_path):
+    """PiG_Motion3_FF stores LAnkleAngles / RAnkleAngles (MANIFEST): both ankles are read in rad."""
+    p = shared("btkdata", "PiG/PiG_Motion3_FF.c3d")
+    bil = stage.load_bilateral(p)
+    assert bil.kind == "pig" and bil.rate == 100.0
+    for side in ("left", "right"):
+        a = np.degrees(bil.angle[side])
+        assert len(a) == 293 and -40 < np.nanmin(a) < 0 < np.nanmax(a) < 40
