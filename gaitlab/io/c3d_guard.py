@@ -327,11 +327,26 @@ def _check_counts(layout: C3DLayout) -> None:
         if not long_frames:
             raise _fail(p, f"last frame {layout.last_frame} < first frame {layout.first_frame}; "
                         "expected last >= first", "header")
+    prate = layout.get("POINT", "RATE")
+    if isinstance(prate, float) and not (math.isfinite(prate) and abs(prate - layout.point_rate) <= 1e-3 * abs(prate)):
+        raise _fail(p, f"POINT:RATE is {prate!r} but the header frame rate is {layout.point_rate!r}; expected equal "
+                    "(corrupt header or parameters?)", "POINT:RATE")
+    pscale = layout.get("POINT", "SCALE")
+    if isinstance(pscale, float) and math.isfinite(pscale) and (pscale < 0) != layout.is_float:
+        raise _fail(p, f"POINT:SCALE is {pscale!r} but the header scale is {layout.scale!r}; expected the same sign "
+                    "(it selects integer or float data)", "POINT:SCALE")
+    pstart = _as_count(layout, "POINT", "DATA_START")
+    if pstart is not None and pstart != layout.data_block:
+        raise _fail(p, f"POINT:DATA_START is {pstart} but the header says block {layout.data_block}; expected equal",
+                    "POINT:DATA_START")
     frames = layout.last_frame - layout.first_frame + 1 if layout.last_frame >= layout.first_frame else 0
     # Files longer than 65535 frames carry the true count in POINT:FRAMES / TRIAL:ACTUAL_END_FIELD
     pf = _as_count(layout, "POINT", "FRAMES")
     if frames == 0 or (pf is not None and pf > frames and layout.last_frame == 65535):
         frames = pf or 0
+    if pf is not None and frames < 65535 and pf != frames:
+        raise _fail(p, f"POINT:FRAMES is {pf} but the header declares frames {layout.first_frame}-{layout.last_frame} "
+                    f"({frames}); expected equal (corrupt header or parameters?)", "POINT:FRAMES")
     layout.frames = frames
 
     analog_used = _as_count(layout, "ANALOG", "USED") or 0

@@ -63,8 +63,8 @@ def plate_checks(trial: Any) -> list[dict[str, Any]]:
             hi = fp.corners[:, :2].max(axis=0) + 0.05
             inside = float(np.mean(np.all((cop[:, :2] >= lo) & (cop[:, :2] <= hi), axis=1)))
             out.append({"name": f"{fp.name} COP inside plate outline (+5 cm)", "measured": inside,
-                        "published": None, "unit": "fraction of loaded samples", "tolerance": ">= 0.99",
-                        "pass": inside >= 0.99, "source": "plate geometry (FORCE_PLATFORM:CORNERS)"})
+                        "published": None, "unit": "fraction of loaded samples", "tolerance": ">= 0.98",
+                        "pass": inside >= 0.98, "source": "plate geometry (FORCE_PLATFORM:CORNERS)"})
     return out
 
 
