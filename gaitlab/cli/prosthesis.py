@@ -1,0 +1,57 @@
+"""``gaitlab prosthesis avspa|sea|admittance [INPUT] -o DIR [--mode ...] [--json]``."""
+
+from __future__ import annotations
+
+import click
+
+
+def _run(model: str, input: str | None, outdir: str, mode: str | None, side: str, as_json: bool) -> None:
+    from gaitlab.io.atomic import to_json
+    from gaitlab.stages.prosthesis import run
+
+    res = run(input, outdir, model=model, mode=mode, side=side)
+    if as_json:
+        click.echo(to_json(res), nl=False)
+        return
+    fails = [c["name"] for c in res["checks"] if not c["pass"]]
+    click.echo(f"{model}: {len(res['checks'])} checks, {len(fails)} outside tolerance; "
+               f"results in {outdir}/results.json")
+    for w in res["warnings"]:
+        click.echo(f"warning: {w}", err=True)
+
+
+def _common(f):
+    f = click.option("--json", "as_json", is_flag=True, help="Print results.json to stdout.")(f)
+    f = click.option("--side", type=click.Choice(["l", "r"]), default="r", show_default=True,
+                     help="Side to read from a 'gaitlab id' directory.")(f)
+    f = click.option("-o", "--outdir", required=True, type=click.Path(file_okay=False), help="Output directory.")(f)
+    f = click.argument("input", required=False, type=click.Path(exists=True))(f)
+    return f
+
+
+@click.group(name="prosthesis")
+def prosthesis() -> None:
+    """Prosthesis models over a gait (default gait: the leg2d reference cycle)."""
+
+
+@prosthesis.command()
+@_common
+@click.option("--mode", type=click.Choice(["passive", "semi-active", "active"]), default=None,
+              help="AVSPA operating mode (default: all three).")
+def avspa(input: str | None, outdir: str, side: str, as_json: bool, mode: str | None) -> None:
+    """AVSPA variable-stiffness ankle: geometry identification and mode simulation."""
+    _run("avspa", input, outdir, mode, side, as_json)
+
+
+@prosthesis.command()
+@_common
+def sea(input: str | None, outdir: str, side: str, as_json: bool) -> None:
+    """SEA transtibial design: drivetrain, plant, controllers, state machine."""
+    _run("sea", input, outdir, None, side, as_json)
+
+
+@prosthesis.command()
+@_common
+def admittance(input: str | None, outdir: str, side: str, as_json: bool) -> None:
+    """Admittance control of ankle quasi-stiffness on compliant ground."""
+    _run("admittance", input, outdir, None, side, as_json)
