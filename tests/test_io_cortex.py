@@ -143,3 +143,22 @@ def test_cortex_sample_count_mismatch(shared, tmp_path):
     """A .forces file that is not the same capture length as the .trc is refused."""
     with pytest.raises(InputError, match="NumberOfSamples: 3 samples at 450.0 Hz but the .trc has 364 frames"):
         read_cortex(shared("bmc", "walk1.trc"), _forces(tmp_path))
+
+
+def test_corrupted_forces_fail_cleanly(shared, tmp_path):
+    """Truncated / randomly overwritten copies of walk1.forces: InputError naming the file, or a valid read."""
+    raw = shared("bmc", "walk1.forces").read_bytes()
+    rng = np.random.default_rng(5)
+    variants = [raw[: int(len(raw) * f)] for f in (0.0005, 0.01, 0.1, 0.5, 0.97)] + [b""]
+    for k in range(6):
+        b = bytearray(raw)
+        pos = int(rng.integers(0, min(len(b), 300) if k % 2 else len(b)))
+        b[pos: pos + 30] = rng.integers(0, 256, size=len(b[pos: pos + 30]), dtype=np.uint8).tobytes()
+        variants.append(bytes(b))
+    for k, data in enumerate(variants):
+        p = tmp_path / f"{k}.forces"
+        p.write_bytes(data)
+        try:
+            read_cortex(shared("bmc", "walk1.trc"), p)
+        except InputError as exc:
+            assert exc.path == p

@@ -295,3 +295,28 @@ def test_grf_trial_bad_mapping(tmp_path):
     xml.write_text(XML_OK.format(extra="<force_expressed_in_body>calcn_r</force_expressed_in_body>"))
     with pytest.raises(InputError, match="only 'ground' is supported"):
         read_grf_trial(mot, xml)
+
+
+@pytest.mark.parametrize("reader, file", [
+    (read_trc, "gait2354/subject01_walk1.trc"),
+    (read_storage, "gait10dof18musc/subject01_walk_IK.mot"),
+    (read_storage, "opensense/walking_orientations.sto"),
+    (read_external_loads, "gait10dof18musc/subject01_walk_grf.xml"),
+])
+def test_corrupted_files_fail_cleanly(shared, tmp_path, reader, file):
+    """Truncated copies (5 offsets), random bytes and an empty file: InputError (naming the file) or a valid read."""
+    raw = shared("opensim", file).read_bytes()
+    rng = np.random.default_rng(3)
+    variants = [raw[: int(len(raw) * f)] for f in (0.0005, 0.01, 0.1, 0.5, 0.97)] + [b""]
+    for k in range(6):
+        b = bytearray(raw)
+        pos = int(rng.integers(0, min(len(b), 400) if k % 2 else len(b)))
+        b[pos: pos + 30] = rng.integers(0, 256, size=len(b[pos: pos + 30]), dtype=np.uint8).tobytes()
+        variants.append(bytes(b))
+    for k, data in enumerate(variants):
+        p = tmp_path / f"{k}_{file.rsplit('/', 1)[1]}"
+        p.write_bytes(data)
+        try:
+            reader(p)
+        except InputError as exc:
+            assert exc.path == p

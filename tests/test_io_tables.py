@@ -341,3 +341,42 @@ def test_gaitmap_and_biomec_bad_input(tmp_path):
         tables.read_bruijn_cop(_write(tmp_path, "c.csv", "0.1,0.2,1\n0.1,0.2,0\n"))
     with pytest.raises(InputError, match="sampling rate 0.0 Hz"):
         tables.read_bruijn_cop(_write(tmp_path, "c2.csv", "0.1,0.2,0\n0.1,0.2,0\n"), rate=0.0)
+
+
+# ----------------------------------------------------------------------------- corruption battery
+BATTERY = [
+    ("read_leg2d", "gaitanalysistoolkit", "leg2d_rawdata.txt"),
+    ("read_winter", "bmc", "wn35b.txt"),
+    ("read_gaitmap_mocap", "gaitmap", "mocap_sample.csv"),
+    ("read_gaitmap_imu", "gaitmap", "imu_sample.csv"),
+    ("read_gaitmap_events", "gaitmap", "stride_events_sample.csv"),
+    ("read_biomec", "bmc", "BiomecII2018_gait_n.txt"),
+    ("read_bruijn_cop", "bruijn_gaitevents", "ExampleCoP.csv"),
+    ("read_vertical_grf", "gaitanalysistoolkit", "example_vertical_grf.csv"),
+    ("read_gaitkit_json", "gaitkit", "example_healthy.json"),
+]
+
+
+@pytest.mark.parametrize("reader, dataset, file", BATTERY)
+def test_corrupted_files_fail_cleanly(shared, tmp_path, reader, dataset, file):
+    """Truncated copies (5 offsets), random bytes (header and body) and an empty file: InputError or a valid read.
+
+    A corrupted numeric cell may still parse (e.g. one digit changed), so success is allowed; any
+    exception other than InputError fails the test.
+    """
+    raw = shared(dataset, file).read_bytes()
+    rng = np.random.default_rng(7)
+    variants = [raw[: int(len(raw) * f)] for f in (0.0005, 0.01, 0.1, 0.5, 0.97)] + [b""]
+    for k in range(6):
+        b = bytearray(raw)
+        pos = int(rng.integers(0, min(len(b), 400) if k % 2 else len(b)))
+        b[pos: pos + 30] = rng.integers(0, 256, size=len(b[pos: pos + 30]), dtype=np.uint8).tobytes()
+        variants.append(bytes(b))
+    fn = getattr(tables, reader)
+    for k, data in enumerate(variants):
+        p = tmp_path / f"{k}_{file}"
+        p.write_bytes(data)
+        try:
+            fn(p)
+        except InputError as exc:
+            assert exc.path == p
