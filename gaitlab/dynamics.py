@@ -268,8 +268,9 @@ def inverse_dynamics(model: SagittalModel, q: np.ndarray, qd: np.ndarray, qdd: n
                              f"expected ({n}, 2) and ({n},)", field="loads")
     if method == "batch":
         tau = rnea_batch(model, q, qd, qdd, threads)
+        fk = model.joint_centres(q) if loads else None
         for side, load in loads.items():
-            tau -= model.generalized_load(q, side, load.force, load.moment)
+            tau -= model.generalized_load(q, side, load.force, load.moment, fk=fk)
     elif method == "loop":
         tau = rnea_loop(model, q, qd, qdd, loads)
     else:
@@ -418,16 +419,31 @@ def peak(x: np.ndarray) -> float:
 
 
 # ====================================================================== leg2d preset filter
-def leg2d_filter(t: np.ndarray, x: np.ndarray, cutoff: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Zero-lag 2nd-order Butterworth low-pass with derivatives, as leg2d's ``myfiltfilt.m``.
+#: Winter's correction factor for a dual-pass 2nd-order Butterworth, as used by leg2d's filter
+#: (Winter 2009 §3.4.4.3; ``C = 0.802`` in csu-hmc/GaitAnalysisToolKit ``myfiltfilt.m``).
+LEG2D_DUAL_PASS_C = 0.802
 
-    Method (van den Bogert, csu-hmc/GaitAnalysisToolKit ``myfiltfilt.m``; re-implemented from its
-    description): the critically-damped-form state equation of a 2nd-order Butterworth,
-    ``y'' = a (x - y) - b y'`` with ``a = (2π f)²``, ``b = √2 · 2π f``, ``f = cutoff / 0.802``
-    (Winter's dual-pass correction), integrated by the trapezoidal (bilinear) rule with the
-    input averaged over each step, from zero initial state; run backwards in time, then forwards
-    on the result.  The forward pass's state gives the first derivative, and the second derivative
-    is the backward difference of it.  Works on non-uniform ``t``.
+
+def _leg2d_coefficients(h: float, f0: float) -> tuple[float, ...]:
+    a = (2 * np.pi * f0) ** 2
+    b = np.sqrt(2) * 2 * np.pi * f0
+    den = 4 + 2 * h * b + h * h * a
+    return ((4 + 2 * h * b - h * h * a) / den, 4 * h / den, -4 * h * a / den,
+            (4 - 2 * h * b - h * h * a) / den, 2 * h * h * a / den, 4 * h * a / den)
+
+
+def leg2d_filter(t: np.ndarray, x: np.ndarray, cutoff: float, carry_state: bool = True
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Zero-lag 2nd-order Butterworth low-pass with derivatives, as van den Bogert's leg2d.
+
+    Method (re-implemented from the description of csu-hmc/GaitAnalysisToolKit ``myfiltfilt.m``
+    and ``rtfilter.m``): the state equation of a 2nd-order Butterworth, ``y'' = a (x - y) - b y'``,
+    ``a = (2π f)²``, ``b = √2 · 2π f``, ``f = cutoff / 0.802`` (Winter's dual-pass correction),
+    integrated by the trapezoidal rule with the input averaged over each step.  One pass runs
+    backwards in time (time ``-t`` reversed), starting from ``y = x``, ``y' = 0``; the second runs
+    forwards on its output.  The forward state's ``y'`` is the first derivative and the backward
+    difference of ``y'`` the second.  Works on non-uniform ``t`` (leg2d filters only the valid
+    samples of each marker).
 
     Parameters
     ----------
@@ -436,7 +452,13 @@ def leg2d_filter(t: np.ndarray, x: np.ndarray, cutoff: float) -> tuple[np.ndarra
     x
         (n,) or (n, k), any units.
     cutoff
-        Hz.
+        Hz (-3 dB of the two passes combined).
+    carry_state
+        ``True`` (default) reproduces the filter that produced ``leg2d_refresults.mat``: the forward
+        pass continues from the backward pass's final state (``rtfilter.m`` keeps its state in a
+        persistent variable and only resets when time goes backwards), so its first step spans
+        ``t0 - (-t0) = 2 t0`` — a start-up transient at the first samples.  ``False``: the forward
+        pass restarts from ``y = x``.
 
     Returns
     -------
@@ -445,40 +467,43 @@ def leg2d_filter(t: np.ndarray, x: np.ndarray, cutoff: float) -> tuple[np.ndarra
 
     Notes
     -----
-    Zero initial state means a start-up transient at both ends of the record (the filter starts
-    from y = 0); leg2d's reference results contain it, gaitlab's default filter does not
-    (:func:`gaitlab.signal.butter_lowpass` pads and starts from steady state).
+    Measured on the leg2d test data: with ``carry_state=True`` and **cutoff 4 Hz** the joint angles
+    and velocities of ``leg2d_refresults.mat`` are reproduced to 1e-13 rad and rad/s; with the 6 Hz
+    of ``test_leg2d.m`` they differ by up to 0.044 rad (see ``docs/methods/inverse_dynamics.md``).
     """
     t = np.asarray(t, dtype=float)
     x = np.asarray(x, dtype=float)
     squeeze = x.ndim == 1
     X = x[:, None] if squeeze else x
-    f0 = cutoff / 0.802
-
-    def one_pass(tt: np.ndarray, xx: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        a = (2 * np.pi * f0) ** 2
-        b = np.sqrt(2) * 2 * np.pi * f0
-        n = xx.shape[0]
-        y = np.zeros_like(xx)
-        yd = np.zeros_like(xx)
-        ydd = np.zeros_like(xx)
-        for i in range(1, n):
-            h = tt[i] - tt[i - 1]
-            den = 4 + 2 * h * b + h * h * a
-            A = (4 + 2 * h * b - h * h * a) / den
-            B = 4 * h / den
-            C = -4 * h * a / den
-            D = (4 - 2 * h * b - h * h * a) / den
-            E = 2 * h * h * a / den
-            F = 4 * h * a / den
-            xm = (xx[i] + xx[i - 1]) / 2
-            y[i] = A * y[i - 1] + B * yd[i - 1] + E * xm
-            yd[i] = C * y[i - 1] + D * yd[i - 1] + F * xm
-            ydd[i] = (yd[i] - yd[i - 1]) / h
-        return y, yd, ydd
-
-    yb, _, _ = one_pass(-t[::-1], X[::-1])
-    y, yd, ydd = one_pass(t, yb[::-1])
+    n = X.shape[0]
+    f0 = cutoff / LEG2D_DUAL_PASS_C
+    tb, xb = -t[::-1], X[::-1]
+    yb = np.zeros_like(xb)
+    ybd = np.zeros_like(xb)
+    yb[0] = xb[0]
+    for i in range(1, n):
+        A, B, C, D, E, F = _leg2d_coefficients(tb[i] - tb[i - 1], f0)
+        xm = (xb[i] + xb[i - 1]) / 2
+        yb[i] = A * yb[i - 1] + B * ybd[i - 1] + E * xm
+        ybd[i] = C * yb[i - 1] + D * ybd[i - 1] + F * xm
+    xf = yb[::-1]
+    y, yd, ydd = np.zeros_like(xf), np.zeros_like(xf), np.zeros_like(xf)
+    if carry_state:
+        h = t[0] - tb[-1]
+        A, B, C, D, E, F = _leg2d_coefficients(h, f0)
+        xm = (xf[0] + xb[-1]) / 2
+        y[0] = A * yb[-1] + B * ybd[-1] + E * xm
+        yd[0] = C * yb[-1] + D * ybd[-1] + F * xm
+        ydd[0] = (yd[0] - ybd[-1]) / h
+    else:
+        y[0] = xf[0]
+    for i in range(1, n):
+        h = t[i] - t[i - 1]
+        A, B, C, D, E, F = _leg2d_coefficients(h, f0)
+        xm = (xf[i] + xf[i - 1]) / 2
+        y[i] = A * y[i - 1] + B * yd[i - 1] + E * xm
+        yd[i] = C * y[i - 1] + D * yd[i - 1] + F * xm
+        ydd[i] = (yd[i] - yd[i - 1]) / h
     if squeeze:
         return y[:, 0], yd[:, 0], ydd[:, 0]
     return y, yd, ydd

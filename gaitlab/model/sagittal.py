@@ -138,6 +138,7 @@ class SagittalModel:
     pin_model: Any
     coordinate_names: tuple[str, ...]
     gravity: float = GRAVITY
+    com_follows_length: bool = False
 
     @property
     def nq(self) -> int:
@@ -233,7 +234,27 @@ class SagittalModel:
             off[:, 1] += q[:, self.index(f"{s}_{joint}_tz")]
         return off
 
-    def generalized_load(self, q: np.ndarray, side: str, force: np.ndarray, moment: np.ndarray) -> np.ndarray:
+    def joint_centres(self, q: np.ndarray) -> dict[str, np.ndarray]:
+        """Lean forward kinematics: pelvis / knee / ankle centres (n, 2) m and thigh / shank angles (n,) rad.
+
+        Keys ``"pelvis"``, ``"{s}_knee"``, ``"{s}_ankle"``, ``"theta_{s}_thigh"``, ``"theta_{s}_shank"``
+        (what the Jacobian-transpose of a foot load needs; no COMs).
+        """
+        q = np.atleast_2d(np.asarray(q, dtype=float))
+        out = {"pelvis": q[:, 0:2]}
+        pitch = q[:, 2]
+        for side in self.legs:
+            s = side[0]
+            th_t = pitch + AXIS_SIGN["hip"] * q[:, self.index(f"{s}_hip")]
+            th_s = th_t + AXIS_SIGN["knee"] * q[:, self.index(f"{s}_knee")]
+            knee = q[:, 0:2] + rotate(th_t, self._offset(q, side, "knee"))
+            out[f"{s}_knee"] = knee
+            out[f"{s}_ankle"] = knee + rotate(th_s, self._offset(q, side, "ankle"))
+            out[f"theta_{s}_thigh"], out[f"theta_{s}_shank"] = th_t, th_s
+        return out
+
+    def generalized_load(self, q: np.ndarray, side: str, force: np.ndarray, moment: np.ndarray,
+                         fk: dict[str, np.ndarray] | None = None) -> np.ndarray:
         """Generalised force ``J^T w`` of an external planar load on one foot, batched.
 
         Parameters
@@ -250,11 +271,14 @@ class SagittalModel:
         Returns
         -------
         (n, nv) generalised force (N for prismatic, N·m for revolute coordinates).
+
+        ``fk``: optional precomputed :meth:`joint_centres` (or :meth:`forward_kinematics`) of ``q``.
         """
         q = np.atleast_2d(np.asarray(q, dtype=float))
         F = np.asarray(force, dtype=float)
         M = np.asarray(moment, dtype=float)
-        fk = self.forward_kinematics(q)
+        if fk is None:
+            fk = self.joint_centres(q)
         n = q.shape[0]
         tau = np.zeros((n, self.nq))
 
@@ -293,8 +317,38 @@ def _inertia(seg: Segment):
     return pin.Inertia(seg.mass, lever, np.eye(3) * seg.inertia)
 
 
+def _split_segment(seg: Segment) -> tuple[Any, Any]:
+    """Two point masses with the segment's mass, COM and inertia, the distal one riding on the distal joint.
+
+    Mass ``(1 - c) m`` at ``(0, -a)`` in the segment frame and ``c m`` at ``b`` above the distal joint,
+    with ``c = |com_z| / L``, ``d = k L sqrt(c / (1 - c))`` (``k L`` the radius of gyration),
+    ``a = c L - d`` and ``b = (1 - c) a / c``: total mass, COM and inertia about the COM equal the
+    segment's at the nominal length, and when the distal joint slides along the segment axis by
+    ``dL`` the COM stays at the fraction ``c`` of the instantaneous length (leg2d's marker-defined
+    segments, whose COM is ``P + c (D - P)`` in every frame).
+    """
+    import pinocchio as pin
+
+    L, m = seg.length, seg.mass
+    if abs(seg.com[0]) > 1e-12 or not 0 < -seg.com[1] < L:
+        raise InputError(None, f"segment COM {seg.com.tolist()} m: a length-following COM needs the COM "
+                         f"on the segment axis between the joints (0, -c L), L = {L} m", field="com")
+    c = -seg.com[1] / L
+    kL2 = seg.inertia / m
+    d = np.sqrt(kL2 * c / (1 - c))
+    a = c * L - d
+    if a < 0:
+        raise InputError(None, f"segment with c = {c:.3f} and radius of gyration {np.sqrt(kL2):.3f} m cannot be "
+                         "split into two point masses inside its length", field="inertia")
+    b = (1 - c) * a / c
+    zero = np.zeros((3, 3))
+    return (pin.Inertia((1 - c) * m, np.array([0.0, 0.0, -a]), zero),
+            pin.Inertia(c * m, np.array([0.0, 0.0, b]), zero))
+
+
 def build_model(params: BodyParameters, legs: tuple[str, ...] = SIDES,
-                sliding: tuple[str, ...] = (), gravity: float = GRAVITY) -> SagittalModel:
+                sliding: tuple[str, ...] = (), gravity: float = GRAVITY,
+                com_follows_length: bool = False) -> SagittalModel:
     """Build the Pinocchio model of the sagittal chain.
 
     Parameters
@@ -309,6 +363,11 @@ def build_model(params: BodyParameters, legs: tuple[str, ...] = SIDES,
         Joints preceded by prismatic translations (see module docstring).
     gravity
         m/s², along -Z.
+    com_follows_length
+        Only with ``sliding``: the segment proximal to a sliding joint is modelled as two point
+        masses (:func:`_split_segment`) so its COM stays at its length fraction when the joint
+        slides — leg2d's (and Winter's marker-based) non-rigid segment.  Default ``False``: rigid
+        segments, the COM fixed relative to the proximal joint.
 
     Returns
     -------
@@ -333,35 +392,41 @@ def build_model(params: BodyParameters, legs: tuple[str, ...] = SIDES,
     names: list[str] = []
     eye = pin.SE3.Identity()
 
-    def add(parent: int, jmodel: Any, placement: Any, name: str, seg: Segment | None, body: str) -> int:
+    def add(parent: int, jmodel: Any, placement: Any, name: str, inertia: Any, body: str) -> int:
         jid = m.addJoint(parent, jmodel, placement, name)
         fid = m.addJointFrame(jid, -1)
-        if seg is not None:
-            m.appendBodyToJoint(jid, _inertia(seg), eye)
+        if inertia is not None:
+            m.appendBodyToJoint(jid, inertia, eye)
             m.addBodyFrame(body, jid, eye, fid)
         names.append(name)
         return jid
 
     j = add(0, pin.JointModelPX(), eye, "base_x", None, "")
     j = add(j, pin.JointModelPZ(), eye, "base_z", None, "")
-    pelvis = add(j, pin.JointModelRY(), eye, "pitch", params.hat, "hat")
+    pelvis = add(j, pin.JointModelRY(), eye, "pitch", _inertia(params.hat), "hat")
     axis = {k: np.array([0.0, v, 0.0]) for k, v in AXIS_SIGN.items()}
     for side in legs:
         s = side[0]
+        segs = {n: params.segment(side, n) for n in ("thigh", "shank", "foot")}
+        inert = {n: (_inertia(seg), None) for n, seg in segs.items()}
+        if com_follows_length:
+            for joint, parent in (("knee", "thigh"), ("ankle", "shank")):
+                if joint in sliding:
+                    inert[parent] = _split_segment(segs[parent])
         jid = add(pelvis, pin.JointModelRevoluteUnaligned(axis["hip"]), eye, f"{s}_hip",
-                  params.segment(side, "thigh"), f"{s}_thigh")
+                  inert["thigh"][0], f"{s}_thigh")
         for joint, parent, child in (("knee", "thigh", "shank"), ("ankle", "shank", "foot")):
-            place = pin.SE3(np.eye(3), np.array([0.0, 0.0, -params.segment(side, parent).length]))
+            place = pin.SE3(np.eye(3), np.array([0.0, 0.0, -segs[parent].length]))
             if joint in sliding:
                 jid = add(jid, pin.JointModelPX(), place, f"{s}_{joint}_tx", None, "")
-                jid = add(jid, pin.JointModelPZ(), eye, f"{s}_{joint}_tz", None, "")
+                jid = add(jid, pin.JointModelPZ(), eye, f"{s}_{joint}_tz", inert[parent][1], f"{s}_{parent}_distal")
                 place = eye
             jid = add(jid, pin.JointModelRevoluteUnaligned(axis[joint]), place, f"{s}_{joint}",
-                      params.segment(side, child), f"{s}_{child}")
+                      inert[child][0], f"{s}_{child}")
     if m.nq != len(names) or m.nv != len(names):
         raise RuntimeError(f"model has nq={m.nq}, nv={m.nv}; expected {len(names)}")
     return SagittalModel(params=params, legs=legs, sliding=tuple(sliding), pin_model=m,
-                         coordinate_names=tuple(names), gravity=gravity)
+                         coordinate_names=tuple(names), gravity=gravity, com_follows_length=com_follows_length)
 
 
 def to_urdf(params: BodyParameters, legs: tuple[str, ...] = SIDES, name: str = "gaitlab_sagittal") -> str:
@@ -409,3 +474,96 @@ def to_urdf(params: BodyParameters, legs: tuple[str, ...] = SIDES, name: str = "
                   joint(f"{s}_ankle", "revolute", f"{s}_shank", f"{s}_foot", ax["ankle"], f"0 0 {f(-sh.length)}")]
     parts.append("</robot>\n")
     return "\n".join(parts)
+
+
+#: World angle of each segment axis in the neutral pose, as atan2(z, x) of the axis vector, rad.
+NEUTRAL_AXIS_ANGLE = {"hat": np.pi / 2, "thigh": -np.pi / 2, "shank": -np.pi / 2, "foot": 0.0}
+
+Kinematics = tuple[np.ndarray, np.ndarray, np.ndarray]
+
+
+def _axis_angle(u: Kinematics) -> Kinematics:
+    """atan2 angle of a planar vector (x, z) and its first two time derivatives (analytic)."""
+    p, v, a = (np.asarray(x, dtype=float) for x in u)
+    r2 = p[:, 0] ** 2 + p[:, 1] ** 2
+    cross_v = p[:, 0] * v[:, 1] - p[:, 1] * v[:, 0]
+    ang = np.unwrap(np.arctan2(p[:, 1], p[:, 0]))
+    angd = cross_v / r2
+    dot_v = p[:, 0] * v[:, 0] + p[:, 1] * v[:, 1]
+    angdd = (p[:, 0] * a[:, 1] - p[:, 1] * a[:, 0]) / r2 - 2 * cross_v * dot_v / r2 ** 2
+    return ang, angd, angdd
+
+
+def _length(u: Kinematics) -> Kinematics:
+    """Length of a planar vector and its first two time derivatives (analytic)."""
+    p, v, a = (np.asarray(x, dtype=float) for x in u)
+    L = np.hypot(p[:, 0], p[:, 1])
+    pv = np.sum(p * v, axis=1)
+    Ld = pv / L
+    Ldd = (np.sum(v * v, axis=1) + np.sum(p * a, axis=1)) / L - pv ** 2 / L ** 3
+    return L, Ld, Ldd
+
+
+def _diff(a: Kinematics, b: Kinematics) -> Kinematics:
+    return tuple(np.asarray(x, dtype=float) - np.asarray(y, dtype=float) for x, y in zip(a, b, strict=True))
+
+
+def chain_coordinates(model: SagittalModel, pelvis: Kinematics, hat_axis: Kinematics,
+                      legs: Mapping[str, Mapping[str, Kinematics]]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Model coordinates from measured joint centres and segment axes, with exact derivatives.
+
+    Every argument is a triple ``(position, velocity, acceleration)`` of (n, 2) lab ``(x, z)``
+    arrays (m, m/s, m/s²) — e.g. filtered markers and the filter's derivatives.
+
+    Parameters
+    ----------
+    model
+        The model (its ``legs`` and ``sliding`` decide what is used).
+    pelvis
+        Hip joint centre (both hips in the sagittal projection): the base position.
+    hat_axis
+        A vector along the trunk pointing up (e.g. shoulder - hip).
+    legs
+        Per side: ``"knee"`` and ``"ankle"`` joint centres, and ``"foot_axis"``: a vector along the
+        foot's long axis pointing forward (e.g. MT5 - heel), the X axis of the foot frame.
+
+    Returns
+    -------
+    q, qd, qdd
+        (n, nq) each.  Segment angles follow the thigh (hip→knee) and shank (knee→ankle) lines.
+        With ``"knee"`` / ``"ankle"`` in ``model.sliding`` the joint centres are reproduced exactly
+        (``tz`` = minus the change of segment length from the model's nominal length, ``tx`` = 0);
+        without, the segment lengths are the model's constants and the distal joints of the model
+        depart from the measured ones by the length changes.
+    """
+    n = np.asarray(pelvis[0]).shape[0]
+    q, qd, qdd = np.zeros((n, model.nq)), np.zeros((n, model.nq)), np.zeros((n, model.nq))
+    for k in range(2):
+        q[:, k], qd[:, k], qdd[:, k] = (np.asarray(x, dtype=float)[:, k] for x in pelvis)
+
+    def theta(axis: Kinematics, seg: str) -> Kinematics:  # world angle about +Y = -(atan2 - neutral)
+        a, ad, add = _axis_angle(axis)
+        return -(a - NEUTRAL_AXIS_ANGLE[seg]), -ad, -add
+
+    th_h = theta(hat_axis, "hat")
+    for k in range(3):
+        (q, qd, qdd)[k][:, 2] = th_h[k]
+    for side in model.legs:
+        s = side[0]
+        leg = legs[side]
+        thigh_vec = _diff(leg["knee"], pelvis)
+        shank_vec = _diff(leg["ankle"], leg["knee"])
+        th_t = theta(thigh_vec, "thigh")
+        th_s = theta(shank_vec, "shank")
+        th_f = theta(leg["foot_axis"], "foot")
+        for k, arr in enumerate((q, qd, qdd)):
+            arr[:, model.index(f"{s}_hip")] = th_h[k] - th_t[k]
+            arr[:, model.index(f"{s}_knee")] = th_s[k] - th_t[k]
+            arr[:, model.index(f"{s}_ankle")] = th_s[k] - th_f[k]
+        for joint, vec, parent in (("knee", thigh_vec, "thigh"), ("ankle", shank_vec, "shank")):
+            if joint in model.sliding:
+                L = _length(vec)
+                L0 = model.params.segment(side, parent).length
+                for k, arr in enumerate((q, qd, qdd)):
+                    arr[:, model.index(f"{s}_{joint}_tz")] = -(L[k] - (L0 if k == 0 else 0.0))
+    return q, qd, qdd
