@@ -1,0 +1,145 @@
+"""Gait events: force-plate Schmitt trigger, Zeni, O'Connor, foot IMU, file events, agreement."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from gaitlab import events as ev
+from gaitlab.errors import InputError
+from gaitlab.trial import Event, ForcePlate
+
+
+def _trapezoid(rate: float, on: float, off: float, n: int, peak: float = 700.0, ramp: float = 0.05) -> np.ndarray:
+    t = np.arange(n) / rate
+    up = np.clip((t - on) / ramp, 0, 1)
+    down = np.clip((off - t) / ramp, 0, 1)
+    return peak * np.minimum(up, down)
+
+
+def test_contacts_exact_crossings():
+    """Linear ramps: HS where Fz crosses 20 N, TO where it falls below 10 N (threshold - hysteresis), to 1e-9 s."""
+    rate = 1000.0
+    fz = _trapezoid(rate, 0.3, 0.95, 1500)
+    (t_on, t_off), = ev.contacts(fz, rate, threshold=20.0, hysteresis=10.0)
+    assert t_on == pytest.approx(0.3 + 0.05 * 20 / 700, abs=1e-9)
+    assert t_off == pytest.approx(0.95 - 0.05 * 10 / 700, abs=1e-9)
+
+
+def test_contacts_hysteresis_and_edges():
+    """Noise around the threshold gives one contact, not many; contacts at the record edges have NaN HS / TO."""
+    rate = 1000.0
+    rng = np.random.default_rng(0)
+    fz = _trapezoid(rate, 0.2, 0.8, 1000, ramp=0.4) + rng.normal(0, 3.0, 1000)
+    assert len(ev.contacts(fz, rate, hysteresis=10.0, min_contact=0.0)) == 1
+    assert len(ev.contacts(fz, rate, hysteresis=0.0, min_contact=0.0)) > 1
+    loaded_start = np.r_[np.full(100, 500.0), np.zeros(900)]
+    (a, b), = ev.contacts(loaded_start, rate)
+    assert np.isnan(a) and b == pytest.approx(0.0995, abs=1e-3)
+    # spikes shorter than min_contact are ignored
+    spike = np.zeros(1000)
+    spike[500:520] = 300.0
+    assert ev.contacts(spike, rate) == []
+
+
+def test_forceplate_side_assignment():
+    """The contact goes to the foot nearest its COP; a foot 0.5 m away from both is left unassigned."""
+    rate, prate = 1000.0, 100.0
+    fz = _trapezoid(rate, 0.3, 0.9, 1200)
+    force = np.column_stack([np.zeros(1200), np.zeros(1200), fz])
+    cop = np.tile([1.0, 0.1, 0.0], (1200, 1))
+    plate = ForcePlate(force=force, cop=cop, free_moment=np.zeros((1200, 3)), corners=np.full((4, 3), np.nan),
+                       rate=rate)
+    feet = {"left": np.tile([1.02, 0.12, 0.05], (120, 1)), "right": np.tile([1.0, -0.2, 0.05], (120, 1))}
+    tab, warns = ev.forceplate_events([plate], feet, prate)
+    assert list(tab["side"]) == ["left", "left"] and list(tab["label"]) == ["HS", "TO"] and not warns
+    far = {"left": feet["left"] + [0.5, 0, 0], "right": feet["right"] + [0.5, 0, 0]}
+    tab2, warns2 = ev.forceplate_events([plate], far, prate)
+    assert len(tab2) == 0 and "not assigned" in warns2[0]
+    neg = ForcePlate(force=-force, cop=cop, free_moment=force * 0, corners=plate.corners, rate=rate)
+    with pytest.raises(InputError, match="negative"):
+        ev.forceplate_events([neg], feet, prate, path="x.c3d")
+
+
+def test_zeni_synthetic():
+    """Heel / toe oscillating about the pelvis: HS at the heel's most anterior, TO at the toe's most posterior."""
+    rate = 100.0
+    t = np.arange(400) / rate
+    pelvis = np.column_stack([1.2 * t, np.zeros_like(t), np.full_like(t, 1.0)])
+    heel = pelvis + np.column_stack([0.3 * np.sin(2 * np.pi * t), 0 * t, 0 * t - 1])
+    toe = pelvis + np.column_stack([0.3 * np.sin(2 * np.pi * (t - 0.4)) + 0.2, 0 * t, 0 * t - 1])
+    tab = ev.zeni_events(heel, toe, pelvis, rate, "left")
+    hs = tab[tab.label == "HS"]["time"].to_numpy()
+    to = tab[tab.label == "TO"]["time"].to_numpy()
+    assert hs == pytest.approx([0.25, 1.25, 2.25, 3.25], abs=1e-9)
+    assert to == pytest.approx([0.15, 1.15, 2.15, 3.15], abs=1e-9)
+    back = ev.zeni_events(heel * [-1, 1, 1], toe * [-1, 1, 1], pelvis * [-1, 1, 1], rate, "left")
+    assert back["time"].to_numpy() == pytest.approx(tab["time"].to_numpy())
+
+
+def test_file_events_and_agreement():
+    """File labels map to HS / TO; agreement reports signed errors in ms; a sideless gait event is refused."""
+    evs = [Event("Foot Strike", "Left", 1.0), Event("Foot Off", "left", 1.6), Event("General", "", 0.5),
+           Event("Foot Strike", "Right", 1.5)]
+    tab = ev.from_file_events(evs)
+    assert list(tab["label"]) == ["HS", "HS", "TO"] and list(tab["side"]) == ["left", "right", "left"]
+    other = tab.copy()
+    other["time"] = other["time"] + [0.010, -0.004, 0.020]
+    a = ev.agreement(tab, other)
+    assert a["HS"]["n_matched"] == 2 and a["HS"]["median_abs_ms"] == pytest.approx(7.0)
+    assert a["TO"]["mean_ms"] == pytest.approx(20.0)
+    assert a["all"]["max_abs_ms"] == pytest.approx(20.0)
+    with pytest.raises(InputError, match="side"):
+        ev.from_file_events([Event("Foot Strike", "General", 1.0)], "f.c3d")
+
+
+@pytest.mark.parametrize("file, fp_max, fva_max", [("PiG/PiG_Motion3_FF.c3d", 12.0, 20.0),
+                                                   ("c3d.org/sample09/PlugInC3D.c3d", 12.0, 20.0)])
+def test_c3d_events_vs_file(shared, file, fp_max, fva_max):
+    """Force-plate and O'Connor events vs the events stored in the C3D: median |error| ≤ 20 ms (issue 4 §1).
+
+    Reference: EVENT section of the file (Vicon).  Measured median |error| (HS and TO pooled):
+    force plates 5.8 ms (PiG_Motion3_FF, 100 Hz) and 8.9 ms (PlugInC3D, 60 Hz); O'Connor 15.0 ms
+    and 16.7 ms (one frame at 60 Hz).  Zeni is reported, not held to 20 ms: its HS falls 60 ms
+    (PiG) / 25 ms (PlugInC3D) early — the heel's most anterior point precedes contact in these
+    subjects — so it is only checked to 70 ms.
+    """
+    from gaitlab.io.read import read_trial
+
+    trial = read_trial(shared("btkdata", file))
+    ag = ev.all_agreements(trial)
+    assert ag["reference"] == "file"
+    assert ag["forceplates"]["all"]["n_matched"] >= 4
+    assert ag["forceplates"]["all"]["median_abs_ms"] <= fp_max
+    assert ag["oconnor"]["all"]["n_matched"] >= 6
+    assert ag["oconnor"]["all"]["median_abs_ms"] <= fva_max
+    assert ag["zeni"]["HS"]["median_abs_ms"] <= 70.0
+    assert ag["zeni"]["TO"]["median_abs_ms"] <= 30.0
+
+
+def test_imu_events_vs_gaitmap_mocap(shared):
+    """Foot-IMU gyro events vs gaitmap's mocap-derived IC / TC (stride_events_sample.csv): median |error| ≤ 20 ms.
+
+    Reference: ``ic`` (and ``pre_ic``) and ``tc`` sample indices at 204.8 Hz.  Measured median
+    |error| 3.7-5.4 ms (HS) and 4.9 ms (TO) per foot; every reference event is matched within 150 ms
+    except the turn (left foot 56 of 57).
+    """
+    from gaitlab.io.tables import read_gaitmap_events, read_gaitmap_imu
+
+    imu = read_gaitmap_imu(shared("gaitmap", "imu_sample.csv"))
+    ref = read_gaitmap_events(shared("gaitmap", "stride_events_sample.csv"))
+    rows = []
+    for r in ref.itertuples():
+        rows += [{"time": r.ic_s, "side": r.foot, "label": "HS", "method": "mocap"},
+                 {"time": r.pre_ic_s, "side": r.foot, "label": "HS", "method": "mocap"},
+                 {"time": r.tc_s, "side": r.foot, "label": "TO", "method": "mocap"}]
+    reference = ev.event_table(rows).drop_duplicates(["time", "side", "label"])
+    det = ev.event_table(pd.concat([
+        ev.imu_events(df["gyr_y"].to_numpy(), df.attrs["rate"], "left" if k.startswith("left") else "right")
+        for k, df in imu.items()]).to_dict("records"))
+    a = ev.agreement(reference, det)
+    for label in ("HS", "TO"):
+        assert a[label]["median_abs_ms"] <= ev.MEDIAN_ERROR_TARGET_MS
+        assert a[label]["n_matched"] >= a[label]["n_reference"] - 2
+    assert a["all"]["median_abs_ms"] <= 10.0
