@@ -1,0 +1,324 @@
+"""Rosenstein Lyapunov exponents: nolds agreement, known exponents, gait windows, stage and CLI."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from gaitlab.errors import InputError
+from gaitlab.stability.lyapunov import (
+    PAPER_FIT_LONG,
+    PAPER_FIT_SHORT,
+    divergence_curve,
+    divergence_curve_embedded,
+    fit_slope,
+    lyapunov_windows,
+)
+from gaitlab.stability.signals import normalise_window, normalised_windows, stride_windows, window_offsets
+
+#: Largest Lyapunov exponent of the Lorenz system (sigma 10, rho 28, beta 8/3), per time unit
+#: (Sprott 2003, *Chaos and Time-Series Analysis*, Table A.1: 0.9056).
+LORENZ_LAMBDA = 0.9056
+#: Hénon map (a 1.4, b 0.3), per iteration (Sprott 2003, Table A.1: 0.41922).
+HENON_LAMBDA = 0.41922
+#: Logistic map at r = 4, per iteration: ln 2 exactly (Sprott 2003, Table A.1).
+LOGISTIC_LAMBDA = float(np.log(2.0))
+
+
+def lorenz_x(n: int, dt: float = 0.01, drop: int = 2000) -> np.ndarray:
+    """X of the Lorenz system by RK4 (time step dt)."""
+    s = np.array([1.0, 1.0, 1.0])
+    out = np.empty(n)
+
+    def f(s: np.ndarray) -> np.ndarray:
+        return np.array([10 * (s[1] - s[0]), s[0] * (28 - s[2]) - s[1], s[0] * s[1] - 8 / 3 * s[2]])
+
+    for i in range(n + drop):
+        k1 = f(s)
+        k2 = f(s + dt / 2 * k1)
+        k3 = f(s + dt / 2 * k2)
+        k4 = f(s + dt * k3)
+        s = s + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        if i >= drop:
+            out[i - drop] = s[0]
+    return out
+
+
+def henon(n: int, drop: int = 1000) -> np.ndarray:
+    out = np.empty(n)
+    u, v = 0.1, 0.1
+    for i in range(n + drop):
+        u, v = 1 - 1.4 * u * u + v, 0.3 * u
+        if i >= drop:
+            out[i - drop] = u
+    return out
+
+
+def logistic(n: int, x0: float = 0.1234, drop: int = 1000) -> np.ndarray:
+    out = np.empty(n)
+    x = x0
+    for i in range(n + drop):
+        x = 4 * x * (1 - x)
+        if i >= drop:
+            out[i - drop] = x
+    return out
+
+
+def walker_series(n_strides: int, S: int = 100, noise: float = 0.02, seed: int = 0) -> np.ndarray:
+    """A noisy limit cycle with exactly S samples per mean stride (phase noise + amplitude drift + noise)."""
+    rng = np.random.default_rng(seed)
+    n = n_strides * S
+    ph = np.cumsum(2 * np.pi / S * (1 + 0.02 * rng.standard_normal(n)))
+    amp = 1 + 0.05 * np.convolve(rng.standard_normal(n + 200), np.ones(200) / np.sqrt(200), "valid")[:n]
+    return amp * (np.sin(ph) + 0.4 * np.sin(2 * ph + 0.7) + 0.2 * np.sin(3 * ph + 1.1)) + noise * rng.standard_normal(n)
+
+
+# ----------------------------------------------------------------------------------- nolds agreement
+@pytest.mark.parametrize("case", ["limit_cycle", "lorenz_file", "quantised", "dim8"])
+def test_divergence_curve_matches_nolds(case, shared):
+    """Cross-tool: nolds.lyap_r(debug_data=True) divergence curve on the same embedding, max |diff| <= 1e-9.
+
+    Cases cover the gait setting (emb 5, lag 10, min_tsep 100), nolds' Lorenz file, data with
+    exact ties and zero distances (rounded to a coarse grid) and dim >= 8 (numpy's unrolled sum).
+    """
+    import nolds
+
+    if case == "limit_cycle":
+        x, dim, lag, tsep, tl = walker_series(30), 5, 10, 100, 20
+    elif case == "lorenz_file":
+        x, dim, lag, tsep, tl = np.loadtxt(shared("nolds", "lorenz.txt")), 5, 8, 60, 120
+    elif case == "quantised":
+        x, dim, lag, tsep, tl = np.round(walker_series(20) * 4) / 4, 3, 10, 100, 30
+    else:
+        x, dim, lag, tsep, tl = lorenz_x(2500, dt=0.02), 8, 3, 30, 40
+    _, (ks, ref, _) = nolds.lyap_r(x, emb_dim=dim, lag=lag, min_tsep=tsep, trajectory_len=tl, fit="poly",
+                                   debug_data=True)
+    mine = divergence_curve(x, dim, lag, tsep, tl)
+    assert np.all(np.isfinite(mine[ks]))
+    assert np.max(np.abs(mine[ks] - ref)) <= 1e-9
+
+
+def test_embedded_and_series_paths_agree():
+    """The per-step (any orbit) and the delay-structured (series) implementations give the same curve."""
+    from gaitlab.stability.embedding import delay_embed
+
+    x = walker_series(25)
+    a = divergence_curve(x, 4, 12, 100, 50)
+    b = divergence_curve_embedded(delay_embed(x, 4, 12), 100, 50)
+    assert np.max(np.abs(a - b)) <= 1e-12
+
+
+# ----------------------------------------------------------------------------------- known exponents
+def test_lorenz_own_integration_within_5_percent():
+    """Known exponent 0.9056 per time unit (Sprott 2003); tolerance 5 %.
+
+    RK4 dt 0.01, 20 000 samples, emb 5, lag 10, min_tsep 100 samples (~ mean period), fit region
+    0.5–3 time units (k = 50–300 samples, after the initial alignment transient, before saturation).
+    """
+    dt = 0.01
+    c = divergence_curve(lorenz_x(20_000, dt), 5, 10, 100, 301)
+    lam = fit_slope(c, 0.5 / dt, 3.0 / dt) / dt
+    assert lam == pytest.approx(LORENZ_LAMBDA, rel=0.05)
+
+
+def test_lorenz_nolds_file_within_5_percent(shared):
+    """nolds' lorenz.txt (Euler dt 0.012, 1999 samples): 0.9056 per time unit within 5 %.
+
+    Embedding from gaitlab's own AMI / FNN (delay 14, dim 3 on this file), min_tsep 60 samples,
+    fit region 0.5–3 time units.  Expected value: Sprott 2003, Table A.1.
+    """
+    from gaitlab.stability.embedding import ami_delay, fnn_dimension
+
+    dt = 0.012
+    x = np.loadtxt(shared("nolds", "lorenz.txt"))
+    delay = ami_delay(x)
+    dim, _, _ = fnn_dimension(x, delay, max_dim=6)
+    c = divergence_curve(x, dim, delay, 60, 260)
+    lam = fit_slope(c, 0.5 / dt, 3.0 / dt) / dt
+    assert lam == pytest.approx(LORENZ_LAMBDA, rel=0.05)
+
+
+def test_henon_within_5_percent():
+    """Hénon map 0.41922 per iteration (Sprott 2003), tolerance 5 %: emb 2, lag 1, fit k = 1–6 iterations."""
+    c = divergence_curve(henon(20_000), 2, 1, 10, 20)
+    assert fit_slope(c, 1, 6) == pytest.approx(HENON_LAMBDA, rel=0.05)
+
+
+def test_logistic_within_5_percent():
+    """Logistic map r = 4: ln 2 per iteration (exact), tolerance 5 %: emb 1, lag 1, fit k = 1–6."""
+    c = divergence_curve(logistic(20_000), 1, 1, 10, 20)
+    assert fit_slope(c, 1, 6) == pytest.approx(LOGISTIC_LAMBDA, rel=0.05)
+
+
+def test_windows_scale_exponents_per_stride():
+    """Calling a block of 10 Hénon iterations a 'stride': λ_S over 0.1–0.6 strides = 10 × 0.41922 (5 %)."""
+    x = henon(12_000)
+    wins = stride_windows(x, 10, 1000, 3)
+    r = lyapunov_windows(wins, 10, 2, 1, follow=1.5, fit_short=(0.1, 0.6), fit_long=(0.1, 0.6), min_tsep=10)
+    assert r.lambda_s.shape == (3,)
+    np.testing.assert_allclose(r.lambda_s, 10 * HENON_LAMBDA, rtol=0.05)
+
+
+def test_fit_slope_line_and_region():
+    curve = 2.0 + 0.01 * np.arange(101.0)
+    curve[80:] = 5.0  # outside the fit region: ignored
+    assert fit_slope(curve, 0, 50) == pytest.approx(0.01, rel=1e-12)
+    with pytest.raises(InputError, match="fit region"):
+        fit_slope(curve, 200, 300)
+
+
+# ----------------------------------------------------------------------------------- gait windows
+def test_limit_cycle_gait_defaults_orbitally_stable():
+    """A noisy limit cycle is orbitally stable: λ_L (4–10 strides) ~ 0 and λ_S (0–1) clearly positive.
+
+    Paper defaults (100 samples/stride, follow 10 strides, fits 0–1 and 4–10) on 60-stride windows.
+    Bounds: |λ_L| < 0.1 and λ_S > 5 |λ_L| (measured here: λ_S ≈ 0.5, λ_L ≈ 0.02 per stride).
+    """
+    x = walker_series(64)
+    wins = stride_windows(x, 100, 60, 3)
+    r = lyapunov_windows(wins, 100, 4, 13, 10, PAPER_FIT_SHORT, PAPER_FIT_LONG)
+    s = r.summary()
+    assert abs(s["lambda_l"]) < 0.1
+    assert s["lambda_s"] > 5 * abs(s["lambda_l"])
+    assert s["n_windows"] == 3 and r.curves.shape == (3, 1001)
+
+
+def test_window_offsets_paper_layout():
+    """25 windows of 150 strides out of 175: offsets 0..24 (step 1)."""
+    assert window_offsets(175, 150, 25) == list(range(25))
+    assert window_offsets(200, 150, 3) == [0, 25, 50]
+    with pytest.raises(InputError, match="need at least 174"):
+        window_offsets(170, 150, 25)
+
+
+def test_normalise_window_as_a_whole():
+    """The window from the first to the last heel strike is resampled uniformly as a whole.
+
+    x(t) = t: the k-th output sample is t0 + k (tN - t0) / (N S) even though strides have unequal
+    durations (per-stride normalisation would put sample k*S at heel strike k instead).
+    """
+    hs = np.array([0.0, 1.0, 2.5, 3.1, 4.0])
+    t = np.linspace(0, 4, 4001)
+    y = normalise_window(t, t.copy(), hs[0], hs[-1], 4, 100)
+    np.testing.assert_allclose(y, np.arange(400) * 4.0 / 400, atol=1e-12)
+    assert y[200] == pytest.approx(2.0) and hs[2] == 2.5  # sample 2 S is not heel strike 2
+    wins = normalised_windows(t, np.sin(t), hs, 2, 2, 50)
+    assert [w.shape[0] for w in wins] == [100, 100]
+    np.testing.assert_allclose(wins[1][0], np.sin(1.0), atol=1e-9)
+
+
+def test_too_short_series_raises():
+    with pytest.raises(InputError, match="too short"):
+        divergence_curve(np.random.default_rng(0).standard_normal(300), 5, 10, 100, 101)
+
+
+# ----------------------------------------------------------------------------------- stage + CLI
+def _synthetic_trial(n_strides: int, rate: float = 100.0, stride_s: float = 1.1, seed: int = 0):
+    """Pelvis markers of a treadmill walker: ML sway 1/stride, VT bob 2/stride, AP surge; heel strikes."""
+    from gaitlab.trial import Event, Trial
+
+    rng = np.random.default_rng(seed)
+    durations = stride_s * (1 + 0.02 * rng.standard_normal(n_strides))
+    hs = np.concatenate([[0.5], 0.5 + np.cumsum(durations)])
+    t = np.arange(int((hs[-1] + 0.5) * rate)) / rate
+    phase = np.interp(t, hs, np.arange(hs.size), left=np.nan, right=np.nan)
+    phase = np.where(np.isnan(phase), (t - 0.5) / stride_s, phase) * 2 * np.pi
+    ml = 0.03 * np.sin(phase) + 0.002 * rng.standard_normal(t.size)
+    vt = 0.95 + 0.02 * np.cos(2 * phase) + 0.002 * rng.standard_normal(t.size)
+    ap = 0.01 * np.sin(2 * phase + 0.3) + 0.002 * rng.standard_normal(t.size)
+    com = np.c_[ap, ml, vt]
+    markers = {}
+    for name, off in (("LASI", (0.1, 0.12, 0)), ("RASI", (0.1, -0.12, 0)), ("LPSI", (-0.08, 0.05, 0.02)),
+                      ("RPSI", (-0.08, -0.05, 0.02))):
+        markers[name] = com + np.array(off) - np.array([0.005, 0, 0.005])
+    events = [Event("Foot Strike", "left", float(h)) for h in hs]
+    return Trial(point_rate=rate, markers=markers, events=events, provenance={"source": "synthetic"}), com
+
+
+def test_stage_lyapunov_on_synthetic_trial(tmp_path):
+    """Stage end to end: CoM from 4 pelvis markers, heel strikes, 3 windows of 40 strides, files written."""
+    from gaitlab.stages.stability import run
+
+    trial, _ = _synthetic_trial(45)
+    trial.save(tmp_path / "trial")
+    res = run(tmp_path / "trial", tmp_path / "out", strides=40, windows=3, follow=4, fit_long=(2, 4))
+    assert set(res["lyapunov"]) == {"com-ml", "com-ap", "com-vt"}
+    for v in res["lyapunov"].values():
+        assert v["n_windows"] == 3 and v["n_strides"] == 40
+        assert np.isfinite([v["lambda_s"], v["lambda_l"], v["lambda_s_sd"]]).all()
+        assert v["delay"] >= 1 and v["dim"] >= 1
+    saved = json.loads((tmp_path / "out" / "results.json").read_text())
+    assert saved["lyapunov"]["com-ml"]["delay"] == res["lyapunov"]["com-ml"]["delay"]
+    for f in ("divergence.png", "divergence.csv", "lyapunov_windows.csv"):
+        assert (tmp_path / "out" / f).stat().st_size > 0
+    assert res["stride_variability"]["n_strides"] == 45
+    assert res["stride_variability"]["dfa_alpha"] is None and any("DFA" in w for w in res["warnings"])
+
+
+def test_stage_too_short_names_file(tmp_path):
+    """A 20-stride recording cannot give 25 windows of 150 strides: InputError naming the file and strides."""
+    from gaitlab.stages.stability import run
+
+    trial, _ = _synthetic_trial(20)
+    trial.save(tmp_path / "short")
+    with pytest.raises(InputError) as exc:
+        run(tmp_path / "short", tmp_path / "out")
+    assert "short" in exc.value.one_line() and "20 strides" in exc.value.one_line()
+
+
+def test_cli_stride_samples_on_lorenz_table(tmp_path, shared, capsys):
+    """CLI on nolds' Lorenz file as a table with a time column and --stride-samples.
+
+    42 samples (0.504 time units) per 'stride': λ_S fitted over 1–6 strides, converted to per time
+    unit, must be within 10 % of 0.9056 (fit region 0.5–3 time units, coarse window of 40 strides).
+    """
+    from gaitlab.cli import main
+
+    x = np.loadtxt(shared("nolds", "lorenz.txt"))
+    csv = tmp_path / "lorenz.csv"
+    csv.write_text("time,x\n" + "\n".join(f"{i * 0.012:.3f},{float(v)!r}" for i, v in enumerate(x)) + "\n")
+    with pytest.raises(SystemExit) as e:
+        main(["stability", "lyapunov", str(csv), "-o", str(tmp_path / "o"), "--stride-samples", "42", "--strides",
+              "40", "--windows", "1", "--follow", "6", "--fit-short", "1:6", "--fit-long", "2:6", "--json"])
+    assert e.value.code in (0, None)
+    out = json.loads(capsys.readouterr().out)
+    assert out["x"]["lambda_s_per_s"] == pytest.approx(LORENZ_LAMBDA, rel=0.10)
+
+
+def test_cli_bad_input_one_line_exit_3(tmp_path, capsys):
+    from gaitlab.cli import main
+
+    bad = tmp_path / "bad.csv"
+    bad.write_text("time,x\n0,1\n1,abc\n")
+    with pytest.raises(SystemExit) as e:
+        main(["stability", "lyapunov", str(bad), "-o", str(tmp_path / "o"), "--stride-samples", "10"])
+    assert e.value.code == 3
+    err = capsys.readouterr().err
+    assert "bad.csv" in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
+
+
+def test_bruijn_cop_matches_nolds_after_normalisation(shared):
+    """Reference data: treadmill CoP (Bruijn ExampleCoP.csv, 200 Hz). Strides from upward zero crossings of the
+    low-passed ML CoP; 30 strides normalised as a whole to 3000 samples; the divergence curve equals nolds.lyap_r
+    on the same normalised series (max |diff| <= 1e-9); λ_S > λ_L (short-term divergence faster than long-term).
+    """
+    import nolds
+
+    from gaitlab.io.tables import read_bruijn_cop
+    from gaitlab.signal import butter_lowpass
+
+    df = read_bruijn_cop(shared("bruijn_gaitevents", "ExampleCoP.csv"))
+    t, y = df["time"].to_numpy(), df["cop_y"].to_numpy()
+    slow = butter_lowpass(y - y.mean(), 200.0, 1.0)
+    up = np.nonzero((slow[:-1] < 0) & (slow[1:] >= 0))[0]
+    hs = t[up]
+    assert 90 <= hs.size - 1 <= 160  # MANIFEST: ~110-150 strides in ~123 s
+    w = normalised_windows(t, y, hs, 30, 1, 100)[0]
+    _, (ks, ref, _) = nolds.lyap_r(w, emb_dim=5, lag=10, min_tsep=100, trajectory_len=200, fit="poly",
+                                   debug_data=True)
+    mine = divergence_curve(w, 5, 10, 100, 200)
+    assert np.max(np.abs(mine[ks] - ref)) <= 1e-9
+    r = lyapunov_windows(normalised_windows(t, y, hs, 80, 3, 100), 100, 5, 10)
+    assert r.summary()["lambda_s"] > r.summary()["lambda_l"]
