@@ -265,10 +265,10 @@ def events_figure(kin: Kinetics, sides: list[str], table: pd.DataFrame, path: Pa
     if has_m:
         axes[1, 0].set_ylabel(f"ankle moment ({kin.moment_unit}, plantarflexion +)")
     axes[-1, 0].set_xlabel("time (s)")
-    axes[0, 0].legend(ncol=5, fontsize=7, loc="upper right")
+    axes[0, 0].legend(ncol=5, fontsize=7, loc="lower left", bbox_to_anchor=(0.0, 1.01), frameon=False)
     for ax in axes[:, 0]:
         ax.grid(alpha=0.3)
-    fig.suptitle("Gait events: HS ▼, FF ●, MDF ▲, TO ■")
+    fig.suptitle("Gait events: HS ▼, FF ●, MDF ▲, TO ■ (accepted strides)")
     fig.tight_layout()
     save_figure(fig, path)
     plt.close(fig)
