@@ -1,0 +1,56 @@
+"""Admittance controller tests (Karakasis et al. §II.C, §III.A, Table I)."""
+
+import numpy as np
+import pytest
+
+from gaitlab.errors import InputError
+from gaitlab.prosthesis import admittance as ad
+
+
+def test_quasi_stiffness_of_linear_loop():
+    """A moment-angle curve M = K q (smooth angle) has mid-stance quasi-stiffness K (tol 0.1 %)."""
+    t = np.arange(0, 1.2, 0.01)
+    q = 0.2 * np.sin(2 * np.pi * t / 1.2)
+    k = 300.0
+    assert ad.midstance_quasi_stiffness(q, k * q + 5.0, 100.0) == pytest.approx(k, rel=1e-3)
+    with pytest.raises(InputError):
+        ad.midstance_quasi_stiffness(np.zeros(5), np.zeros(5), 100.0)
+
+
+def test_rigid_ground_exact_tracking_static():
+    """Without ground compliance the moment is the reference and eq. 2 holds exactly with the
+    one-sample (100 Hz) loop delay: q[k] = q_e[k] + M[k-1]/K_d (to 1e-12)."""
+    n = 121
+    t = np.arange(n) / 100.0
+    q_ref = 0.1 * np.sin(2 * np.pi * t / 1.2)
+    m_ref = 200.0 * q_ref + 0.0
+    run = ad.simulate([(q_ref, m_ref)], kd=10 / ad.DEG, mass=70.0, k_ground=0.0)
+    kd = 10 / ad.DEG
+    assert np.allclose(run.moment, m_ref, atol=1e-12)
+    assert np.allclose(run.angle[1:], run.angle_eq[1:] + run.moment[:-1] / kd, atol=1e-12)
+
+
+def test_leg2d_tracks_kd(shared):
+    """Real gait (leg2d, 2 cycles) on the 30 kN/m surface: mid-stance quasi-stiffness within 10 % of
+    K_d = 10/15/20 N·m/deg (§III.A) and within 10 % of the published 10.1/15.3/21.4 (Table I)."""
+    shared("gaitanalysistoolkit", "leg2d_refresults_DERIVED.csv")
+    from gaitlab.prosthesis.gait_input import load_gait
+    from gaitlab.signal import resample
+
+    g = load_gait()
+    cycles = []
+    for k in range(len(g.strides)):
+        c = g.cycle(k)
+        tn = c.time[0] + np.arange(int(round(c.strides[0].duration * 100)) + 1) / 100
+        cycles.append((resample(c.time, c.angle, tn), resample(c.time, c.moment, tn)))
+    for kd, (pub, _) in zip(ad.KD_NM_DEG, ad.QUASI_STIFFNESS_PUBLISHED, strict=True):
+        qs = np.mean(ad.simulate(cycles, kd / ad.DEG, g.mass).quasi_stiffness) * ad.DEG
+        assert qs == pytest.approx(kd, rel=0.10)
+        assert qs == pytest.approx(pub, rel=0.10)
+
+
+def test_bad_inputs():
+    with pytest.raises(InputError):
+        ad.simulate([(np.zeros(50), np.zeros(50))], kd=-1.0, mass=70.0)
+    with pytest.raises(InputError):
+        ad.simulate([(np.zeros(50), np.zeros(50))], kd=1.0, mass=float("nan"))
