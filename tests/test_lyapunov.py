@@ -206,7 +206,7 @@ def test_normalise_window_as_a_whole():
     assert y[200] == pytest.approx(2.0) and hs[2] == 2.5  # sample 2 S is not heel strike 2
     wins = normalised_windows(t, np.sin(t), hs, 2, 2, 50)
     assert [w.shape[0] for w in wins] == [100, 100]
-    np.testing.assert_allclose(wins[1][0], np.sin(1.0), atol=1e-9)
+    np.testing.assert_allclose(wins[1][0], np.sin(hs[2]), atol=1e-9)  # offsets 0 and (4 - 2) // 1 = 2
 
 
 def test_too_short_series_raises():
@@ -268,33 +268,39 @@ def test_stage_too_short_names_file(tmp_path):
     assert "short" in exc.value.one_line() and "20 strides" in exc.value.one_line()
 
 
+def _main(args: list[str]) -> int:
+    from gaitlab.cli import main
+
+    try:
+        main(args)
+    except SystemExit as exc:
+        return int(exc.code or 0)
+    return 0
+
+
 def test_cli_stride_samples_on_lorenz_table(tmp_path, shared, capsys):
     """CLI on nolds' Lorenz file as a table with a time column and --stride-samples.
 
-    42 samples (0.504 time units) per 'stride': λ_S fitted over 1–6 strides, converted to per time
-    unit, must be within 10 % of 0.9056 (fit region 0.5–3 time units, coarse window of 40 strides).
+    42 samples (0.504 time units) per 'stride', one window of 47 strides (1974 of the 1999 samples),
+    embedding by AMI / FNN: λ_S fitted over 1–6 strides (0.5–3 time units) and converted to per time
+    unit must be within 5 % of 0.9056 (Sprott 2003).
     """
-    from gaitlab.cli import main
-
     x = np.loadtxt(shared("nolds", "lorenz.txt"))
     csv = tmp_path / "lorenz.csv"
     csv.write_text("time,x\n" + "\n".join(f"{i * 0.012:.3f},{float(v)!r}" for i, v in enumerate(x)) + "\n")
-    with pytest.raises(SystemExit) as e:
-        main(["stability", "lyapunov", str(csv), "-o", str(tmp_path / "o"), "--stride-samples", "42", "--strides",
-              "40", "--windows", "1", "--follow", "6", "--fit-short", "1:6", "--fit-long", "2:6", "--json"])
-    assert e.value.code in (0, None)
+    code = _main(["stability", "lyapunov", str(csv), "-o", str(tmp_path / "o"), "--stride-samples", "42",
+                  "--strides", "47", "--windows", "1", "--follow", "6", "--fit-short", "1:6", "--fit-long", "2:6",
+                  "--json"])
+    assert code == 0
     out = json.loads(capsys.readouterr().out)
-    assert out["x"]["lambda_s_per_s"] == pytest.approx(LORENZ_LAMBDA, rel=0.10)
+    assert out["x"]["lambda_s_per_s"] == pytest.approx(LORENZ_LAMBDA, rel=0.05)
+    assert (tmp_path / "o" / "results.json").is_file()
 
 
 def test_cli_bad_input_one_line_exit_3(tmp_path, capsys):
-    from gaitlab.cli import main
-
     bad = tmp_path / "bad.csv"
     bad.write_text("time,x\n0,1\n1,abc\n")
-    with pytest.raises(SystemExit) as e:
-        main(["stability", "lyapunov", str(bad), "-o", str(tmp_path / "o"), "--stride-samples", "10"])
-    assert e.value.code == 3
+    assert _main(["stability", "lyapunov", str(bad), "-o", str(tmp_path / "o"), "--stride-samples", "10"]) == 3
     err = capsys.readouterr().err
     assert "bad.csv" in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
 
