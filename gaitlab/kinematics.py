@@ -98,6 +98,11 @@ DAVIS_1991_C = (0.115, -15.3)
 #: Davis et al. 1991: ASIS-to-greater-trochanter distance = 0.1288 · leg length − 48.56 (mm),
 #: used when it was not measured.
 DAVIS_1991_ASIS_TROCHANTER = (0.1288, -48.56)
+#: Plug-in Gait's values of the Davis angles, rad (Vicon Plug-in Gait Reference Guide: θ = 0.5,
+#: β = 0.314); with them :func:`hjc_davis` reproduces the hip centres Nexus stored in
+#: btkdata/PiG/PiG_Motion3_FF.c3d (``LFEP``/``RFEP``) to < 0.01 mm (tests/test_kinematics.py).
+PIG_DAVIS_THETA_RAD = 0.5
+PIG_DAVIS_BETA_RAD = 0.314
 #: Plug-in Gait's default marker diameter, mm (Vicon Plug-in Gait Reference Guide) — the
 #: Davis offsets are to the skin, so half of it is added to the ASIS–trochanter distance.
 PIG_MARKER_DIAMETER_MM = 14.0
@@ -110,7 +115,8 @@ MARKER_SETS: dict[str, dict[str, tuple[str, ...]]] = {
     "leg2d": {"hip": ("{s}GTRO",), "knee": ("{s}LEK",), "ankle": ("{s}LM",), "heel": ("{s}HEE",),
               "toe": ("{s}MT5",), "trunk": ("{s}SHO",)},
     "pig": {"asis": ("{s}ASI",), "psis": ("{s}PSI",), "knee": ("{s}KNE",), "ankle": ("{s}ANK",),
-            "heel": ("{s}HEE",), "toe": ("{s}TOE",), "sacrum": ("SACR",), "trunk": ("C7",)},
+            "heel": ("{s}HEE",), "toe": ("{s}TOE",), "sacrum": ("SACR",), "trunk": ("C7",),
+            "thigh_wand": ("{s}THI",), "shank_wand": ("{s}TIB",)},
     "isb": {"asis": ("{s}IAS",), "psis": ("{s}IPS",), "knee": ("{s}FLE", "{s}FME"), "ankle": ("{s}FAL", "{s}TAM"),
             "heel": ("{s}FCC",), "toe": ("{s}FM1", "{s}FM5"), "trunk": ("CV7",)},
 }
@@ -276,6 +282,39 @@ def hjc_davis(lasis: np.ndarray, rasis: np.ndarray, mid_psis: np.ndarray, leg_le
         z = -c * np.cos(theta) * np.cos(beta) - r * np.sin(beta)
         out[side] = origin + x * ex + sgn * y * ey + z * ez
     return out
+
+
+def chord_joint_centre(proximal: np.ndarray, wand: np.ndarray, lateral: np.ndarray, offset: float) -> np.ndarray:
+    """Plug-in Gait "chord function": a joint centre from the lateral marker and the joint width.
+
+    The centre ``J`` lies in the plane of the proximal joint centre ``A``, the segment's wand
+    marker ``B`` and the lateral joint marker ``C``, at ``|J - C| = offset`` (half the joint width
+    plus the marker radius) with ``(A - J) ⟂ (C - J)`` — on the side of the line ``A–C`` away from
+    the wand (medial).  Knee: A = hip centre, B = THI, C = KNE; ankle: A = knee centre,
+    B = TIB, C = ANK (Vicon Plug-in Gait Reference Guide, "chord function"; Davis et al. 1991).
+
+    Parameters
+    ----------
+    proximal, wand, lateral
+        (n, 3) lab positions, m.
+    offset
+        m.
+
+    Returns
+    -------
+    (n, 3) lab positions, m.
+    """
+    a = np.asarray(proximal, dtype=float)
+    c = np.asarray(lateral, dtype=float)
+    ac = a - c
+    length = np.linalg.norm(ac, axis=1, keepdims=True)
+    u = ac / length
+    bc = np.asarray(wand, dtype=float) - c
+    w = bc - np.sum(bc * u, axis=1, keepdims=True) * u
+    w = -w / np.linalg.norm(w, axis=1, keepdims=True)
+    cos_a = np.clip(offset / length, -1.0, 1.0)
+    sin_a = np.sqrt(1.0 - cos_a ** 2)
+    return c + offset * (cos_a * u + sin_a * w)
 
 
 # ----------------------------------------------------------------------------- the result
@@ -466,7 +505,8 @@ def detect_marker_set(names: list[str] | tuple[str, ...] | Mapping[str, Any]) ->
     up = {n.upper() for n in names}
     for ms in ("pig", "isb", "leg2d", "winter"):
         for side in SIDES:
-            roles = [r for r in MARKER_SETS[ms] if r not in ("trunk", "mt5", "sacrum", "psis")]
+            optional = ("trunk", "mt5", "sacrum", "psis", "thigh_wand", "shank_wand")
+            roles = [r for r in MARKER_SETS[ms] if r not in optional]
             if all(any(n.upper() in up for n in _side_names(ms, side, r)) for r in roles):
                 if ms == "pig" and not (any(n.upper() in up for n in _side_names(ms, side, "psis"))
                                         or "SACR" in up):
@@ -496,6 +536,8 @@ def sagittal_kinematics(markers: Mapping[str, np.ndarray], rate: float, *, marke
                         legs: tuple[str, ...] | None = None, hjc: str = "harrington",
                         hjc_params: Mapping[str, Any] | None = None, pitch_from: str = "auto",
                         foot_offset: Mapping[str, float] | float = 0.0, progression: str | np.ndarray = "auto",
+                        joint_widths: Mapping[str, Mapping[str, float]] | None = None,
+                        marker_diameter: float = PIG_MARKER_DIAMETER_MM * 1e-3,
                         path: Any = None) -> SagittalKinematics:
     """Sagittal kinematics from marker trajectories.
 
@@ -522,6 +564,13 @@ def sagittal_kinematics(markers: Mapping[str, np.ndarray], rate: float, *, marke
     progression
         'auto' (heading of the pelvis motion, :func:`progression_rotation`), 'none', or a (3, 3)
         rotation to apply.
+    joint_widths
+        'pig' only: ``{"knee": {"left": m, "right": m}, "ankle": {...}}`` (Plug-in Gait
+        ``KneeWidth`` / ``AnkleWidth``).  When given, knee and ankle centres come from
+        :func:`chord_joint_centre` with the THI / TIB wands and offset ``width / 2 +
+        marker_diameter / 2``, as Plug-in Gait computes them; otherwise the KNE / ANK markers.
+    marker_diameter
+        m, for the chord offsets.
     path
         Source file, for error messages.
 
@@ -607,6 +656,25 @@ def sagittal_kinematics(markers: Mapping[str, np.ndarray], rate: float, *, marke
         s = side[0]
         for role in ("knee", "ankle", "heel", "toe"):
             raw[f"{s}_{role}"] = _get(rot, rl, ms, side, role, path)
+    if joint_widths is not None:
+        if ms != "pig":
+            raise InputError(path, f"joint_widths apply to Plug-in Gait markers, not '{ms}'", field="joint_widths")
+        for side in legs:
+            s = side[0]
+            try:
+                kw, aw = float(joint_widths["knee"][side]), float(joint_widths["ankle"][side])
+            except (KeyError, TypeError, ValueError):
+                raise InputError(path, "joint_widths needs {'knee': {side: m}, 'ankle': {side: m}} for "
+                                 f"the {side} leg", field="joint_widths") from None
+            if not (0.02 < kw < 0.3 and 0.02 < aw < 0.3):
+                raise InputError(path, f"{side} knee width {kw} m / ankle width {aw} m; expected 0.02-0.3 m",
+                                 field="joint_widths")
+            thi = _get(rot, rl, ms, side, "thigh_wand", path)
+            tib = _get(rot, rl, ms, side, "shank_wand", path)
+            raw[f"{s}_knee"] = chord_joint_centre(raw[f"{s}_hip"], thi, raw[f"{s}_knee"], kw / 2 + marker_diameter / 2)
+            raw[f"{s}_ankle"] = chord_joint_centre(raw[f"{s}_knee"], tib, raw[f"{s}_ankle"],
+                                                   aw / 2 + marker_diameter / 2)
+        notes.append("knee and ankle centres by the Plug-in Gait chord function (THI / TIB wands, joint widths)")
     trunk = None
     for side in (legs + tuple(x for x in SIDES if x not in legs)):
         trunk = _get(rot, rl, ms, side, "trunk", path, required=False)
