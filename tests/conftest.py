@@ -3,12 +3,19 @@
 from __future__ import annotations
 
 import os
+import sys
 from pathlib import Path
 
 import matplotlib
 import pytest
 
 matplotlib.use("Agg")
+
+# Test modules import each other by bare name (tests/ is on sys.path in pytest's default
+# import mode); the repo root is added too so `tests.<helper>` also resolves.
+_ROOT = str(Path(__file__).resolve().parent.parent)
+if _ROOT not in sys.path:
+    sys.path.insert(0, _ROOT)
 
 
 def shared_file(dataset: str, file: str) -> Path:

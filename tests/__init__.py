@@ -1,1 +1,0 @@
-"""gaitlab test suite (a package so helpers such as tests.newton_euler import cleanly)."""
