@@ -134,6 +134,8 @@ def parse_numeric(path: str | Path, rows: Sequence[tuple[int, Sequence[str]]], c
                 out[i, j] = np.nan
                 continue
             try:
+                if "_" in c:  # Python's float() accepts digit separators; data files never use them
+                    raise ValueError(c)
                 v = float(c)
             except ValueError:
                 raise InputError(path, f"line {lineno}: cell {c[:30]!r} is not a number; expected a decimal "
