@@ -64,6 +64,7 @@ def strides(events: pd.DataFrame, time: np.ndarray, angle: np.ndarray, side: str
     ev = events[events["side"] == side]
     hs = np.sort(ev[ev["label"] == "HS"]["time"].to_numpy(dtype=float))
     to = np.sort(ev[ev["label"] == "TO"]["time"].to_numpy(dtype=float))
+    hs, to = hs[np.isfinite(hs)], to[np.isfinite(to)]  # an event not observed (NaN) is no event
     rows = []
     for i, t0 in enumerate(hs):
         row: dict = {"side": side, "stride": i, "HS": t0}

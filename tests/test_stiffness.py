@@ -215,3 +215,47 @@ def test_plugin_c3d_without_mass(shared, tmp_path):
     reg = res["left"]["regression"]
     assert reg["CD"]["k"] is None and reg["CD"]["k_per_kg"] > reg["CP"]["k_per_kg"] > 0
     assert "FF at HS" in (tmp_path / "out" / "phases.csv").read_text()
+
+
+def test_opensim_gait10dof18musc_reference(shared):
+    """OpenSim's own IK + ID of gait10dof18musc (72.6 kg, 60 Hz), events from its GRF (20 N threshold).
+
+    Expected: Robotica Table II per kg; tolerance factor 2.  Measured (1 stride per side):
+    right k_CP 3.58, k_CD 8.07, k_PP 5.36, stance 6.66 N·m/rad/kg; left 8.42, 6.25, 4.06, 5.23.
+    Inside the factor 2: k_CD and k_PP on both sides.  Outside: k_CP on both sides and stance on
+    the right — CP lasts 3-4 samples at 60 Hz (HS to the angle minimum in ≤ 67 ms), too few for a
+    slope, and on the left its slope even exceeds k_CD (k_CD > k_CP fails there for that reason).
+    OpenSim's ``ankle_angle_*_moment`` is the generalised force along dorsiflexion; the internal
+    plantarflexion moment is its negative.
+    """
+    from gaitlab import events as ev
+    from gaitlab.io.opensim import read_storage
+    from gaitlab.io.osim import read_osim
+
+    grf, _ = read_storage(shared("opensim", "gait10dof18musc/subject01_walk_grf.mot"))
+    ik, _ = read_storage(shared("opensim", "gait10dof18musc/subject01_walk_IK.mot"), to_radians=True)
+    idr, _ = read_storage(shared("opensim", "gait10dof18musc/subject01_walk_ID.sto"))
+    mass = read_osim(shared("opensim", "gait10dof18musc/subject01.osim")).total_mass
+    tg = grf["time"].to_numpy()
+    rate = 1.0 / float(np.median(np.diff(tg)))
+    rows = []
+    for side, col in (("right", "ground_force_vy"), ("left", "1_ground_force_vy")):
+        for on, off in ev.contacts(grf[col].to_numpy(), rate):
+            rows += [{"time": on + tg[0], "side": side, "label": "HS", "method": "grf"},
+                     {"time": off + tg[0], "side": side, "label": "TO", "method": "grf"}]
+    events = ev.event_table(rows)
+    t = idr["time"].to_numpy()
+    assert np.max(np.abs(ik["time"].to_numpy() - t)) < 1e-5
+    per_kg = {}
+    for side, s in (("right", "r"), ("left", "l")):
+        a = ik[f"ankle_angle_{s}"].to_numpy()
+        m = -idr[f"ankle_angle_{s}_moment"].to_numpy() / mass
+        tab = ph.strides(events, t, a, side)
+        assert (tab["status"] == "ok").sum() == 1
+        reg = st.phase_regressions(t, a, m, tab, side)
+        per_kg[side] = reg
+        for p, k in (("CD", st.K_CD_ROBOTICA), ("PP", st.K_PP_ROBOTICA)):
+            assert 0.5 <= reg[p]["k"] / (k / st.MASS_ROBOTICA_KG) <= 2.0, (side, p, reg[p]["k"])
+        assert reg["CP"]["n"] <= 5  # the documented reason CP falls outside
+    assert per_kg["right"]["CD"]["k"] > per_kg["right"]["CP"]["k"]
+    assert per_kg["left"]["CD"]["k"] < per_kg["left"]["CP"]["k"]  # documented above
