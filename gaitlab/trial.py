@@ -4,7 +4,9 @@ Conventions (applied by every reader, recorded in :attr:`Trial.lab_rotation`):
 
 * Lab frame: right-handed, **X = direction of progression, Y = to the subject's left,
   Z = up**.  Readers rotate the file's lab frame into this one at read time
-  (``x_gaitlab = R @ x_file``) and record ``R``.
+  (``x_gaitlab = R @ x_file``) and record ``R``.  ``R`` is a proper rotation except for
+  files whose lab frame is mirrored (left-handed, e.g. some Cortex exports): then it is a
+  reflection (det = -1) and the reader's provenance notes say so.
 * Units: SI — positions m, forces N, moments N·m, angles rad, time s.
 * Markers: ``(n_frames, 3)`` arrays in m, NaN where the marker is missing.
 * Force plates: force **applied to the body** by the plate (N), centre of pressure (m,
@@ -234,7 +236,7 @@ class Trial:
             "provenance": self.provenance,
             "start_time": self.start_time,
         }
-        write_json(d / "trial.json", meta)
+        write_json(d / "trial.json", meta, digits=None)  # exact: rates, event times round-trip
         return d
 
     @classmethod

@@ -47,37 +47,42 @@ def atomic_write_text(path: str | os.PathLike, text: str) -> Path:
     return Path(path)
 
 
-def _clean(obj: Any) -> Any:
-    """Make an object JSON-serialisable and deterministic (NaN/inf -> None, numpy -> python)."""
+def _clean(obj: Any, digits: int | None = 10) -> Any:
+    """Make an object JSON-serialisable and deterministic (NaN/inf -> None, numpy -> python).
+
+    ``digits`` significant digits for floats (``None``: exact, shortest repr that round-trips).
+    """
     try:
         import numpy as np
     except ImportError:  # pragma: no cover
         np = None
     if isinstance(obj, dict):
-        return {str(k): _clean(v) for k, v in obj.items()}
+        return {str(k): _clean(v, digits) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
-        return [_clean(v) for v in obj]
+        return [_clean(v, digits) for v in obj]
     if np is not None:
         if isinstance(obj, np.ndarray):
-            return _clean(obj.tolist())
+            return _clean(obj.tolist(), digits)
         if isinstance(obj, np.generic):
-            return _clean(obj.item())
+            return _clean(obj.item(), digits)
     if isinstance(obj, float):
         if not math.isfinite(obj):
             return None
-        return float(f"{obj:.10g}")  # fixed significant digits: byte-stable results
+        # fixed significant digits: byte-stable results across platforms / BLAS builds
+        return obj if digits is None else float(f"{obj:.{digits}g}")
     if isinstance(obj, Path):
         return str(obj)
     return obj
 
 
-def to_json(obj: Any) -> str:
-    """Deterministic JSON text: sorted keys, 10 significant digits, NaN -> null."""
-    return json.dumps(_clean(obj), sort_keys=True, indent=2, allow_nan=False) + "\n"
+def to_json(obj: Any, digits: int | None = 10) -> str:
+    """Deterministic JSON text: sorted keys, ``digits`` significant digits (None: exact), NaN -> null."""
+    return json.dumps(_clean(obj, digits), sort_keys=True, indent=2, allow_nan=False) + "\n"
 
 
-def write_json(path: str | os.PathLike, obj: Any) -> Path:
-    return atomic_write_text(path, to_json(obj))
+def write_json(path: str | os.PathLike, obj: Any, digits: int | None = 10) -> Path:
+    """Write :func:`to_json` text atomically."""
+    return atomic_write_text(path, to_json(obj, digits))
 
 
 def save_figure(fig: Any, path: str | os.PathLike, dpi: int = 110) -> Path:
