@@ -159,7 +159,7 @@ def ami_delay(x: np.ndarray, max_lag: int | None = None, bins: int | None = None
 
 def nearest_neighbours(points: np.ndarray, min_tsep: int, n_query: int | None = None,
                        n_candidates: int | None = None, k_start: int = 16,
-                       workers: int = 1, chunk: int = 8192) -> np.ndarray:
+                       workers: int = 1, chunk: int = 2048) -> np.ndarray:
     """Nearest neighbour of each point excluding a temporal window, exactly as a full distance matrix would.
 
     For each ``i < n_query`` return ``argmin_j ||p_i - p_j||`` over ``j < n_candidates`` with

@@ -123,7 +123,7 @@ def divergence_curve(x: np.ndarray, dim: int, delay: int, min_tsep: int, traject
 
 
 def _follow_pairs(x: np.ndarray, nb: np.ndarray, dim: int, delay: int, trajectory_len: int,
-                  block_elems: int = 2_000_000) -> np.ndarray:
+                  block_elems: int = 400_000) -> np.ndarray:
     """``<ln d(k)>`` of the pairs ``(i, nb[i])`` using the delay structure of the embedding.
 
     ``d(i, k)**2 = sum_c e_i(k + c delay)**2`` with ``e_i(s) = x[nb_i + s] - x[i + s]``, so each
