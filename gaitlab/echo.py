@@ -24,7 +24,9 @@ Differences to the original implementation
 
 from __future__ import annotations
 
+import contextlib
 import json
+from collections.abc import Iterator
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
@@ -44,6 +46,22 @@ HIDDEN_AVSPA = (128, 128)
 DROPOUT_AVSPA = 0.1
 #: Version of the model-file layout written by :meth:`EchoMLP.to_arrays` / :meth:`EchoMLP.meta`.
 MODEL_FORMAT_VERSION = 1
+
+
+@contextlib.contextmanager
+def single_thread_blas() -> Iterator[None]:
+    """Limit BLAS to one thread (if threadpoolctl is installed).
+
+    The matrices here are small (64 x 128): a multi-threaded BLAS spends more time synchronising
+    than computing — measured 2.2 ms vs 0.47 ms per training batch on 2 busy cores.
+    """
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:  # pragma: no cover - threadpoolctl ships with scikit-learn, optional here
+        yield
+        return
+    with threadpool_limits(limits=1, user_api="blas"):
+        yield
 
 
 # ---------------------------------------------------------------------------------------- windows
@@ -234,6 +252,11 @@ class EchoMLP:
 
     # ---------------------------------------------------------------- training
     def fit(self, X: np.ndarray, y: np.ndarray, progress: Any = None) -> EchoMLP:
+        """See :meth:`_fit`; runs with a single BLAS thread (:func:`single_thread_blas`)."""
+        with single_thread_blas():
+            return self._fit(X, y, progress)
+
+    def _fit(self, X: np.ndarray, y: np.ndarray, progress: Any = None) -> EchoMLP:
         """Train on chronologically ordered stride-1 windows ``X (m, window)`` (rad) and targets ``y (m,)``.
 
         The last ``validation_fraction`` of the windows (after a gap of ``window − 1 + horizon``

@@ -84,7 +84,9 @@ def test_matches_scikit_learn_mlp_without_dropout():
     mx, sx, my, sy = ours.x_mean_, ours.x_std_, ours.y_mean_, ours.y_std_
     sk = MLPRegressor(hidden_layer_sizes=(128, 128), activation="relu", solver="adam", alpha=0.0, batch_size=64,
                       learning_rate_init=1e-3, max_iter=150, shuffle=True, random_state=1, tol=0.0,
-                      n_iter_no_change=10_000).fit((Xtr - mx) / sx, (ytr - my) / sy)
+                      n_iter_no_change=10_000)
+    with echo.single_thread_blas():  # small matrices: one BLAS thread is several times faster
+        sk.fit((Xtr - mx) / sx, (ytr - my) / sy)
     r_ours = np.degrees(echo.rmse(ours.predict(Xte), yte))
     r_sk = np.degrees(echo.rmse(sk.predict((Xte - mx) / sx) * sy + my, yte))
     r_mean = np.degrees(echo.rmse(np.full_like(yte, ytr.mean()), yte))

@@ -97,7 +97,7 @@ def load_bilateral(path: str | os.PathLike, sensor_map: str | os.PathLike | dict
         for side, joint in (("left", "jLeftAnkle"), ("right", "jRightAnkle")):
             if joint not in rec.joint_angles:
                 raise InputError(p, f"no {joint} joint angles; found {sorted(rec.joint_angles)}", field="jointAngle")
-            angles[side] = rec.joint_angles[joint][:, 0]  # Z of ZXY: dorsiflexion +
+            angles[side] = rec.flexion(joint)  # z of the ZXY decomposition: dorsiflexion +
         return Bilateral(angles, rec.frame_rate, p, _sha256(p), "mvnx", ["MVNX jointAngle Z (dorsiflexion +)"])
     from gaitlab.io.read import read_trial
 
