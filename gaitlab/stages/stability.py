@@ -181,14 +181,40 @@ def _trim_finite(t: np.ndarray, x: np.ndarray, source: Path, name: str) -> tuple
     return t, x
 
 
+def _one_signal(kind: str, data: Any, source: Path, name: str, heel: np.ndarray | None, S: int, o: dict,
+                res: dict) -> tuple[int, int, Any, list[int], str]:
+    """Embedding and windowed exponents of one signal."""
+    from gaitlab.stability.embedding import ami_delay, fnn_dimension
+    from gaitlab.stability.lyapunov import lyapunov_windows
+    from gaitlab.stability.signals import normalised_windows, stride_windows, window_offsets
+
+    t, x, unit = _series(kind, data, name, source)
+    t, x = _trim_finite(t, x, source, name)
+    if heel is not None:
+        wins = normalised_windows(t, x, heel, o["strides"], o["windows"], S)
+        first = window_offsets(int(np.sum((heel >= t[0]) & (heel <= t[-1]))) - 1, o["strides"], o["windows"])
+    else:
+        wins = stride_windows(x, S, o["strides"], o["windows"])
+        first = window_offsets(x.shape[0] // S, o["strides"], o["windows"])
+    delay = o["delay"] if o["delay"] is not None else ami_delay(wins[0], bins=o["ami_bins"])
+    if o["dim"] is not None:
+        dim = int(o["dim"])
+    else:
+        dim, fr, reached = fnn_dimension(wins[0], delay, max_dim=o["max_dim"], threshold=o["fnn_threshold"])
+        if not reached:
+            res["warnings"].append(f"{name}: false nearest neighbours never fell below {o['fnn_threshold']:.0%} "
+                                   f"up to dimension {o['max_dim']} (minimum {fr.min():.1%}); using dim {dim}")
+    r = lyapunov_windows(wins, S, dim, delay, o["follow"], o["fit_short"], o["fit_long"], o["min_tsep"],
+                         workers=o["workers"])
+    return int(delay), int(dim), r, first, unit
+
+
 # ------------------------------------------------------------------------------------------ lyapunov
 def _lyapunov(kind: str, data: Any, source: Path, outdir: Path, o: dict, res: dict) -> None:
     import pandas as pd
 
     from gaitlab.io.atomic import write_csv
-    from gaitlab.stability.embedding import ami_delay, fnn_dimension
-    from gaitlab.stability.lyapunov import fit_slope, lyapunov_windows
-    from gaitlab.stability.signals import normalised_windows, stride_windows, window_offsets
+    from gaitlab.stability.lyapunov import fit_slope
     from gaitlab.stability.stats import MIN_STRIDES_VARIABILITY, stride_variability
 
     signals = list(o["signals"]) if o["signals"] else (list(COM_SIGNALS) if kind == "trial" else
@@ -210,32 +236,13 @@ def _lyapunov(kind: str, data: Any, source: Path, outdir: Path, o: dict, res: di
                                    "of stride intervals")
     else:
         S = int(stride_samples)
+        heel = None
     out, rows, curves = {}, [], {}
     for name in signals:
-        t, x, unit = _series(kind, data, name, source)
-        t, x = _trim_finite(t, x, source, name)
         try:
-            if stride_samples is None:
-                wins = normalised_windows(t, x, heel, o["strides"], o["windows"], S)
-                first = window_offsets(int(np.sum((heel >= t[0]) & (heel <= t[-1]))) - 1, o["strides"], o["windows"])
-            else:
-                wins = stride_windows(x, S, o["strides"], o["windows"])
-                first = window_offsets(x.shape[0] // S, o["strides"], o["windows"])
+            delay, dim, r, first, unit = _one_signal(kind, data, source, name, heel, S, o, res)
         except InputError as exc:
-            raise InputError(source, exc.message, field=exc.field) from None
-        delay = o["delay"] if o["delay"] is not None else ami_delay(wins[0], bins=o["ami_bins"])
-        if o["dim"] is not None:
-            dim = int(o["dim"])
-        else:
-            dim, fr, reached = fnn_dimension(wins[0], delay, max_dim=o["max_dim"], threshold=o["fnn_threshold"])
-            if not reached:
-                res["warnings"].append(f"{name}: false nearest neighbours never fell below {o['fnn_threshold']:.0%} "
-                                       f"up to dimension {o['max_dim']} (minimum {fr.min():.1%}); using dim {dim}")
-        try:
-            r = lyapunov_windows(wins, S, dim, delay, o["follow"], o["fit_short"], o["fit_long"], o["min_tsep"],
-                                 workers=o["workers"])
-        except InputError as exc:
-            raise InputError(source, exc.message, field=exc.field) from None
+            raise InputError(source, exc.message, field=f"{name}.{exc.field}" if exc.field else name) from None
         s = r.summary()
         entry = {"delay": int(delay), "dim": int(dim), "lambda_s": s["lambda_s"], "lambda_s_sd": s["lambda_s_sd"],
                  "lambda_l": s["lambda_l"], "lambda_l_sd": s["lambda_l_sd"], "n_windows": s["n_windows"],
@@ -248,7 +255,7 @@ def _lyapunov(kind: str, data: Any, source: Path, outdir: Path, o: dict, res: di
             entry["lambda_l_per_s"] = s["lambda_l"] / (S * dt)
         out[name] = entry
         mean_curve = np.mean(r.curves, axis=0)
-        curves[name] = (mean_curve, np.std(r.curves, axis=0), r)
+        curves[name] = (mean_curve, np.std(r.curves, axis=0), r, unit)
         for w in range(r.lambda_s.size):
             rows.append({"signal": name, "window": w, "first_stride": first[w], "lambda_s": r.lambda_s[w],
                          "lambda_l": r.lambda_l[w]})
@@ -271,7 +278,7 @@ def _lyapunov(kind: str, data: Any, source: Path, outdir: Path, o: dict, res: di
     res["tables"].append({"file": "lyapunov_windows.csv", "caption": "λ_S and λ_L (⟨ln d⟩ per stride) per window"})
     k = np.arange(next(iter(curves.values()))[0].shape[0]) / S
     div = {"k_strides": k}
-    for name, (c, sd, _) in curves.items():
+    for name, (c, sd, _, _) in curves.items():
         div[f"{name}_mean"] = c
         div[f"{name}_sd"] = sd
     write_csv(outdir / "divergence.csv", pd.DataFrame(div))
@@ -293,7 +300,7 @@ def _divergence_figure(outdir: Path, curves: dict, S: int, o: dict, fit_slope: A
 
     n = len(curves)
     fig, axes = plt.subplots(1, n, figsize=(4.2 * n, 3.6), squeeze=False)
-    for ax, (name, (c, sd, r)) in zip(axes[0], curves.items(), strict=True):
+    for ax, (name, (c, sd, r, unit)) in zip(axes[0], curves.items(), strict=True):
         k = np.arange(c.shape[0]) / S
         ax.plot(k, c, color="k", lw=1.2, label="mean ⟨ln d⟩")
         ax.fill_between(k, c - sd, c + sd, color="0.8", label="± SD over windows")
@@ -306,7 +313,7 @@ def _divergence_figure(outdir: Path, curves: dict, S: int, o: dict, fit_slope: A
                     label=f"{lab} = {np.mean(lam):.3f} ± {np.std(lam, ddof=1) if lam.size > 1 else 0:.3f}")
         ax.set_title(name)
         ax.set_xlabel("time after pairing (strides)")
-        ax.set_ylabel("⟨ln d⟩ (ln of signal unit)")
+        ax.set_ylabel(f"⟨ln d⟩  (d in {unit})")
         ax.legend(fontsize=8, loc="lower right")
         ax.grid(alpha=0.3)
     fig.tight_layout()
@@ -383,6 +390,8 @@ def _mos_figure(outdir: Path, per_side: dict) -> None:
 
     from gaitlab.io.atomic import save_figure
 
+    from matplotlib.ticker import MaxNLocator
+
     fig, axes = plt.subplots(1, 2, figsize=(9, 3.6))
     colours = {"left": "tab:red", "right": "tab:blue"}
     for side, st in per_side.items():
@@ -392,6 +401,7 @@ def _mos_figure(outdir: Path, per_side: dict) -> None:
             ax.set_ylabel(f"{lab} (cm)")
     for ax, title in zip(axes, ("mediolateral: min per step", "anteroposterior: max per step"), strict=True):
         ax.set_xlabel("step number")
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
         ax.set_title(title)
         ax.axhline(0, color="0.5", lw=0.8)
         ax.legend(fontsize=8)
