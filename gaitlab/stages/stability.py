@@ -387,10 +387,9 @@ def _mos_figure(outdir: Path, per_side: dict) -> None:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import MaxNLocator
 
     from gaitlab.io.atomic import save_figure
-
-    from matplotlib.ticker import MaxNLocator
 
     fig, axes = plt.subplots(1, 2, figsize=(9, 3.6))
     colours = {"left": "tab:red", "right": "tab:blue"}
