@@ -190,3 +190,25 @@ def test_stage_mos_synthetic_trial_with_events_file(tmp_path):
     bad.write_text("when,side\n1,left\n")
     with pytest.raises(InputError, match="time"):
         run(tmp_path / "trial", tmp_path / "out2", analysis="mos", events=bad)
+
+
+def test_synthetic_sagittal_walker_exact_ml_margin():
+    """gaitlab.synth.walk is sagittal: pelvis and MT5 keep constant Y, so MoS_ML = |y_MT5 - y_CoM| exactly
+    (1e-9 m) for every step, and l = mean |heel - CoM| at heel strike of the filtered markers."""
+    from gaitlab.stability.mos import lowpass
+    from gaitlab.stability.signals import com_from_pelvis
+    from gaitlab.synth import walk
+
+    trial = walk(12, 0.02, seed=3).to_trial()
+    com = com_from_pelvis(trial.markers)
+    for side, pre in (("left", "L"), ("right", "R")):
+        hs = np.round(np.array([e.time for e in trial.events if e.side == side and e.label == "Foot Strike"])
+                      * trial.point_rate).astype(int)
+        steps, l = margins_of_stability(com, trial.markers[f"{pre}HEE"], trial.markers[f"{pre}TOE"],
+                                        trial.markers[f"{pre}MT5"], trial.point_rate, hs, side)
+        expected = abs(trial.markers[f"{pre}MT5"][0, 1] - com[0, 1])
+        np.testing.assert_allclose(steps.ml, expected, atol=1e-9)
+        assert steps.ml.size == hs.size - 1
+        r = trial.point_rate
+        d = np.linalg.norm(lowpass(trial.markers[f"{pre}HEE"], r)[hs] - lowpass(com, r)[hs], axis=1)
+        assert l == pytest.approx(np.mean(d), abs=1e-12)
