@@ -53,8 +53,9 @@ from gaitlab.errors import DatasetMissing, InputError
 
 log = logging.getLogger("gaitlab.pipeline")
 
-#: Stage kinds in pipeline order (issue 8): the module ``gaitlab.stages.<kind>`` provides ``run``.
-STAGE_ORDER = ("ingest", "events", "id", "phases", "stiffness", "echo", "prosthesis", "stability", "report")
+#: Stage kinds in pipeline order (issue 8); ``gaitlab.stages.<kind>.run`` implements each.  Gait
+#: events are detected by the phases stage (events.csv + the agreement report between methods).
+STAGE_ORDER = ("ingest", "id", "phases", "stiffness", "echo", "prosthesis", "stability", "report")
 MANIFEST = ".gaitlab-stage.json"
 _NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_-]{0,63}$")
 
