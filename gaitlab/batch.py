@@ -95,7 +95,12 @@ def run_batch(pipeline: str, trials: str, out: str | os.PathLike, *, input_name:
     taken: set[str] = set()
     jobs = [(str(f), str(out / trial_folder_name(f, taken))) for f in files]
     pipeline = str(Path(pipeline).resolve())
+    import dask
+
     cluster = None
+    # Workers are not daemonic: the C3D reader parses each file in a memory-limited child
+    # process, which a daemonic multiprocessing worker may not start.
+    dask.config.set({"distributed.worker.daemon": False})
     if scheduler:
         client = Client(scheduler)
     else:
