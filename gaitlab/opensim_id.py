@@ -382,19 +382,9 @@ def generalized_forces(pm: OsimPinModel, q: np.ndarray, qd: np.ndarray, qdd: np.
 
 
 def _read_storage(path: Path) -> tuple[pd.DataFrame, dict]:
-    try:
-        from gaitlab.io.opensim import read_storage
-    except ImportError:
-        from gaitlab.io.osim import _read_storage_fallback as read_storage
+    from gaitlab.io.opensim import read_storage
+
     return read_storage(path)
-
-
-def _read_external_loads(path: Path) -> list[Any]:
-    try:
-        from gaitlab.io.opensim import read_external_loads
-    except ImportError:
-        from gaitlab.io.osim import _read_external_loads_fallback as read_external_loads
-    return read_external_loads(path)
 
 
 def _columns(df: pd.DataFrame, prefix: str, path: Path, what: str) -> np.ndarray:
@@ -423,8 +413,10 @@ def load_external_loads(xml_path: str | os.PathLike, t: np.ndarray, data_file: s
     """
     from scipy.interpolate import CubicSpline
 
+    from gaitlab.io.opensim import read_external_loads
+
     xml_path = Path(xml_path)
-    forces = _read_external_loads(xml_path)
+    forces = read_external_loads(xml_path)
     warnings: list[str] = []
     if data_file is None:
         data_file = _external_loads_datafile(xml_path)
@@ -440,7 +432,7 @@ def load_external_loads(xml_path: str | os.PathLike, t: np.ndarray, data_file: s
                          f"analysed {t[0]:.4f}-{t[-1]:.4f} s", field="time")
     loads = []
     for ef in forces:
-        if getattr(ef, "is_disabled", False) or getattr(ef, "isDisabled", False):
+        if ef.disabled:
             continue
         for attr in ("force_expressed_in_body", "point_expressed_in_body"):
             if getattr(ef, attr, "ground") not in ("ground", "", None):
@@ -461,16 +453,12 @@ def load_external_loads(xml_path: str | os.PathLike, t: np.ndarray, data_file: s
 
 
 def _external_loads_datafile(xml_path: Path) -> Path:
-    from defusedxml import ElementTree
+    from gaitlab.io.opensim import external_loads_datafile
 
-    try:
-        root = ElementTree.parse(str(xml_path)).getroot()
-    except ElementTree.ParseError as exc:
-        raise InputError(xml_path, f"not well-formed XML ({exc})") from None
-    el = root.find(".//ExternalLoads/datafile")
-    if el is None or not (el.text or "").strip():
+    name = external_loads_datafile(xml_path)
+    if not name:
         raise InputError(xml_path, "no <datafile>; expected the GRF storage file name", field="datafile")
-    return (xml_path.parent / el.text.strip()).resolve()
+    return (xml_path.parent / name).resolve()
 
 
 def run_opensim_id(coordinates_mot: str | os.PathLike, external_loads_xml: str | os.PathLike,

@@ -43,16 +43,13 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Protocol
+from typing import Protocol
 
 import numpy as np
 from defusedxml import ElementTree
 from defusedxml.common import DefusedXmlException
 
 from gaitlab.errors import InputError
-
-if TYPE_CHECKING:
-    import pandas as pd
 
 #: Largest .osim accepted (bytes); the bundled models are 0.2–0.5 MB.
 MAX_OSIM_BYTES = 50_000_000
@@ -709,75 +706,3 @@ def _joint_axes(P: _Parser, j, jtype: str, coords: list[str], where: str) -> lis
                 raise P.fail("non-constant function without a coordinate; expected <coordinates>", field=w)
             axes.append(TransformAxis(name, kind, axis / norm, coord, func))
     return axes
-
-
-# ----------------------------------------------------------------------------- storage fallbacks
-# Minimal readers used only while gaitlab.io.opensim (read_storage / read_external_loads,
-# another engineer's module) is not importable.  Same return shapes as that module.
-
-
-def _read_storage_fallback(path: str | os.PathLike) -> tuple[pd.DataFrame, dict]:
-    """OpenSim ``.mot`` / ``.sto``: header ``key=value`` lines up to ``endheader``, then a table."""
-    import pandas as pd
-
-    p = Path(path)
-    try:
-        lines = p.read_text(encoding="utf-8", errors="strict").splitlines()
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(p, f"unreadable ({exc}); expected an OpenSim storage text file") from None
-    header: dict[str, str] = {}
-    for i, line in enumerate(lines):
-        if line.strip().lower() == "endheader":
-            start = i + 1
-            break
-        if "=" in line:
-            k, v = line.split("=", 1)
-            header[k.strip()] = v.strip()
-    else:
-        raise InputError(p, "no 'endheader' line; expected an OpenSim .mot/.sto header", field="header")
-    cols = lines[start].split()
-    rows = [ln.split() for ln in lines[start + 1:] if ln.strip()]
-    if not rows or any(len(r) != len(cols) for r in rows):
-        raise InputError(p, f"rows do not all have {len(cols)} columns; expected a rectangular table",
-                         field="data")
-    try:
-        data = np.array(rows, dtype=float)
-    except ValueError:
-        raise InputError(p, "non-numeric cell; expected numbers", field="data") from None
-    return pd.DataFrame(data, columns=cols), header
-
-
-@dataclass(frozen=True)
-class _ExternalForce:
-    name: str
-    applied_to_body: str
-    force_expressed_in_body: str
-    point_expressed_in_body: str
-    force_identifier: str
-    point_identifier: str
-    torque_identifier: str
-    data_source_name: str
-    is_disabled: bool
-
-
-def _read_external_loads_fallback(path: str | os.PathLike) -> list[_ExternalForce]:
-    """OpenSim ``ExternalLoads`` XML -> its ``ExternalForce`` entries."""
-    p = Path(path)
-    try:
-        root = ElementTree.parse(str(p)).getroot()
-    except (ElementTree.ParseError, DefusedXmlException, OSError) as exc:
-        raise InputError(p, f"unreadable XML ({exc}); expected an OpenSim ExternalLoads file") from None
-    out = []
-    for ef in root.iter("ExternalForce"):
-        def t(tag: str, default: str = "", el=ef) -> str:
-            c = el.find(tag)
-            return (c.text or "").strip() if c is not None and c.text else default
-
-        if not t("applied_to_body") or not t("force_identifier"):
-            raise InputError(p, f"ExternalForce {ef.get('name')!r} lacks applied_to_body / force_identifier",
-                             field="ExternalForce")
-        out.append(_ExternalForce(ef.get("name", ""), t("applied_to_body"), t("force_expressed_in_body", "ground"),
-                                  t("point_expressed_in_body", "ground"), t("force_identifier"),
-                                  t("point_identifier"), t("torque_identifier"), t("data_source_name"),
-                                  t("isDisabled", "false").lower() == "true"))
-    return out
