@@ -122,16 +122,27 @@ def _ezc3d_payload(path: str, extract_plates: bool) -> dict[str, Any]:
     }
 
 
-def _child(path: str, extract_plates: bool, conn: Any, extra: int) -> None:  # pragma: no cover - child
+def _child(path: str, extract_plates: bool, wfd: int, extra: int) -> None:  # pragma: no cover - runs in the child
+    """Body of the forked reader: limit memory, read, send a pickle through ``wfd``, never return."""
+    import pickle
+
+    code = 0
     try:
-        _limit_memory(extra)
-        conn.send(("ok", _ezc3d_payload(path, extract_plates)))
-    except MemoryError:
-        conn.send(("error", "memory", f"ezc3d needed more than {extra >> 20} MB"))
-    except BaseException as exc:  # noqa: BLE001 - everything goes back to the parent as text
-        conn.send(("error", type(exc).__name__, str(exc)))
+        try:
+            _limit_memory(extra)
+            msg: tuple = ("ok", _ezc3d_payload(path, extract_plates))
+        except MemoryError:
+            msg = ("error", "memory", f"ezc3d needed more than {extra >> 20} MB")
+        except BaseException as exc:  # noqa: BLE001 - everything goes back to the parent as text
+            msg = ("error", type(exc).__name__, str(exc))
+        data = pickle.dumps(msg, protocol=pickle.HIGHEST_PROTOCOL)
+        view = memoryview(data)
+        while view:
+            view = view[os.write(wfd, view):]
+    except BaseException:  # noqa: BLE001
+        code = 1
     finally:
-        conn.close()
+        os._exit(code)
 
 
 def read_raw(path: str | os.PathLike, *, extract_plates: bool = True, isolate: bool = True,
@@ -170,36 +181,56 @@ def read_raw(path: str | os.PathLike, *, extract_plates: bool = True, isolate: b
 
 
 def _read_isolated(p: Path, extract_plates: bool) -> dict[str, Any]:
-    import multiprocessing as mp
+    """Fork a child that reads ``p`` with ezc3d under RLIMIT_AS and a timeout; return its payload.
+
+    ``os.fork`` is used directly (not ``multiprocessing``) so that reading also works inside
+    daemonic worker processes (e.g. Dask workers), which multiprocessing forbids to have children.
+    """
+    import pickle
+    import select
+    import signal
     import warnings
 
     timeout = CHILD_TIMEOUT_S + CHILD_SECONDS_PER_MB * p.stat().st_size / 1e6
-    ctx = mp.get_context("fork")
-    recv, send = ctx.Pipe(duplex=False)
+    rfd, wfd = os.pipe()
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore", DeprecationWarning)  # fork with threads: the child only reads a file
-        proc = ctx.Process(target=_child, args=(str(p), extract_plates, send, CHILD_MEMORY_BYTES), daemon=True)
-        proc.start()
-    send.close()
-    t0 = time.monotonic()
+        warnings.simplefilter("ignore", DeprecationWarning)  # fork with threads: the child only reads one file
+        pid = os.fork()
+    if pid == 0:  # pragma: no cover - child
+        os.close(rfd)
+        _child(str(p), extract_plates, wfd, CHILD_MEMORY_BYTES)
+    os.close(wfd)
+    chunks: list[bytes] = []
+    deadline = time.monotonic() + timeout
+    timed_out = False
     try:
-        if not recv.poll(timeout):
-            raise InputError(p, f"ezc3d did not finish within {timeout:.1f} s; expected a readable C3D "
-                             "(corrupt file?)", field="data")
-        try:
-            status, *rest = recv.recv()
-        except EOFError:
-            proc.join(1.0)
-            raise InputError(p, f"ezc3d crashed while reading (exit code {proc.exitcode}); expected a "
-                             "readable C3D (corrupt file?)", field="data") from None
+        while True:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                timed_out = True
+                break
+            ready, _, _ = select.select([rfd], [], [], left)
+            if not ready:
+                timed_out = True
+                break
+            block = os.read(rfd, 1 << 20)
+            if not block:
+                break
+            chunks.append(block)
     finally:
-        if proc.is_alive():
-            proc.join(max(0.1, min(1.0, timeout - (time.monotonic() - t0))))
-        if proc.is_alive():
-            proc.kill()
-            proc.join()
-        recv.close()
-    if status != "ok":
+        os.close(rfd)
+        if timed_out:
+            os.kill(pid, signal.SIGKILL)
+        _, status = os.waitpid(pid, 0)
+    if timed_out:
+        raise InputError(p, f"ezc3d did not finish within {timeout:.1f} s; expected a readable C3D "
+                         "(corrupt file?)", field="data")
+    if not chunks:
+        code = os.waitstatus_to_exitcode(status)
+        raise InputError(p, f"ezc3d crashed while reading (exit code {code}); expected a readable C3D "
+                         "(corrupt file?)", field="data")
+    status_, *rest = pickle.loads(b"".join(chunks))
+    if status_ != "ok":
         kind, msg = rest
         if kind == "memory":
             raise InputError(p, f"reading needs more than {CHILD_MEMORY_BYTES >> 20} MB; expected a sane "
