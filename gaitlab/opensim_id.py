@@ -639,3 +639,51 @@ __all__ = ["R_GAITLAB_FROM_OPENSIM", "OPENSIM_SETUP_CUTOFF_HZ", "OPENSIM_JOINT_M
            "generalized_forces", "load_external_loads", "run_opensim_id", "gaitlab_joint_table",
            "compare_with_reference"]
 
+
+
+def comparison_figure(table: pd.DataFrame, reference_sto: str | os.PathLike) -> Any:
+    """Figure of gaitlab's hip / knee / ankle moments against an OpenSim ID ``.sto``.
+
+    Parameters
+    ----------
+    table
+        :func:`run_opensim_id`'s table.
+    reference_sto
+        OpenSim's ID result for the same trial.
+
+    Returns
+    -------
+    matplotlib Figure (Agg): one panel per joint, both sides, internal extensor moments +
+    (N·m) against time (s); gaitlab solid, OpenSim dashed; RMS difference in each legend.
+    Save it with :func:`gaitlab.io.atomic.save_figure`.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+
+    path = Path(reference_sto)
+    ref, _ = _read_storage(path)
+    t = table["time"].to_numpy(dtype=float)
+    fig = Figure(figsize=(7.0, 8.0), layout="constrained")
+    axes = fig.subplots(3, 1, sharex=True)
+    names = {"hip": "hip extension", "knee": "knee extension", "ankle": "ankle plantarflexion"}
+    colours = {"l": "tab:blue", "r": "tab:red"}
+    for ax, (joint, (stem, _, s_moment)) in zip(axes, OPENSIM_JOINT_MAP.items(), strict=True):
+        for side in ("l", "r"):
+            col = f"{side}_{joint}_moment"
+            ref_col = f"{stem}_{side}_moment"
+            if col not in table.columns or ref_col not in ref.columns:
+                continue
+            r = s_moment * np.interp(t, ref["time"].to_numpy(dtype=float), ref[ref_col].to_numpy(dtype=float))
+            g = table[col].to_numpy(dtype=float)
+            rms = float(np.sqrt(np.mean((g - r) ** 2)))
+            ax.plot(t, g, color=colours[side], lw=1.6, label=f"{side} gaitlab (RMS diff {rms:.1e} N·m)")
+            ax.plot(t, r, color="k", lw=1.0, ls="--", label="OpenSim ID (dashed)" if side == "l" else None)
+        ax.axhline(0.0, color="0.7", lw=0.6)
+        ax.set_ylabel(f"{names[joint]}\nmoment (N·m)")
+        ax.legend(fontsize=8, loc="best")
+        ax.grid(alpha=0.3)
+    axes[-1].set_xlabel("time (s)")
+    fig.suptitle(f"OpenSim route vs {path.name}")
+    return fig

@@ -260,3 +260,16 @@ def test_bad_inputs(files, tmp_path):
     assert exc.value.field == "time"
     with pytest.raises(InputError, match="cover"):
         load_external_loads(files["xml"], np.array([0.0, 5.0]))
+
+
+def test_comparison_figure(files, tmp_path):
+    from gaitlab.io.atomic import save_figure
+    from gaitlab.opensim_id import comparison_figure
+
+    table, _ = run_opensim_id(files["mot"], files["xml"], files["osim"], t0=0.0, t1=2.5)
+    fig = comparison_figure(table, files["sto"])
+    axes = fig.get_axes()
+    assert len(axes) == 3 and all("(N·m)" in ax.get_ylabel() for ax in axes)
+    assert axes[-1].get_xlabel() == "time (s)"
+    out = save_figure(fig, tmp_path / "opensim.png")
+    assert out.stat().st_size > 10_000
