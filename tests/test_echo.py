@@ -266,7 +266,8 @@ def test_cli_train_writes_model_and_errors_are_one_line(tmp_path, opensense_run)
     r = CliRunner().invoke(cli, ["echo", "train", str(d), "--sensor-map", str(smap), "-o", str(tmp_path / "m"),
                                  "--max-epochs", "3", "--json"])
     assert r.exit_code == 0, r.output
-    assert (tmp_path / "m.npz").is_file() and json.loads(r.output)["n_train"] > 0
+    assert (tmp_path / "m.npz").is_file() and json.loads(r.stdout)["n_train"] > 0
+    assert "gaitlab: warning: only" in r.stderr  # 24 s of data: the small-training-set warning
 
 
 def test_stage_refuses_bad_options(tmp_path):

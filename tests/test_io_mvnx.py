@@ -163,3 +163,19 @@ def test_mvnx_as_echo_input(tmp_path):
     res = stage.run(p, tmp_path / "out", max_epochs=60)
     assert res["baselines"]["phase_shift_rmse_deg"] < 0.05
     assert res["rmse_deg"] < 1.0 and res["n_test"] > 300
+
+
+def test_evaluate_on_another_recording_scores_all_of_it(tmp_path):
+    """A model trained on one MVNX walk, evaluated on another (different heading, length): n_train 0 and
+    every window whose half-stride shifted sample exists is scored (n - max(39, T/2 * 80), T = 1.1 s)."""
+    from gaitlab.stages import echo as stage
+
+    a = mvnx.write_mvnx(tmp_path / "a.mvnx", synthetic_walk(15.0))
+    b = mvnx.write_mvnx(tmp_path / "b.mvnx", synthetic_walk(10.0, heading=1.0))
+    stage.train(a, tmp_path / "m", max_epochs=30)
+    same = stage.summary(stage.evaluate(tmp_path / "m", a))
+    other = stage.summary(stage.evaluate(tmp_path / "m", b))
+    assert same["n_train"] > 0 and other["n_train"] == 0
+    n = len(stage.resampled(stage.load_bilateral(b), 80.0)["left"])
+    assert abs(other["n_test"] - (n - max(39, 0.55 * 80))) <= 2
+    assert other["rmse_deg"] < 2.0 and other["baselines"]["phase_shift_rmse_deg"] < 0.1

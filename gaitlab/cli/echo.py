@@ -58,6 +58,8 @@ def train(input: Path, model: Path, rate: float, window: int, horizon: int, trai
                           max_epochs=max_epochs, progress=progress)
         bar.update(max_epochs - state["done"])
     out = stage.summary(res)
+    for w in stage.result_warnings(res):
+        click.echo(f"gaitlab: warning: {w}", err=True)
     if as_json:
         click.echo(to_json(out), nl=False)
     else:

@@ -114,9 +114,21 @@ def load_bilateral(path: str | os.PathLike, sensor_map: str | os.PathLike | dict
                 break
     if len(angles) == 2:
         return Bilateral(angles, float(trial.point_rate), p, sha, "pig", ["Plug-in Gait AnkleAngles X"])
-    angles = {side: marker_ankle_angle(trial, side, p) for side in SIDES}
-    return Bilateral(angles, float(trial.point_rate), p, sha, "markers",
-                     ["ankle angle from knee/ankle/heel/toe markers in the X-Z plane, 90 deg = neutral"])
+    from gaitlab.signal import fill_gaps, find_gaps
+
+    rate = float(trial.point_rate)
+    angles = {side: fill_gaps(marker_ankle_angle(trial, side, p), max_gap=int(0.1 * rate) + 1)[0] for side in SIDES}
+    valid = np.isfinite(angles["left"]) & np.isfinite(angles["right"])
+    runs = find_gaps(~valid)  # runs of frames where both ankles are known
+    if not runs:
+        raise InputError(p, "no frame with all knee/ankle/heel/toe markers on both sides; expected continuous "
+                         "marker trajectories", field="markers")
+    a, b = max(runs, key=lambda r: r[1] - r[0])
+    notes = ["ankle angle from knee/ankle/heel/toe markers in the X-Z plane, 90 deg = neutral"]
+    if (a, b) != (0, valid.size):
+        notes.append(f"marker gaps: using frames {a}..{b - 1} of {valid.size} (longest span with both ankles; "
+                     "gaps <= 0.1 s filled)")
+    return Bilateral({s: v[a:b] for s, v in angles.items()}, rate, p, sha, "markers", notes)
 
 
 def marker_ankle_angle(trial: Any, side: str, path: Path) -> np.ndarray:
@@ -124,10 +136,9 @@ def marker_ankle_angle(trial: Any, side: str, path: Path) -> np.ndarray:
 
     In the lab X–Z plane (X progression, Z up): ``θ = 90° − angle(ankle→knee, heel→toe)``.  The
     heel→toe line is not the plantar surface, so θ carries a constant offset of a few degrees
-    (irrelevant to the echo estimate, which is trained on the same definition).
+    (irrelevant to the echo estimate, which is trained on the same definition).  ``(n,)``, NaN where
+    a marker is missing.
     """
-    from gaitlab.signal import fill_gaps
-
     s = "L" if side == "left" else "R"
     try:
         xyz = {k: trial.marker(*[f"{s}{n}" for n in names]) for k, names in MARKERS.items()}
@@ -139,11 +150,7 @@ def marker_ankle_angle(trial: Any, side: str, path: Path) -> np.ndarray:
     foot = (xyz["toe"] - xyz["heel"])[:, [0, 2]]
     cross = shank[:, 0] * foot[:, 1] - shank[:, 1] * foot[:, 0]
     ang = np.arctan2(np.abs(cross), np.sum(shank * foot, axis=1))
-    theta, unfilled = fill_gaps(np.pi / 2 - ang, max_gap=int(0.1 * trial.point_rate) + 1)
-    if unfilled or not np.all(np.isfinite(theta)):
-        raise InputError(path, f"{side} ankle markers have gaps longer than 0.1 s or at the ends; expected "
-                         "continuous knee/ankle/heel/toe trajectories", field="markers")
-    return theta
+    return np.pi / 2 - ang
 
 
 def resampled(bil: Bilateral, rate: float) -> dict[str, np.ndarray]:
@@ -362,6 +369,25 @@ def _figure_training(model: echo.EchoMLP, path: Path) -> Path:
     return path
 
 
+#: Fewer training windows than this (about 60 s at 80 Hz) gets a warning: few strides to learn from.
+FEW_TRAINING_WINDOWS = 5000
+
+
+def result_warnings(res: dict[str, Any]) -> list[str]:
+    """Warnings for an evaluation: small training set, ANN not better than a baseline."""
+    out = []
+    if 0 < res["n_train"] < FEW_TRAINING_WINDOWS:
+        period = res.get("period_s") or float("nan")
+        secs = res["n_train"] / res["model"].config.rate
+        out.append(f"only {res['n_train']} training windows ({secs:.1f} s, about {secs / period:.0f} strides): "
+                   "the estimator sees few strides")
+    for name, key in (("half-stride phase shift", "phase_shift_rmse_deg"), ("ridge regression", "ridge_rmse_deg")):
+        if res["rmse_deg"] >= res[key]:
+            out.append(f"ANN RMSE {res['rmse_deg']:.2f} deg does not beat the {name} baseline "
+                       f"({res[key]:.2f} deg): worse by {res['rmse_deg'] - res[key]:.2f} deg")
+    return out
+
+
 def checks(res: dict[str, Any]) -> list[dict[str, Any]]:
     """Published numbers (AVSPA §IV.E) next to gaitlab's, and the must-beat-the-baselines checks."""
     src = "AVSPA (Sun, He, Vujaklija) §IV.E"
@@ -400,14 +426,7 @@ def run(input: Path, outdir: Path, **options: Any) -> dict[str, Any]:
     model, bil = res["model"], res["bilateral"]
     csv, png = write_estimates(res, outdir)
     png_train = _figure_training(model, outdir / "echo_training.png")
-    warnings = []
-    if res["n_train"] < 5000:
-        warnings.append(f"only {res['n_train']} training windows ({res['n_train'] / model.config.rate:.1f} s): "
-                        "the estimator sees few strides")
-    for name, key in (("half-stride phase shift", "phase_shift_rmse_deg"), ("ridge regression", "ridge_rmse_deg")):
-        if res["rmse_deg"] >= res[key]:
-            warnings.append(f"ANN RMSE {res['rmse_deg']:.2f} deg does not beat the {name} baseline "
-                            f"({res[key]:.2f} deg) by {res['rmse_deg'] - res[key]:.2f} deg")
+    warnings = result_warnings(res)
     out = {
         "stage": "echo", "input": str(bil.source), "input_kind": bil.kind, "input_sha256": bil.sha256,
         **summary(res), "range_deg": res["range_deg"], "period_s": res["period_s"],
