@@ -37,34 +37,35 @@ def stability() -> None:
 @click.option("-o", "--outdir", type=click.Path(path_type=Path), required=True, help="Output directory.")
 @click.option("--signal", "signals", multiple=True,
               help="com-ml | com-ap | com-vt | MARKER.x|y|z | COLUMN (repeatable; default: the three CoM velocities).")
-@click.option("--strides", type=int, default=150, show_default=True, help="Strides per window.")
-@click.option("--windows", type=int, default=25, show_default=True, help="Overlapping windows.")
-@click.option("--follow", type=float, default=10.0, show_default=True, help="Strides to follow neighbour pairs.")
-@click.option("--fit-short", default="0:1", show_default=True, help="lambda_S fit region, strides START:END.")
-@click.option("--fit-long", default="4:10", show_default=True, help="lambda_L fit region, strides START:END.")
+@click.option("--strides", type=int, default=None, help="Strides per window [paper: 150].")
+@click.option("--windows", type=int, default=None, help="Overlapping windows [paper: 25].")
+@click.option("--follow", type=float, default=None, help="Strides to follow neighbour pairs [paper: 10].")
+@click.option("--fit-short", default=None, help="lambda_S fit region, strides START:END [paper: 0:1].")
+@click.option("--fit-long", default=None, help="lambda_L fit region, strides START:END [paper: 4:10].")
 @click.option("--delay", type=int, default=None, help="Embedding delay in samples (default: AMI first minimum).")
 @click.option("--dim", type=int, default=None, help="Embedding dimension (default: false nearest neighbours).")
 @click.option("--stride-samples", type=int, default=None,
               help="Series already normalised to N samples per stride (no heel strikes needed).")
-@click.option("--samples-per-stride", type=int, default=100, show_default=True,
-              help="Samples per stride of the time normalisation.")
+@click.option("--samples-per-stride", type=int, default=None,
+              help="Samples per stride of the time normalisation [paper: 100].")
 @click.option("--events", type=click.Path(path_type=Path), default=None, help="Heel strikes: CSV time, side, label.")
 @click.option("--side", type=click.Choice(["left", "right"]), default=None,
               help="Foot whose heel strikes define strides.")
 @click.option("--min-tsep", type=int, default=None, help="Temporal neighbour exclusion, samples (default: 1 stride).")
 @click.option("--no-figures", is_flag=True, help="Skip the PNG figures.")
 @click.option("--json", "as_json", is_flag=True, help="Print the per-signal results as JSON.")
-def lyapunov(input: Path, outdir: Path, signals: tuple[str, ...], strides: int, windows: int, follow: float,
-             fit_short: str, fit_long: str, delay: int | None, dim: int | None, stride_samples: int | None,
-             samples_per_stride: int, events: Path | None, side: str | None, min_tsep: int | None,
-             no_figures: bool, as_json: bool) -> None:
+def lyapunov(input: Path, outdir: Path, signals: tuple[str, ...], strides: int | None, windows: int | None,
+             follow: float | None, fit_short: str | None, fit_long: str | None, delay: int | None, dim: int | None,
+             stride_samples: int | None, samples_per_stride: int | None, events: Path | None, side: str | None,
+             min_tsep: int | None, no_figures: bool, as_json: bool) -> None:
     """Short- and long-term maximum Lyapunov exponents (Rosenstein) of INPUT."""
     from gaitlab.stages.stability import run
 
-    res = run(input, outdir, analysis="lyapunov", signals=list(signals) or None, strides=strides, windows=windows,
-              follow=follow, fit_short=fit_short, fit_long=fit_long, delay=delay, dim=dim,
-              stride_samples=stride_samples, samples_per_stride=samples_per_stride, events=events, side=side,
-              min_tsep=min_tsep, figures=not no_figures)
+    given = {"strides": strides, "windows": windows, "follow": follow, "fit_short": fit_short, "fit_long": fit_long,
+             "samples_per_stride": samples_per_stride}
+    res = run(input, outdir, analysis="lyapunov", signals=list(signals) or None, delay=delay, dim=dim,
+              stride_samples=stride_samples, events=events, side=side, min_tsep=min_tsep, figures=not no_figures,
+              **{k: v for k, v in given.items() if v is not None})
     _print(res, "lyapunov", as_json)
 
 
@@ -73,13 +74,14 @@ def lyapunov(input: Path, outdir: Path, signals: tuple[str, ...], strides: int, 
 @click.option("-o", "--outdir", type=click.Path(path_type=Path), required=True, help="Output directory.")
 @click.option("--events", type=click.Path(path_type=Path), default=None, help="Heel strikes: CSV time, side, label.")
 @click.option("--side", type=click.Choice(["left", "right"]), default=None, help="Only this side (default: both).")
-@click.option("--cutoff", type=float, default=5.0, show_default=True, help="Low-pass cutoff, Hz.")
+@click.option("--cutoff", type=float, default=None, help="Low-pass cutoff, Hz [paper: 5].")
 @click.option("--no-figures", is_flag=True, help="Skip the PNG figure.")
 @click.option("--json", "as_json", is_flag=True, help="Print the per-side results as JSON.")
-def mos(input: Path, outdir: Path, events: Path | None, side: str | None, cutoff: float, no_figures: bool,
+def mos(input: Path, outdir: Path, events: Path | None, side: str | None, cutoff: float | None, no_figures: bool,
         as_json: bool) -> None:
     """Margins of stability (Hof 2005) per step and side of INPUT, in m."""
     from gaitlab.stages.stability import run
 
-    res = run(input, outdir, analysis="mos", events=events, side=side, cutoff=cutoff, figures=not no_figures)
+    extra = {} if cutoff is None else {"cutoff": cutoff}
+    res = run(input, outdir, analysis="mos", events=events, side=side, figures=not no_figures, **extra)
     _print(res, "mos", as_json)

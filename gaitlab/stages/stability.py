@@ -25,6 +25,15 @@ from typing import Any
 import numpy as np
 
 from gaitlab.errors import InputError
+from gaitlab.stability.lyapunov import (
+    PAPER_FIT_LONG,
+    PAPER_FIT_SHORT,
+    PAPER_FOLLOW_STRIDES,
+    PAPER_SAMPLES_PER_STRIDE,
+    PAPER_STRIDES,
+    PAPER_WINDOWS,
+)
+from gaitlab.stability.mos import PAPER_FILTER_CUTOFF_HZ, PAPER_FILTER_ORDER
 
 log = logging.getLogger("gaitlab.stability")
 
@@ -326,7 +335,7 @@ def _mos(kind: str, data: Any, source: Path, outdir: Path, o: dict, res: dict) -
     import pandas as pd
 
     from gaitlab.io.atomic import write_csv
-    from gaitlab.stability.mos import PAPER_L_M, margins_of_stability, summarise
+    from gaitlab.stability.mos import PAPER_L_M, G, margins_of_stability, summarise
     from gaitlab.stability.signals import FOOT_MARKERS, TOE_FALLBACK, com_from_pelvis, find_marker
 
     if kind != "trial":
@@ -372,7 +381,7 @@ def _mos(kind: str, data: Any, source: Path, outdir: Path, o: dict, res: dict) -
                          "least 2 heel strikes; expected e.g. LASI/RASI/LPSI/RPSI, LHEE, LTOE, LMT5 and heel-strike "
                          "events (or --events FILE.csv)", field="markers")
     res["mos"] = out
-    res["mos_parameters"] = {"cutoff_hz": o["cutoff"], "filter_order": o["filter_order"], "g": 9.81,
+    res["mos_parameters"] = {"cutoff_hz": o["cutoff"], "filter_order": o["filter_order"], "g": G,
                              "step": "heel strike to next heel strike of the same foot"}
     write_csv(outdir / "mos_steps.csv", pd.DataFrame(rows))
     res["tables"].append({"file": "mos_steps.csv", "caption": "margins of stability per step (m)"})
@@ -424,11 +433,12 @@ def _range(v: Any, name: str) -> tuple[float, float]:
 
 
 def run(input: Path, outdir: Path, *, analysis: str = "lyapunov", signals: list[str] | tuple[str, ...] | None = None,
-        strides: int = 150, windows: int = 25, follow: float = 10.0, fit_short: Any = (0.0, 1.0),
-        fit_long: Any = (4.0, 10.0), delay: int | None = None, dim: int | None = None,
-        stride_samples: int | None = None, samples_per_stride: int = 100, events: Path | None = None,
-        side: str | None = None, min_tsep: int | None = None, max_dim: int = 10, fnn_threshold: float = 0.01,
-        ami_bins: int | None = None, cutoff: float = 5.0, filter_order: int = 4, workers: int = 1,
+        strides: int = PAPER_STRIDES, windows: int = PAPER_WINDOWS, follow: float = PAPER_FOLLOW_STRIDES,
+        fit_short: Any = PAPER_FIT_SHORT, fit_long: Any = PAPER_FIT_LONG, delay: int | None = None,
+        dim: int | None = None, stride_samples: int | None = None,
+        samples_per_stride: int = PAPER_SAMPLES_PER_STRIDE, events: Path | None = None, side: str | None = None,
+        min_tsep: int | None = None, max_dim: int = 10, fnn_threshold: float = 0.01, ami_bins: int | None = None,
+        cutoff: float = PAPER_FILTER_CUTOFF_HZ, filter_order: int = PAPER_FILTER_ORDER, workers: int = 1,
         figures: bool = True) -> dict:
     """Lyapunov exponents and / or margins of stability of one recording.
 
