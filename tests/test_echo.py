@@ -222,8 +222,11 @@ def test_stage_on_xsens_opensense(opensense_run):
     assert res["rmse_deg"] < res["baselines"]["ridge_rmse_deg"]
     assert res["rmse_deg"] < 1.5 * res["baselines"]["phase_shift_rmse_deg"]
     assert 1.2 < res["period_s"] < 1.7  # stride period of the OpenSense walk (autocorrelation)
-    names = {c["name"] for c in res["checks"]}
-    assert {"echo ANN RMSE", "ANN beats half-stride phase shift"} <= names
+    assert {c["name"] for c in res["checks"]} == {"echo ANN RMSE", "echo ANN RMSE % of angle range"}
+    beat = {c["name"]: c for c in res["baseline_checks"]}
+    assert beat["ANN beats ridge regression"]["pass"]
+    assert beat["ANN beats half-stride phase shift"]["margin_deg"] == pytest.approx(
+        res["baselines"]["phase_shift_rmse_deg"] - res["rmse_deg"])
     assert all(set(c) >= {"name", "measured", "published", "unit", "tolerance", "pass", "source"}
                for c in res["checks"])
     assert {f["file"] for f in res["figures"]} == {"echo_test.png", "echo_training.png"}

@@ -379,7 +379,7 @@ def result_warnings(res: dict[str, Any]) -> list[str]:
     if 0 < res["n_train"] < FEW_TRAINING_WINDOWS:
         period = res.get("period_s") or float("nan")
         secs = res["n_train"] / res["model"].config.rate
-        out.append(f"only {res['n_train']} training windows ({secs:.1f} s, about {secs / period:.0f} strides): "
+        out.append(f"only {res['n_train']} training windows ({secs:.1f} s, at most {secs / period:.0f} strides): "
                    "the estimator sees few strides")
     for name, key in (("half-stride phase shift", "phase_shift_rmse_deg"), ("ridge regression", "ridge_rmse_deg")):
         if res["rmse_deg"] >= res[key]:
@@ -398,13 +398,15 @@ def checks(res: dict[str, Any]) -> list[dict[str, Any]]:
         {"name": "echo ANN RMSE % of angle range", "measured": res["rmse_pct_range"],
          "published": echo.RMSE_PCT_RANGE_AVSPA, "unit": "%", "tolerance": echo.RMSE_PCT_RANGE_AVSPA,
          "pass": abs(res["rmse_pct_range"] - echo.RMSE_PCT_RANGE_AVSPA) <= echo.RMSE_PCT_RANGE_AVSPA, "source": src},
-        {"name": "ANN beats half-stride phase shift", "measured": res["rmse_deg"],
-         "published": res["phase_shift_rmse_deg"], "unit": "deg", "tolerance": 0.0,
-         "pass": res["rmse_deg"] < res["phase_shift_rmse_deg"], "source": "issue 5 §3 (baseline on the same split)"},
-        {"name": "ANN beats ridge regression", "measured": res["rmse_deg"], "published": res["ridge_rmse_deg"],
-         "unit": "deg", "tolerance": 0.0, "pass": res["rmse_deg"] < res["ridge_rmse_deg"],
-         "source": "issue 5 §3 (baseline on the same windows)"},
     ]
+
+
+def baseline_checks(res: dict[str, Any]) -> list[dict[str, Any]]:
+    """The ANN against both baselines on the same test windows (issue 5 §3: it must beat both)."""
+    return [{"name": f"ANN beats {name}", "ann_rmse_deg": res["rmse_deg"], "baseline_rmse_deg": res[key],
+             "margin_deg": res[key] - res["rmse_deg"], "pass": res["rmse_deg"] < res[key]}
+            for name, key in (("half-stride phase shift", "phase_shift_rmse_deg"),
+                              ("ridge regression", "ridge_rmse_deg"))]
 
 
 def run(input: Path, outdir: Path, **options: Any) -> dict[str, Any]:
@@ -434,7 +436,7 @@ def run(input: Path, outdir: Path, **options: Any) -> dict[str, Any]:
         "config": model.config.to_dict(), "stiffness": {"gain": res["stiffness"][0], "offset": res["stiffness"][1],
                                                         "unit": "N.m/rad"},
         "model": {"npz": "echo_model.npz", "json": "echo_model.json"},
-        "notes": bil.notes, "checks": checks(res), "warnings": warnings,
+        "notes": bil.notes, "checks": checks(res), "baseline_checks": baseline_checks(res), "warnings": warnings,
         "figures": [{"file": png.name, "caption": "Held-back test part: true vs ANN-estimated contralateral "
                      "ankle-foot angle with both baselines, and the stiffness command."},
                     {"file": png_train.name, "caption": "Training and validation loss per epoch (early stopping)."}],
