@@ -212,3 +212,23 @@ def test_synthetic_sagittal_walker_exact_ml_margin():
         r = trial.point_rate
         d = np.linalg.norm(lowpass(trial.markers[f"{pre}HEE"], r)[hs] - lowpass(com, r)[hs], axis=1)
         assert l == pytest.approx(np.mean(d), abs=1e-12)
+
+
+def test_stage_mos_detects_heel_strikes_without_events(tmp_path):
+    """A trial without events: heel strikes come from gaitlab.events.zeni_events (warning recorded); on the
+    synthetic walker they are within 0.1 s of the generator's own Foot Strike events (Zeni's heel-forward
+    maximum precedes contact: 50 ms measured here)."""
+    from gaitlab.stages.stability import run
+    from gaitlab.synth import walk
+
+    trial = walk(8, 0.0).to_trial()
+    truth = np.array([e.time for e in trial.events if e.side == "left" and e.label == "Foot Strike"])
+    trial.with_(events=[]).save(tmp_path / "noev")
+    res = run(tmp_path / "noev", tmp_path / "out", analysis="mos", side="left")
+    assert any("Zeni" in w for w in res["warnings"])
+    import pandas as pd
+
+    steps = pd.read_csv(tmp_path / "out" / "mos_steps.csv")
+    detected = steps["t_start_s"].to_numpy()
+    assert detected.size >= truth.size - 2
+    assert np.all(np.min(np.abs(detected[:, None] - truth[None, :]), axis=1) <= 0.1)

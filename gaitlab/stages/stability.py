@@ -131,8 +131,10 @@ class _Ev:
         self.time, self.side, self.label = time, side, label
 
 
-def _heel_strikes(kind: str, data: Any, events_file: Path | None) -> dict[str, np.ndarray]:
-    from gaitlab.stability.signals import heel_strikes_from_events
+def _heel_strikes(kind: str, data: Any, events_file: Path | None, warnings: list[str] | None = None
+                  ) -> dict[str, np.ndarray]:
+    """Heel-strike times per side: the events file, else the trial's events, else Zeni et al. 2008 from markers."""
+    from gaitlab.stability.signals import FOOT_MARKERS, com_from_pelvis, find_marker, heel_strikes_from_events
 
     if events_file is not None:
         evs = [_Ev(*row) for row in read_events_csv(Path(events_file))]
@@ -140,7 +142,25 @@ def _heel_strikes(kind: str, data: Any, events_file: Path | None) -> dict[str, n
         evs = data.events
     else:
         evs = []
-    return {s: heel_strikes_from_events(evs, s) for s in ("left", "right")}
+    out = {s: heel_strikes_from_events(evs, s) for s in ("left", "right")}
+    if events_file is None and kind == "trial" and not any(v.size for v in out.values()):
+        try:
+            from gaitlab.events import zeni_events
+
+            pelvis = com_from_pelvis(data.markers)
+        except (ImportError, InputError):
+            return out
+        for side in ("left", "right"):
+            heel = find_marker(data.markers, FOOT_MARKERS["heel"][side])
+            toe = find_marker(data.markers, FOOT_MARKERS["toe"][side] + FOOT_MARKERS["mt5"][side])
+            if heel is None or toe is None:
+                continue
+            ev = zeni_events(data.markers[heel], data.markers[toe], pelvis, data.point_rate, side)
+            out[side] = np.sort(ev.loc[ev["label"] == "HS", "time"].to_numpy(dtype=float))
+        if warnings is not None and any(v.size for v in out.values()):
+            warnings.append("no heel-strike events in the recording: detected from heel / toe / pelvis markers "
+                            "(Zeni et al. 2008, gaitlab.events.zeni_events)")
+    return out
 
 
 def _pick_side(hs: dict[str, np.ndarray], side: str | None, source: Path) -> str:
@@ -231,7 +251,7 @@ def _lyapunov(kind: str, data: Any, source: Path, outdir: Path, o: dict, res: di
     stride_samples = o["stride_samples"]
     hs_side = None
     if stride_samples is None:
-        hs = _heel_strikes(kind, data, o["events"])
+        hs = _heel_strikes(kind, data, o["events"], res["warnings"])
         hs_side = _pick_side(hs, o["side"], source)
         heel = hs[hs_side]
         if heel.size < 2:
@@ -343,7 +363,7 @@ def _mos(kind: str, data: Any, source: Path, outdir: Path, o: dict, res: dict) -
                          "metatarsal markers); got a table", field="input")
     trial = data
     com = com_from_pelvis(trial.markers, source)
-    hs = _heel_strikes(kind, trial, o["events"])
+    hs = _heel_strikes(kind, trial, o["events"], res["warnings"])
     sides = [o["side"]] if o["side"] else ["left", "right"]
     out, rows, per_side = {}, [], {}
     for side in sides:
