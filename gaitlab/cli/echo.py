@@ -45,8 +45,9 @@ def train(input: Path, model: Path, rate: float, window: int, horizon: int, trai
     from gaitlab.stages import echo as stage
 
     quiet = _quiet()
-    with click.progressbar(length=max_epochs, label="training", file=sys.stderr,
-                           hidden=quiet) as bar:
+    # no ETA: early stopping usually ends training long before max_epochs
+    with click.progressbar(length=max_epochs, label="training (epochs, early stopping)", file=sys.stderr,
+                           hidden=quiet, show_eta=False, show_pos=True) as bar:
         state = {"done": 0}
 
         def progress(epoch: int, total: int) -> None:
