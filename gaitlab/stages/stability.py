@@ -259,7 +259,8 @@ def _lyapunov(kind: str, data: Any, source: Path, outdir: Path, o: dict, res: di
                              "analysis needs heel strikes (from the trial, --events FILE.csv) or --stride-samples N",
                              field="heel_strikes")
         S = int(o["samples_per_stride"])
-        res["stride_variability"] = stride_variability(heel, MIN_STRIDES_VARIABILITY)
+        if heel.size >= 3:
+            res["stride_variability"] = stride_variability(heel, MIN_STRIDES_VARIABILITY)
         if heel.size - 1 < MIN_STRIDES_VARIABILITY:
             res["warnings"].append(f"{heel.size - 1} strides (< {MIN_STRIDES_VARIABILITY}): no DFA / sample entropy "
                                    "of stride intervals")
@@ -398,8 +399,8 @@ def _mos(kind: str, data: Any, source: Path, outdir: Path, o: dict, res: dict) -
                               "source": "stability paper (seed 003) §II.E.2 (l = 0.91 ± 0.01 m; different subject)"})
     if not out:
         raise InputError(o["events"] or source, "no side has the pelvis, heel, toe and 5th-metatarsal markers and at "
-                         "least 2 heel strikes; expected e.g. LASI/RASI/LPSI/RPSI, LHEE, LTOE, LMT5 and heel-strike "
-                         "events (or --events FILE.csv)", field="markers")
+                         "least 2 heel strikes (" + "; ".join(res["warnings"]) + "); expected e.g. LASI/RASI/LPSI/"
+                         "RPSI, LHEE, LTOE, LMT5 and heel-strike events (or --events FILE.csv)", field="markers")
     res["mos"] = out
     res["mos_parameters"] = {"cutoff_hz": o["cutoff"], "filter_order": o["filter_order"], "g": G,
                              "step": "heel strike to next heel strike of the same foot"}
