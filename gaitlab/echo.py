@@ -337,6 +337,8 @@ class EchoMLP:
         out = {f"param_{i}": p for i, p in enumerate(self.params_)}
         out["normalisation"] = np.array([self.x_mean_, self.x_std_, self.y_mean_, self.y_std_])
         out["format_version"] = np.array([MODEL_FORMAT_VERSION])
+        # the config travels with the weights too (UTF-8 bytes of its JSON), so the npz is self-contained
+        out["config_json"] = np.frombuffer(self.config_json().encode("utf-8"), dtype=np.uint8)
         return out
 
     def meta(self) -> dict[str, Any]:
@@ -359,6 +361,11 @@ class EchoMLP:
                              f"{MODEL_FORMAT_VERSION}")
         model = cls(EchoConfig.from_dict(meta["config"]))
         cfg = model.config
+        if "config_json" in arrays:
+            packed = json.loads(np.asarray(arrays["config_json"], dtype=np.uint8).tobytes().decode("utf-8"))
+            if packed != json.loads(model.config_json()):
+                raise ValueError("the config stored in the npz differs from the JSON's; expected the pair "
+                                 "written together")
         n = int(meta["n_params"])
         params = [np.asarray(arrays[f"param_{i}"], dtype=float) for i in range(n)]
         layers = [cfg.window, *cfg.hidden, 1]

@@ -175,12 +175,18 @@ def test_model_files_round_trip_and_refuse_bad_files(tmp_path):
     npz = stage.save_model(tmp_path / "m", m, r, {"training": {"sha256": "x"}})
     assert npz.name == "m.npz" and (tmp_path / "m.json").is_file()
     with np.load(npz, allow_pickle=False) as z:
-        assert all(z[k].dtype.kind in "fi" for k in z.files)
+        assert all(z[k].dtype.kind in "fiu" for k in z.files)
+        assert json.loads(z["config_json"].tobytes())["window"] == 40
     m2, r2, meta = stage.load_model(tmp_path / "m.json")
     np.testing.assert_array_equal(m2.predict(X), m.predict(X))
     np.testing.assert_array_equal(r2.predict(X), r.predict(X))
     assert meta["format_version"] == echo.MODEL_FORMAT_VERSION and meta["config"]["window"] == 40
     bad = json.loads((tmp_path / "m.json").read_text())
+    bad["config"]["window"] = 41
+    (tmp_path / "m.json").write_text(json.dumps(bad))
+    with pytest.raises(InputError, match="config stored in the npz differs"):
+        stage.load_model(tmp_path / "m")
+    bad["config"]["window"] = 40
     bad["format_version"] = 99
     (tmp_path / "m.json").write_text(json.dumps(bad))
     with pytest.raises(InputError, match="format_version"):

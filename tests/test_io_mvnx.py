@@ -60,6 +60,9 @@ def test_minimal_fixture_facts():
     np.testing.assert_array_equal(r.foot_contacts["RightFoot_Heel"], [False, True, True])
     np.testing.assert_allclose(r.center_of_mass[:, 0], [0, 0.02, 0.04])
     assert mvnx.contact_events(r) == [("Foot Strike", "right", 0.017), ("Foot Off", "left", 0.033)]
+    tab = mvnx.joint_angle_table(r)
+    assert list(tab.columns)[:4] == ["time_s", "jLeftAnkle_x_rad", "jLeftAnkle_y_rad", "jLeftAnkle_z_rad"]
+    np.testing.assert_allclose(np.rad2deg(tab["jRightAnkle_z_rad"]), [-20, -15, -10])
 
 
 def test_read_mvnx_trial_and_dispatch():

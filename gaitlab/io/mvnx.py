@@ -248,6 +248,17 @@ def read_mvnx_recording(path: str | os.PathLike, max_bytes: int = MAX_BYTES) -> 
         version=root.get("version", ""), subject_label=subject.get("label", ""), source=str(p))
 
 
+def joint_angle_table(rec: MvnxRecording):  # -> pandas.DataFrame
+    """Joint angles as a table: ``time_s`` then ``<joint>_x_rad``, ``_y_rad``, ``_z_rad`` per joint (ZXY)."""
+    import pandas as pd
+
+    cols = {"time_s": rec.time}
+    for j in rec.joints:
+        for k, ax in enumerate("xyz"):
+            cols[f"{j}_{ax}_rad"] = rec.joint_angles[j][:, k]
+    return pd.DataFrame(cols)
+
+
 def contact_events(rec: MvnxRecording) -> list[tuple[str, str, float]]:
     """Foot strikes and foot offs from the contact flags: ``(label, side, time s)``.
 
