@@ -458,7 +458,8 @@ def leg2d_filter(t: np.ndarray, x: np.ndarray, cutoff: float, carry_state: bool 
         pass continues from the backward pass's final state (``rtfilter.m`` keeps its state in a
         persistent variable and only resets when time goes backwards), so its first step spans
         ``t0 - (-t0) = 2 t0`` — a start-up transient at the first samples.  ``False``: the forward
-        pass restarts from ``y = x``.
+        pass restarts from ``y = x`` (as rtfilter.m does anyway when ``t0 <= 0``).  The transient
+        depends on the absolute start time: pass leg2d's own time stamps to reproduce it.
 
     Returns
     -------
@@ -488,8 +489,8 @@ def leg2d_filter(t: np.ndarray, x: np.ndarray, cutoff: float, carry_state: bool 
         ybd[i] = C * yb[i - 1] + D * ybd[i - 1] + F * xm
     xf = yb[::-1]
     y, yd, ydd = np.zeros_like(xf), np.zeros_like(xf), np.zeros_like(xf)
-    if carry_state:
-        h = t[0] - tb[-1]
+    h = t[0] - tb[-1]
+    if carry_state and h > 0:  # rtfilter.m resets (y = x) when time does not advance
         A, B, C, D, E, F = _leg2d_coefficients(h, f0)
         xm = (xf[0] + xb[-1]) / 2
         y[0] = A * yb[-1] + B * ybd[-1] + E * xm
