@@ -426,7 +426,8 @@ def _mos_figure(outdir: Path, per_side: dict) -> None:
     for side, st in per_side.items():
         k = np.arange(st.ml.size) + 1
         for ax, v, lab in ((axes[0], st.ml, "MoS_ML"), (axes[1], st.ap, "MoS_AP")):
-            ax.plot(k, v * 100, "o-", color=colours[side], label=f"{side} (mean {np.nanmean(v) * 100:.1f} cm)")
+            ax.plot(k, v * 100, "o-", color=colours[side], ms=5 if k.size <= 30 else 2, lw=1 if k.size <= 30 else 0.6,
+                    alpha=0.85, label=f"{side} (mean {np.nanmean(v) * 100:.1f} cm)")
             ax.set_ylabel(f"{lab} (cm)")
     for ax, title in zip(axes, ("mediolateral: min per step", "anteroposterior: max per step"), strict=True):
         ax.set_xlabel("step number")
