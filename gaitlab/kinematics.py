@@ -774,6 +774,64 @@ def kinematics_from_trial(trial: Any, **options: Any) -> SagittalKinematics:
     return sagittal_kinematics(trial.markers, trial.point_rate, path=trial.provenance.get("source"), **options)
 
 
+#: Heel and toe marker candidates for :func:`foot_angles` (``{p}`` = ``L``/``R``/``L_``/``R_``):
+#: Plug-in Gait / Winter (HEE, TOE), ISB / gaitmap (FCC; TOE, else the FM1–FM5 midpoint), leg2d (MT5).
+FOOT_HEEL = ("{p}HEE", "{p}FCC")
+FOOT_TOE = ("{p}TOE", ("{p}FM1", "{p}FM5"), "{p}MT5")
+
+
+def foot_pitch(heel: np.ndarray, toe: np.ndarray) -> np.ndarray:
+    """Heading-independent sagittal foot angle: φ of the heel -> toe line in its own vertical plane, rad.
+
+    ``φ = atan2(-Δz, |Δ(x, y)|)`` — 0 with the line horizontal, positive toes-down (right-handed
+    about the foot's own left axis, as :func:`segment_angle`).  For turning / curved walks
+    (gaitmap's 2 × 20 m) where one progression direction does not exist.
+
+    Parameters
+    ----------
+    heel, toe
+        (n, 3) lab positions, m (Z up).
+    """
+    d = np.asarray(toe, dtype=float) - np.asarray(heel, dtype=float)
+    return np.arctan2(-d[:, 2], np.hypot(d[:, 0], d[:, 1]))
+
+
+def foot_angles(markers: Mapping[str, np.ndarray], path: Any = None) -> dict[str, np.ndarray]:
+    """:func:`foot_pitch` per side from whichever heel / toe markers the trial has (:data:`FOOT_HEEL`,
+    :data:`FOOT_TOE`).
+
+    Returns
+    -------
+    ``{"left": (n,), "right": (n,)}`` rad, sides with both markers only.
+
+    Raises
+    ------
+    InputError
+        When neither side has a heel and a toe marker.
+    """
+    lut = _lookup(markers)
+
+    def find(names: tuple, p: str) -> np.ndarray | None:
+        for cand in names:
+            group = cand if isinstance(cand, tuple) else (cand,)
+            keys = [n.format(p=p).upper() for n in group]
+            if all(k in lut for k in keys):
+                return np.mean([np.asarray(markers[lut[k]], dtype=float) for k in keys], axis=0)
+        return None
+
+    out = {}
+    for side, prefixes in (("left", ("L", "L_")), ("right", ("R", "R_"))):
+        for p in prefixes:
+            heel, toe = find(FOOT_HEEL, p), find(FOOT_TOE, p)
+            if heel is not None and toe is not None:
+                out[side] = _unwrap(foot_pitch(heel, toe))
+                break
+    if not out:
+        raise InputError(path, "no heel + toe markers (HEE/FCC and TOE/FM1+FM5/MT5) for either foot",
+                         field="markers")
+    return out
+
+
 # ----------------------------------------------------------------------------- OpenSim IK
 
 

@@ -366,3 +366,25 @@ def test_bad_inputs():
 
     with pytest.raises(InputError):
         from_ik_mot(pd.DataFrame({"time": [0.0, 1.0], "pelvis_tilt": [0.0, 0.0]}))
+
+
+def test_foot_pitch_is_heading_independent(shared):
+    from gaitlab.io.tables import read_gaitmap_mocap
+    from gaitlab.kinematics import foot_angles
+
+    heel = np.zeros((4, 3))
+    for heading in (0.0, 2.0, -2.5):
+        d = 0.2 * np.array([np.cos(heading) * np.cos(0.3), np.sin(heading) * np.cos(0.3), -np.sin(0.3)])
+        ang = foot_angles({"L_FCC": heel, "L_TOE": heel + d, "RHEE": heel, "RTOE": heel + d})
+        np.testing.assert_allclose(ang["left"], 0.3)  # toes-down 0.3 rad
+        np.testing.assert_allclose(ang["right"], 0.3)
+    with pytest.raises(InputError):
+        foot_angles({"LKNE": heel})
+    # gaitmap's 2 x 20 m walk with a turn: both feet, plausible range
+    t = read_gaitmap_mocap(shared("gaitmap", "mocap_sample.csv"))
+    ang = foot_angles(t.markers)
+    assert set(ang) == {"left", "right"}
+    for v in ang.values():
+        # measured: -32° (toes up at heel strike) to +70° (toe-off), median -1.5° (flat foot)
+        assert -45 * DEG < np.nanmin(v) < -15 * DEG and 50 * DEG < np.nanmax(v) < 80 * DEG
+        assert abs(np.nanmedian(v)) < 10 * DEG
