@@ -519,6 +519,9 @@ def run_opensim_id(coordinates_mot: str | os.PathLike, external_loads_xml: str |
         else:
             q_all[:, i] = coord.default
             warnings.append(f"coordinate {c} not in {mot.name}; default {coord.default} used")
+    extra = [c for c in df.columns if c != "time" and c not in model.coordinates]
+    if extra:
+        warnings.append(f"{mot.name}: columns {extra} are not coordinates of {model.name or 'the model'}; ignored")
     q, qd, qdd = coordinate_derivatives(t_all, q_all, cutoff)
     lo = t_all[0] if t0 is None else t0
     hi = t_all[-1] if t1 is None else t1
