@@ -83,8 +83,9 @@ def load_bilateral(path: str | os.PathLike, sensor_map: str | os.PathLike | dict
         _, angles, rate, info = xsens.bilateral_ankle_angles(p, smap)
         files = {dev: f for f in p.glob("*.txt") for dev in smap.values() if f.name.upper().endswith(f"_{dev}.TXT")}
         h = hashlib.sha256()
-        for seg in sorted(smap):
-            h.update(f"{seg}={_sha256(files[smap[seg]])}\n".encode())
+        for seg in sorted(smap):  # devices of the map that are not needed for the ankles may be absent
+            if smap[seg] in files:
+                h.update(f"{seg}={_sha256(files[smap[seg]])}\n".encode())
         notes = [f"{s}: neutral {np.degrees(info[s]['neutral']):.2f} deg from standing samples "
                  f"{info[s]['standing']}, shank axes {info[s]['shank_axes']}, foot axes {info[s]['foot_axes']}"
                  for s in SIDES]
