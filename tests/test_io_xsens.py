@@ -249,3 +249,26 @@ def test_no_standing_period_is_a_clean_error():
     acc = rng.normal(0, 3, (n, 3))
     with pytest.raises(InputError, match="no standing period"):
         xsens.ankle_foot_angle(R, R, 100.0, shank_acc=acc, foot_acc=acc, path="rec")
+
+
+def test_ankle_angle_agrees_with_relative_rotation_method(shared):
+    """Cross-method check on xsens_opensense: the sagittal-projection ankle angle vs the rotation of the foot
+    relative to the shank (R_shank^T R_foot, change from the standing mean, component about the shank's
+    flexion axis).  The two differ only through out-of-plane rotation: RMS difference < 3 deg (measured
+    1.6 / 2.2 deg left / right) against a 40-50 deg range."""
+    from scipy.spatial.transform import Rotation
+
+    d = shared("xsens_opensense", "MT_012005D6_009-001_00B4227D.txt").parent
+    frames = xsens.read_mtmanager_dir(d, OPENSENSE_MAP)
+    for sh, ft in (("tibia_l", "calcn_l"), ("tibia_r", "calcn_r")):
+        Rs, Rf = xsens.rotation_matrices(frames[sh]), xsens.rotation_matrices(frames[ft])
+        ang, info = xsens.ankle_foot_angle(Rs, Rf, 100.0, shank_acc=frames[sh][xsens.ACC_COLUMNS].to_numpy(),
+                                           foot_acc=frames[ft][xsens.ACC_COLUMNS].to_numpy())
+        ml = xsens.segment_axes(Rs, 100.0).ml
+        a, b = info["standing"]
+        rel = np.einsum("nji,njk->nik", Rs, Rf)
+        r0 = Rotation.from_matrix(rel[a:b]).mean().as_matrix()
+        rotvec = Rotation.from_matrix(np.einsum("nij,kj->nik", rel, r0)).as_rotvec()
+        other = -(rotvec @ ml)  # toe-up = rotation about the right (-ml) axis in the shank frame
+        diff = np.degrees(ang - other)
+        assert np.sqrt(np.mean(diff ** 2)) < 3.0 and np.degrees(np.ptp(ang)) > 35
