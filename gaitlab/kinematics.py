@@ -52,11 +52,16 @@ set         hip                                  knee         ankle             
 ==========  ==================================  ===========  =================  ============
 winter      RHIP (greater trochanter)            RKNE         RANK               RHEE, RTOE (+RMT5)
 leg2d       RGTRO                                RLEK         RLM                RHEE, RMT5
-pig         regression on ASIS/PSIS (or SACR)    KNE          ANK                HEE, TOE
+pig         regression on ASIS/PSIS (or SACR)    KNE [1]_     ANK [1]_           HEE, TOE
 isb         regression on IAS / IPS              FLE–FME mid  FAL–TAM mid        FCC, FM1–FM5 mid
 ==========  ==================================  ===========  =================  ============
 
 HAT markers: winter RRIB, leg2d RSHO, pig C7 (if present), isb CV7.
+
+.. [1] Plug-in Gait chord function when ``joint_widths`` are given; the midpoint with the
+   medial ``KNE_2`` / ``ANK_2`` markers when present (Helen Hayes + medial markers, as in
+   btkdata/others/Gait.c3d); the lateral marker otherwise.  Sacral marker SACR or VSAC,
+   shank wand TIB or SHA.
 
 Hip joint centre regressions (pelvis frame: origin mid-ASIS, X anterior in the ASIS–PSIS
 plane, Y left along RASI -> LASI, Z up; mm):
@@ -115,8 +120,9 @@ MARKER_SETS: dict[str, dict[str, tuple[str, ...]]] = {
     "leg2d": {"hip": ("{s}GTRO",), "knee": ("{s}LEK",), "ankle": ("{s}LM",), "heel": ("{s}HEE",),
               "toe": ("{s}MT5",), "trunk": ("{s}SHO",)},
     "pig": {"asis": ("{s}ASI",), "psis": ("{s}PSI",), "knee": ("{s}KNE",), "ankle": ("{s}ANK",),
-            "heel": ("{s}HEE",), "toe": ("{s}TOE",), "sacrum": ("SACR",), "trunk": ("C7",),
-            "thigh_wand": ("{s}THI",), "shank_wand": ("{s}TIB",)},
+            "heel": ("{s}HEE",), "toe": ("{s}TOE",), "sacrum": ("SACR", "VSAC"), "trunk": ("C7",),
+            "thigh_wand": ("{s}THI",), "shank_wand": ("{s}TIB", "{s}SHA"),
+            "knee_medial": ("{s}KNE_2",), "ankle_medial": ("{s}ANK_2",)},
     "isb": {"asis": ("{s}IAS",), "psis": ("{s}IPS",), "knee": ("{s}FLE", "{s}FME"), "ankle": ("{s}FAL", "{s}TAM"),
             "heel": ("{s}FCC",), "toe": ("{s}FM1", "{s}FM5"), "trunk": ("CV7",)},
 }
@@ -505,11 +511,11 @@ def detect_marker_set(names: list[str] | tuple[str, ...] | Mapping[str, Any]) ->
     up = {n.upper() for n in names}
     for ms in ("pig", "isb", "leg2d", "winter"):
         for side in SIDES:
-            optional = ("trunk", "mt5", "sacrum", "psis", "thigh_wand", "shank_wand")
+            optional = ("trunk", "mt5", "sacrum", "psis", "thigh_wand", "shank_wand", "knee_medial", "ankle_medial")
             roles = [r for r in MARKER_SETS[ms] if r not in optional]
             if all(any(n.upper() in up for n in _side_names(ms, side, r)) for r in roles):
                 if ms == "pig" and not (any(n.upper() in up for n in _side_names(ms, side, "psis"))
-                                        or "SACR" in up):
+                                        or "SACR" in up or "VSAC" in up):
                     continue
                 if ms == "isb" and not any(n.upper() in up for n in _side_names(ms, side, "psis")):
                     continue
@@ -612,10 +618,10 @@ def sagittal_kinematics(markers: Mapping[str, np.ndarray], rate: float, *, marke
         else:
             sacr = _get(markers, lut, "pig", "left", "sacrum", path, required=False)
             if sacr is None:
-                raise InputError(path, "need LPSI + RPSI (or SACR) for the pelvis; expected posterior pelvis markers",
-                                 field="markers")
+                raise InputError(path, "need LPSI + RPSI (or SACR / VSAC) for the pelvis; expected posterior "
+                                 "pelvis markers", field="markers")
             mid_psis = sacr
-            notes.append("mid-PSIS taken from SACR")
+            notes.append("mid-PSIS taken from the sacral marker")
         pelvis_markers = (la, ra, mid_psis)
         progression_point = 0.5 * (la + ra)
     else:
@@ -656,6 +662,14 @@ def sagittal_kinematics(markers: Mapping[str, np.ndarray], rate: float, *, marke
         s = side[0]
         for role in ("knee", "ankle", "heel", "toe"):
             raw[f"{s}_{role}"] = _get(rot, rl, ms, side, role, path)
+    if ms == "pig" and joint_widths is None:
+        for side in legs:
+            s = side[0]
+            for joint in ("knee", "ankle"):
+                medial = _get(rot, rl, ms, side, f"{joint}_medial", path, required=False)
+                if medial is not None:
+                    raw[f"{s}_{joint}"] = 0.5 * (raw[f"{s}_{joint}"] + medial)
+                    notes.append(f"{side} {joint} centre: midpoint of the lateral and medial (*_2) markers")
     if joint_widths is not None:
         if ms != "pig":
             raise InputError(path, f"joint_widths apply to Plug-in Gait markers, not '{ms}'", field="joint_widths")

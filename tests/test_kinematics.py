@@ -302,6 +302,14 @@ def test_real_marker_sets_detected(shared):
     # Winter's stride: knee flexion peaks ~60° in swing, hip stays within about -10..+30°
     assert 55 * DEG < np.nanmax(k.joint_angles["r_knee"]) < 70 * DEG
     assert -15 * DEG < np.nanmin(k.joint_angles["r_hip"]) and np.nanmax(k.joint_angles["r_hip"]) < 35 * DEG
+    g = read_trial(shared("btkdata", "others/Gait.c3d"))  # Helen Hayes + medial KNE_2 / ANK_2, VSAC
+    kg = sagittal_kinematics(g.markers, g.point_rate)
+    assert kg.marker_set == "pig" and kg.legs == ("left", "right") and kg.pitch_from == "trunk"
+    assert any("medial" in n for n in kg.notes) and any("sacral" in n for n in kg.notes)
+    assert 0.3 < kg.segment_lengths["r_shank"] < 0.5 and 0.3 < kg.segment_lengths["r_thigh"] < 0.55
+    assert 50 * DEG < np.nanmax(kg.joint_angles["r_knee"]) < 75 * DEG
+    h = read_trial(shared("btkdata", "c3d.org/sample10/type-2a.c3d"))
+    assert detect_marker_set(h.markers) == "pig"
     q = read_trial(shared("kineticstoolkit", "Qualisys.c3d"))
     assert detect_marker_set(q.markers) == "isb"
     kq = sagittal_kinematics(q.markers, q.point_rate)
