@@ -83,6 +83,10 @@ STANCE_STIFFNESS_RMSE_PCT = 6.9
 SWING_STIFFENING_DELAY_S = 0.21
 #: AVSPA §IV.E: peak stiffness reached in swing, N·m/rad.
 SWING_PEAK_STIFFNESS_NM_RAD = 22.87
+#: AVSPA §IV.E: RMSE between the performed equilibrium angle and the command θ_est, deg.
+EQ_TRACKING_RMSE_DEG = 8.2
+#: AVSPA §IV.E: the same RMSE as % of the commanded ankle-foot angle range.
+EQ_TRACKING_RMSE_PCT = 25.0
 
 MODES = ("passive", "semi-active", "active")
 SIDES = {"cp": I_CP_M4, "cd": I_CD_M4}
@@ -297,13 +301,15 @@ class Simulation:
     time : (n,) s from heel strike.
     angle, angle_eq : (n,) rad, ankle and equilibrium angle, dorsiflexion +.
     torque, torque_desired : (n,) N·m, device torque and scaled gait torque, plantarflexion +.
-    stiffness, stiffness_desired : (n,) N·m/rad, working-spring stiffness and the command
-        (NaN where no command exists).
+    stiffness, stiffness_desired, stiffness_command : (n,) N·m/rad, working-spring stiffness, the
+        desired stiffness T/Δθ and the command (desired clipped to the 14–35 mm stance range); NaN
+        where no desired stiffness exists.
     roller, roller_cmd : (n,) m, roller travel and its command.
     stance : (n,) bool, HS ≤ t < TO.
     events : dict of event times, s from HS.
-    metrics : dict with stiffness_rmse_Nm_rad, stiffness_rmse_pct, torque_rmse_Nm, swing_delay_s,
-        motor_energy_J, motor_on_s, passive_roller_m.
+    metrics : dict with stiffness_rmse_Nm_rad / _pct (vs the desired stiffness),
+        stiffness_rmse_clipped_Nm_rad (vs the command), saturated_fraction, below_range_fraction,
+        torque_rmse_Nm, swing_delay_s, motor_energy_J, motor_on_s, passive_roller_m.
     """
 
     mode: str
@@ -320,6 +326,7 @@ class Simulation:
     events: dict
     metrics: dict
     torque_scale: float
+    stiffness_command: np.ndarray
 
     def frame(self):
         import pandas as pd
@@ -327,6 +334,7 @@ class Simulation:
         return pd.DataFrame({"time": self.time, "angle": self.angle, "angle_eq": self.angle_eq,
                              "torque": self.torque, "torque_desired": self.torque_desired,
                              "stiffness": self.stiffness, "stiffness_desired": self.stiffness_desired,
+                             "stiffness_command": self.stiffness_command,
                              "roller": self.roller, "roller_cmd": self.roller_cmd,
                              "stance": self.stance.astype(int)})
 
@@ -492,9 +500,16 @@ def simulate(time: np.ndarray, angle: np.ndarray, moment: np.ndarray, events: di
         s = "cd" if side[i] > 0 else "cp"
         k_clip[i] = float(np.clip(k_cmd[i], geometry.stiffness(hi, s), geometry.stiffness(lo, s)))
     m = np.isfinite(k_clip)
-    err = k_dev_side[m] - k_clip[m]
+    # RMSE against the desired stiffness itself (what the gait asks for) and against the command
+    # clipped to the device's stance range (what the actuator can be asked to do); they differ by
+    # the saturation, which is reported as the fraction of the defined samples outside the range.
+    err = k_dev_side[m] - k_cmd[m]
     rmse = float(np.sqrt(np.mean(err**2))) if m.any() else float("nan")
-    rmse_pct = float(rmse / np.mean(k_clip[m]) * 100) if m.any() else float("nan")
+    rmse_pct = float(rmse / np.mean(k_cmd[m]) * 100) if m.any() else float("nan")
+    err_c = k_dev_side[m] - k_clip[m]
+    rmse_clip = float(np.sqrt(np.mean(err_c**2))) if m.any() else float("nan")
+    saturated = float(np.mean(np.abs(k_clip[m] - k_cmd[m]) > 1e-9 * np.abs(k_cmd[m]))) if m.any() else float("nan")
+    below = float(np.mean(k_cmd[m] < k_clip[m])) if m.any() else float("nan")
     st = stance
     torque_rmse = float(np.sqrt(np.mean((trq[st] - t_ref[st]) ** 2)))
     # swing stiffening delay: TO -> stiffness within 1 % of its swing peak
@@ -506,9 +521,213 @@ def simulate(time: np.ndarray, angle: np.ndarray, moment: np.ndarray, events: di
         reach = np.flatnonzero(k_sw >= 0.99 * k_sw[i_pk])
         delay = float(tt[sw][reach[0]] - ev["TO"])
     metrics = {"stiffness_rmse_Nm_rad": rmse, "stiffness_rmse_pct": rmse_pct, "torque_rmse_Nm": torque_rmse,
+               "stiffness_rmse_clipped_Nm_rad": rmse_clip, "saturated_fraction": saturated,
+               "below_range_fraction": below,
+               "desired_median_Nm_rad": float(np.median(k_cmd[m])) if m.any() else float("nan"),
                "swing_delay_s": delay, "motor_energy_J": energy, "motor_on_s": on_time,
                "passive_roller_m": r_pass, "tracked_fraction": float(m.sum() / max(1, st.sum())),
                "swing_peak_stiffness_Nm_rad": float(geometry.stiffness(roller[sw], "cd").max()) if sw.any()
                else float("nan"),
                "peak_plantarflexion_deg": float(-np.min(phi) / DEG)}
-    return Simulation(mode, tt, phi, eq, trq, t_ref, k_dev, k_clip, roller, r_cmd, stance, ev, metrics, scale)
+    return Simulation(mode, tt, phi, eq, trq, t_ref, k_dev, k_cmd, roller, r_cmd, stance, ev, metrics, scale,
+                      k_clip)
+
+
+# ----------------------------------------------------------------------------- HMI (echo control) scenario
+
+#: Working spring in the HMI demonstration: the foot hangs from the suspended prosthesis (§III.C.2.2),
+#: so its weight deflects the joint into plantarflexion (φ < φ_eq) and loads the CP-side leaf.
+HMI_SIDE = "cp"
+
+
+def hmi_mean_desired_stiffness() -> float:
+    """Mean desired stance stiffness of the HMI demonstration, N·m/rad.
+
+    AVSPA §IV.E gives the stance tracking RMSE as 0.75 N·m/rad and as 6.9 % of the desired
+    stiffness, so the desired stiffness averaged 0.75 / 0.069 = 10.87 N·m/rad.
+    """
+    return STANCE_STIFFNESS_RMSE_NM_RAD / (STANCE_STIFFNESS_RMSE_PCT / 100.0)
+
+
+def hmi_stiffness_map(angle_stance: np.ndarray, geometry: Geometry, side: str = HMI_SIDE,
+                      k_mean: float | None = None) -> dict:
+    """Gain and offset of the echo-control stiffness command K = gain·θ + offset (AVSPA §III.C.2.2).
+
+    The paper states only that the target stiffness is linear in the ankle-foot angle. gaitlab fixes
+    the two unknowns from published quantities: the offset puts the mean command over the stance
+    samples at :func:`hmi_mean_desired_stiffness` (10.87 N·m/rad, §IV.E), and the gain is the
+    largest positive slope (stiffer in dorsiflexion, as the ankle's quasi-stiffness rises from CP to
+    CD, §II.A) that keeps the command inside the stiffness range of the 14–35 mm stance roller range
+    (§IV.B, §V) of the working spring over those samples.
+
+    Parameters
+    ----------
+    angle_stance : (m,) rad, dorsiflexion +, ankle-foot angles of the stance samples the map is
+        designed on (the training part of the recording).
+    geometry : identified AVSPA geometry.
+    side : working spring, "cp" or "cd".
+    k_mean : mean command, N·m/rad (default: the published 10.87).
+
+    Returns
+    -------
+    dict with gain (N·m/rad per rad), offset (N·m/rad), k_min, k_max (N·m/rad, the stance range)
+    and k_mean.
+    """
+    a = np.asarray(angle_stance, float)
+    if a.size < 2 or not np.all(np.isfinite(a)) or np.ptp(a) <= 0:
+        raise InputError(None, f"{a.size} stance angles with range {np.ptp(a) if a.size else 0:.3g} rad; expected "
+                         "finite, varying stance angles to design the stiffness command", field="angle")
+    lo, hi = STANCE_ROLLER_RANGE_M
+    k_min, k_max = float(geometry.stiffness(hi, side)), float(geometry.stiffness(lo, side))
+    k_mean = hmi_mean_desired_stiffness() if k_mean is None else float(k_mean)
+    if not k_min < k_mean < k_max:
+        raise InputError(None, f"mean stiffness {k_mean:.3g} N·m/rad outside the {side} stance range "
+                         f"{k_min:.3g}-{k_max:.3g} N·m/rad", field="k_mean")
+    mean = float(a.mean())
+    gain = min((k_mean - k_min) / (mean - a.min()), (k_max - k_mean) / (a.max() - mean))
+    return {"gain": float(gain), "offset": float(k_mean - gain * mean), "k_min": k_min, "k_max": k_max,
+            "k_mean": k_mean, "side": side}
+
+
+@dataclass
+class HmiSimulation:
+    """The echo-controlled, suspended AVSPA (AVSPA §III.C.2.2 / §IV.E), all arrays on ``time``.
+
+    Attributes
+    ----------
+    time : (n,) s, 1 kHz simulation clock (same clock as the input recording).
+    input_angle : (n,) rad, intact-side (left) ankle-foot angle fed to the controller (held per sample).
+    angle_est : (n,) rad, the controller's estimate of the prosthesis-side angle, dorsiflexion +.
+    angle_eq : (n,) rad, performed equilibrium angle (principal motor, ≤ 120 °/s).
+    stiffness_desired : (n,) N·m/rad, echo stiffness command in stance, NaN in swing.
+    stiffness : (n,) N·m/rad, stiffness of the working spring at the roller position (eq. 3).
+    roller, roller_cmd : (n,) m, roller travel and its command.
+    stance : (n,) bool, prosthesis-side HS ≤ t < TO.
+    strides : list of (HS, TO, next HS) times, s.
+    per_stride : per stride swing duration, stiffening delay (s) and swing peak stiffness (N·m/rad).
+    metrics : stiffness_rmse_Nm_rad, stiffness_rmse_pct, swing_delay_s (mean over strides),
+        swing_peak_stiffness_Nm_rad, eq_rmse_deg, eq_rmse_pct, motor_on_s, saturated_fraction.
+    """
+
+    time: np.ndarray
+    input_angle: np.ndarray
+    angle_est: np.ndarray
+    angle_eq: np.ndarray
+    stiffness_desired: np.ndarray
+    stiffness: np.ndarray
+    roller: np.ndarray
+    roller_cmd: np.ndarray
+    stance: np.ndarray
+    strides: list
+    per_stride: list
+    metrics: dict
+    side: str
+
+    def frame(self):
+        import pandas as pd
+
+        return pd.DataFrame({"time": self.time, "input_angle": self.input_angle, "angle_est": self.angle_est,
+                             "angle_eq": self.angle_eq, "stiffness_desired": self.stiffness_desired,
+                             "stiffness": self.stiffness, "roller": self.roller, "roller_cmd": self.roller_cmd,
+                             "stance": self.stance.astype(int)})
+
+
+def simulate_hmi(time: np.ndarray, input_angle: np.ndarray, controller, strides: list[tuple[float, float, float]],
+                 geometry: Geometry, k_min: float, k_max: float, side: str = HMI_SIDE,
+                 dt: float = 1e-3) -> HmiSimulation:
+    """Echo control of the suspended AVSPA: stiffness tracking in stance, stiffening in swing.
+
+    Parameters
+    ----------
+    time : (m,) s, uniform samples of the HMI stream (80 Hz in the paper).
+    input_angle : (m,) rad, intact-side ankle-foot angle, dorsiflexion +.
+    controller : a :class:`gaitlab.echo.EchoController` (trained estimator with ``gain`` and
+        ``offset`` of the stiffness command); it is stepped once per input sample, causally.
+    strides : (HS, TO, next HS) times of the prosthesis side, s, on the clock of ``time``; only
+        strides whose HS comes after the controller's first full window are simulated.
+    geometry : identified AVSPA geometry.
+    k_min, k_max : N·m/rad, the command is clipped to this range (the stance roller range).
+    side : working spring ("cp" when the foot hangs, see :data:`HMI_SIDE`).
+    dt : simulation step, s (commands are held between stream samples).
+
+    Notes
+    -----
+    Per stream sample: θ_est = controller.step(x); stance command K = gain·θ_est + offset
+    (:func:`gaitlab.echo.stiffness_command`, clipped to [k_min, k_max]); roller command x(K) by the
+    inverse of eq. 3. In swing the roller is commanded to the 14 mm swing setting (§IV.B) after TO,
+    as a step, and back to the next stance command in time for the next HS (the swing duration is
+    taken from the stride events, as the replayed bench data provide it; :func:`swing_roller_plan`).
+    The roller moves at the measured lead-screw speeds for the lightest measured load (the foot is
+    unloaded); the equilibrium angle follows θ_est at most at 120 °/s (§IV.B). The foot is suspended,
+    so θ = θ_eq and no torque is produced (§III.C.2.2).
+
+    Metrics follow §IV.E: stiffness RMSE between real and desired stiffness over stance (HS to TO),
+    also as % of the mean desired stiffness; swing delay = time from TO (the stiffening command) to
+    the swing stiffness peak, averaged over strides; equilibrium-angle RMSE vs θ_est, also as % of
+    the commanded angle range.
+    """
+    from gaitlab.echo import stiffness_command
+
+    time = np.asarray(time, float)
+    x = np.asarray(input_angle, float)
+    if time.shape != x.shape or time.size < 3 or not np.all(np.isfinite(x)):
+        raise InputError(None, f"time {time.shape} and input angle {x.shape}; expected equal-length finite arrays",
+                         field="input_angle")
+    rate = 1.0 / float(np.median(np.diff(time)))
+    est = np.empty(x.size)
+    for i, xi in enumerate(x):
+        est[i] = controller.step(float(xi))
+    t_ready = time[min(controller.window - 1, time.size - 1)]
+    strides = [s for s in strides if s[0] >= t_ready and s[2] <= time[-1] and s[0] < s[1] < s[2]]
+    if not strides:
+        raise InputError(None, "no complete prosthesis-side stride (HS, TO, next HS) after the estimator's first "
+                         "window; expected a longer recording", field="events")
+    tt = np.arange(strides[0][0], strides[-1][2] + 1e-12, dt)
+    n = tt.size
+    idx = np.clip(np.floor((tt - time[0]) * rate + 1e-9).astype(int), 0, x.size - 1)
+    th_est = est[idx]
+    k_cmd_all = np.asarray(stiffness_command(th_est, controller.gain, controller.offset, k_min, k_max), float)
+    lo, hi = STANCE_ROLLER_RANGE_M
+    # roller command per stream sample (held), then the swing plan
+    samples, first = np.unique(idx, return_index=True)
+    r_sample = np.array([geometry.roller_for(float(k_cmd_all[i]), side, lo, hi) for i in first])
+    r_cmd = r_sample[np.searchsorted(samples, idx)]
+    stance = np.zeros(n, bool)
+    for hs, to, _ in strides:
+        stance |= (tt >= hs) & (tt < to)
+    per_stride = []
+    plans = []
+    for _hs, to, hs1 in strides:
+        i_to = max(0, int(np.searchsorted(tt, to)) - 1)
+        i_h1 = min(int(np.searchsorted(tt, hs1)), n - 1)
+        r_pk, t_turn = swing_roller_plan(r_cmd[i_to], r_cmd[i_h1], hs1 - to)
+        sw = (tt >= to) & (tt < hs1)
+        r_cmd[sw] = np.where(tt[sw] < to + t_turn, r_pk, r_cmd[i_h1])
+        plans.append((to, hs1, sw))
+    roller = np.empty(n)
+    roller[0] = r_cmd[0]
+    for i in range(1, n):
+        roller[i] = roller_step(roller[i - 1], r_cmd[i], 0.0, dt)
+    k_dev = geometry.stiffness(roller, side)
+    eq = rate_limit(th_est, dt, PRINCIPAL_MAX_SPEED_RAD_S)
+    k_des = np.where(stance, k_cmd_all, np.nan)
+    err = k_dev[stance] - k_des[stance]
+    rmse = float(np.sqrt(np.mean(err**2)))
+    for to, hs1, sw in plans:
+        k_sw = k_dev[sw]
+        i_pk = int(np.argmax(k_sw))
+        per_stride.append({"TO": float(to), "swing_s": float(hs1 - to), "delay_s": float(tt[sw][i_pk] - to),
+                           "peak_Nm_rad": float(k_sw[i_pk]), "stiffness_at_TO_Nm_rad": float(k_sw[0])})
+    unclipped = np.asarray(stiffness_command(th_est[stance], controller.gain, controller.offset), float)
+    eq_rmse = float(np.sqrt(np.mean((eq - th_est) ** 2)))
+    metrics = {"stiffness_rmse_Nm_rad": rmse, "stiffness_rmse_pct": float(rmse / np.mean(k_des[stance]) * 100),
+               "desired_mean_Nm_rad": float(np.mean(k_des[stance])),
+               "swing_delay_s": float(np.mean([p["delay_s"] for p in per_stride])),
+               "swing_peak_stiffness_Nm_rad": float(np.mean([p["peak_Nm_rad"] for p in per_stride])),
+               "eq_rmse_deg": float(np.degrees(eq_rmse)),
+               "eq_rmse_pct": float(eq_rmse / np.ptp(th_est) * 100) if np.ptp(th_est) > 0 else float("nan"),
+               "motor_on_s": float(np.count_nonzero(np.diff(roller)) * dt),
+               "saturated_fraction": float(np.mean((unclipped < k_min) | (unclipped > k_max))),
+               "n_strides": len(strides), "gain": float(controller.gain), "offset": float(controller.offset)}
+    return HmiSimulation(tt, x[idx], th_est, eq, k_des, k_dev, roller, r_cmd, stance, strides, per_stride,
+                         metrics, side)

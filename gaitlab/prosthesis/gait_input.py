@@ -317,3 +317,86 @@ def load_gait(input: Path | str | None = None, side: str = "r") -> GaitRecording
     if p.is_file() and p.name.endswith("leg2d_refresults_DERIVED.csv"):
         return load_leg2d(p)
     return load_stage_dir(p, side)
+
+
+# ----------------------------------------------------------------------------- bilateral IMU (echo control)
+
+#: xsens_opensense sensor -> segment map (MANIFEST.md, verified there against walking_orientations.sto).
+OPENSENSE_SENSOR_MAP = {"tibia_r": "00B4227D", "tibia_l": "00B421ED", "calcn_r": "00B421EF", "calcn_l": "00B421E6"}
+OPENSENSE_DATASET = "xsens_opensense"
+OPENSENSE_PROBE = "MT_012005D6_009-001_00B4227D.txt"
+
+
+@dataclass
+class BilateralRecording:
+    """Both ankle-foot angles of an IMU walk and the prosthesis-side (right) strides.
+
+    Attributes
+    ----------
+    time : (n,) s.
+    left, right : (n,) rad, ankle-foot angles, dorsiflexion +, neutral from the standing period.
+    rate : Hz.
+    hs, to : right-foot heel strikes / toe offs, s (foot-IMU pitch velocity, :func:`gaitlab.events.imu_events`).
+    source : the directory read.
+    """
+
+    time: np.ndarray
+    left: np.ndarray
+    right: np.ndarray
+    rate: float
+    hs: np.ndarray
+    to: np.ndarray
+    source: str
+    notes: list[str] = field(default_factory=list)
+
+    def strides(self) -> list[tuple[float, float, float]]:
+        """(HS, TO, next HS) of every right stride with exactly one TO between its heel strikes, s."""
+        out = []
+        for h0, h1 in zip(self.hs[:-1], self.hs[1:], strict=True):
+            tos = self.to[(self.to > h0) & (self.to < h1)]
+            if tos.size == 1:
+                out.append((float(h0), float(tos[0]), float(h1)))
+        return out
+
+
+def load_bilateral_imu(directory: Path | str | None = None, sensor_map: dict | str | Path | None = None,
+                       ) -> BilateralRecording:
+    """Ankle-foot angles of both legs and right-foot events from Xsens MT Manager exports.
+
+    ``directory`` None reads the ``xsens_opensense`` dataset with :data:`OPENSENSE_SENSOR_MAP`. The map
+    must name shank and foot per side (``tibia_l``/``shank_l``, ``calcn_l``/``foot_l``, ...). Right HS
+    / TO come from the right foot sensor's angular velocity about its flexion axis (toe-down +),
+    signed like the shank's as in :func:`gaitlab.io.xsens.ankle_foot_angle`.
+    """
+    from gaitlab import datasets
+    from gaitlab.events import imu_events
+    from gaitlab.io import xsens
+
+    if directory is None:
+        directory = datasets.path(OPENSENSE_DATASET, OPENSENSE_PROBE).parent
+        sensor_map = OPENSENSE_SENSOR_MAP if sensor_map is None else sensor_map
+    d = Path(directory)
+    if sensor_map is None:
+        raise InputError(d, "a directory of Xsens exports needs a sensor map; expected lines like "
+                         "'tibia_r = 00B4227D'", field="sensor map")
+    smap = sensor_map if isinstance(sensor_map, dict) else xsens.parse_sensor_map(sensor_map)
+    time, angles, rate, info = xsens.bilateral_ankle_angles(d, smap)
+    shank = next((s for s in ("shank_r", "tibia_r") if s in smap), None)
+    foot = next((s for s in ("foot_r", "calcn_r") if s in smap), None)
+    frames = xsens.read_mtmanager_dir(d, {shank: smap[shank], foot: smap[foot]})
+    r_s, r_f = xsens.rotation_matrices(frames[shank]), xsens.rotation_matrices(frames[foot])
+    if not (np.all(np.isfinite(r_s)) and np.all(np.isfinite(r_f))):
+        raise InputError(d, "missing packets in the right shank / foot orientation; expected a complete "
+                         "recording for the foot events", field="PacketCounter")
+    ax_s, ax_f = xsens.segment_axes(r_s, rate), xsens.segment_axes(r_f, rate)
+    ms, mf = np.einsum("nij,j->ni", r_s, ax_s.ml), np.einsum("nij,j->ni", r_f, ax_f.ml)
+    ml = ax_f.ml if np.median(np.sum(ms * mf, axis=1)) > 0 else -ax_f.ml
+    w = xsens.angular_velocity(r_f, rate) @ ml
+    ev = imu_events(np.r_[w, w[-1]], rate, "right")
+    hs = np.sort(ev.loc[ev["label"] == "HS", "time"].to_numpy(float))
+    to = np.sort(ev.loc[ev["label"] == "TO", "time"].to_numpy(float))
+    notes = [f"{s}: neutral {np.degrees(info[s]['neutral']):.2f} deg from the standing period"
+             for s in ("left", "right")]
+    notes.append("right HS/TO from the right foot IMU pitch velocity (gaitlab.events.imu_events)")
+    return BilateralRecording(np.asarray(time, float), angles["left"], angles["right"], float(rate), hs, to, str(d),
+                              notes)

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from gaitlab.errors import InputError
+from gaitlab.errors import DatasetMissing, InputError
 
 MODELS = ("avspa", "sea", "admittance")
 
@@ -32,7 +32,123 @@ def _fig():
     return plt
 
 
-def _avspa(rec, outdir: Path, modes: list[str]) -> tuple[dict, list, list, list]:
+#: Fraction of the bilateral IMU recording used to train the echo estimator (the rest drives the AVSPA).
+ECHO_TRAIN_FRACTION = 0.7
+
+
+def _avspa_hmi(g, outdir: Path, echo_input, sensor_map, echo_model) -> tuple[dict, list, list, list, list]:
+    """The AVSPA human-machine integration demonstration (§III.C.2.2, §IV.E), driven by gaitlab.echo."""
+    from gaitlab import echo
+    from gaitlab.io.atomic import save_figure, write_csv
+    from gaitlab.prosthesis import avspa
+    from gaitlab.prosthesis.gait_input import load_bilateral_imu
+    from gaitlab.signal import resample_rate
+
+    bil = load_bilateral_imu(echo_input, sensor_map)
+    if echo_model is not None:
+        from gaitlab.stages.echo import load_model
+
+        model, _, meta = load_model(echo_model)
+        rate = model.config.rate
+        if model.config.input_side != "left":
+            raise InputError(echo_model, f"echo model input side {model.config.input_side!r}; expected 'left' "
+                             "(the AVSPA demonstration drives a right prosthesis)", field="input_side")
+        tr = meta.get("training", {})
+        trained_here = tr.get("source") == bil.source
+        n_train = int(tr["n_train_samples"]) if trained_here else 0
+    else:
+        model, rate, trained_here = None, echo.RATE_AVSPA, True
+    left = resample_rate(bil.left, bil.rate, rate, "cubic")
+    right = resample_rate(bil.right, bil.rate, rate, "cubic")
+    t = bil.time[0] + np.arange(left.size) / rate
+    if model is None:
+        cfg = echo.EchoConfig(rate=rate, input_side="left")
+        n_train = int(np.floor(ECHO_TRAIN_FRACTION * left.size))
+        x_tr, y_tr, _ = echo.make_windows(left, right, cfg.window, 0, 0, n_train)
+        if x_tr.shape[0] < 200:
+            raise InputError(bil.source, f"{x_tr.shape[0]} training windows; expected a longer walk", field="time")
+        with echo.single_thread_blas():
+            model = echo.EchoMLP(cfg).fit(x_tr, y_tr)
+    strides = bil.strides()
+    t_split = t[n_train] if n_train < t.size else t[-1]
+    design = [s for s in strides if s[1] <= t_split] or strides
+    stance_design = np.zeros(t.size, bool)
+    for hs, to, _ in design:
+        stance_design |= (t >= hs) & (t < to)
+    cmd = avspa.hmi_stiffness_map(right[stance_design], g)
+    ctl = echo.EchoController(model, cmd["gain"], cmd["offset"])
+    test = slice(n_train, None)
+    sim = avspa.simulate_hmi(t[test], left[test], ctl, [s for s in strides if s[0] >= t_split], g,
+                             cmd["k_min"], cmd["k_max"])
+    # estimator quality on the simulated span (reported; the stiffness RMSE is against the command)
+    est_true = np.interp(sim.time, t, right)
+    est_rmse = float(np.degrees(np.sqrt(np.mean((sim.angle_est - est_true) ** 2))))
+    out = {**sim.metrics, "description": (
+               "hmi_echo: AVSPA §III.C.2.2 / §IV.E. Suspended right prosthesis; left ankle-foot angle (Xsens, "
+               f"{rate:g} Hz) -> echo MLP -> estimated right angle; stiffness command linear in the estimate, "
+               "clipped to the 14-35 mm stance range, tracked by the roller in stance, 14 mm swing step after TO; "
+               "equilibrium angle follows the estimate at <= 120 deg/s"),
+           "input": bil.source, "echo_rate_hz": rate, "echo_trained_here": trained_here,
+           "echo_n_train_samples": n_train, "echo_estimate_rmse_deg": est_rmse,
+           "stiffness_map": cmd, "per_stride": sim.per_stride, "working_spring": sim.side}
+    src = "AVSPA §IV.E (HMI demonstration; different subject, estimator and identified gain/offset"
+    checks = [
+        _check("AVSPA HMI stance stiffness RMSE", out["stiffness_rmse_Nm_rad"], avspa.STANCE_STIFFNESS_RMSE_NM_RAD,
+               "N·m/rad", 1.0, src + "; tolerance 100 %)"),
+        _check("AVSPA HMI stance stiffness RMSE % of desired", out["stiffness_rmse_pct"],
+               avspa.STANCE_STIFFNESS_RMSE_PCT, "%", 1.0, src + "; tolerance 100 %)"),
+        _check("AVSPA HMI swing stiffening delay", out["swing_delay_s"], avspa.SWING_STIFFENING_DELAY_S, "s", 0.5,
+               src + "; swing durations of this walk; tolerance 50 %)"),
+        _check("AVSPA HMI swing peak stiffness", out["swing_peak_stiffness_Nm_rad"],
+               avspa.SWING_PEAK_STIFFNESS_NM_RAD, "N·m/rad", 0.5,
+               src + "; 14 mm swing setting of the identified eq. 3; tolerance 50 %)"),
+        _check("AVSPA HMI equilibrium-angle RMSE vs estimate", out["eq_rmse_deg"], avspa.EQ_TRACKING_RMSE_DEG, "deg",
+               1.0, src + "; principal motor modelled as a 120 deg/s rate limit only; tolerance 100 %)"),
+    ]
+    warnings = []
+    if out["saturated_fraction"] > 0.05:
+        warnings.append(f"AVSPA HMI: the stiffness command saturated for {100 * out['saturated_fraction']:.0f} % of "
+                        "stance (estimate outside the design range)")
+    if not trained_here:
+        warnings.append("AVSPA HMI: echo model trained on another recording; the whole input drives the prosthesis")
+    k = slice(None, None, 5)
+    write_csv(outdir / "avspa_hmi.csv", sim.frame().iloc[k])
+    plt = _fig()
+    fig, ax = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
+    ax[0].plot(sim.time, np.degrees(sim.input_angle), color="0.4", label="left (input)")
+    ax[0].plot(sim.time, np.degrees(est_true), "k", lw=1.8, label="right, measured")
+    ax[0].plot(sim.time, np.degrees(sim.angle_est), "C3", label=f"right, echo estimate (RMSE {est_rmse:.1f} deg)")
+    ax[0].plot(sim.time, np.degrees(sim.angle_eq), "C0--", lw=1, label="equilibrium angle (120 deg/s)")
+    ax[0].set_ylabel("ankle-foot angle\n(deg, dorsiflexion +)")
+    ax[0].legend(fontsize=8, ncol=2, loc="lower left")
+    ax[1].plot(sim.time, sim.stiffness, "C1", label="real (eq. 3 at the roller position)")
+    ax[1].plot(sim.time, sim.stiffness_desired, "k:", label="desired (echo command, stance)")
+    ax[1].set_ylabel(f"stiffness, {sim.side.upper()} spring\n(N·m/rad)")
+    ax[1].set_title(f"stance RMSE {out['stiffness_rmse_Nm_rad']:.2f} N·m/rad ({out['stiffness_rmse_pct']:.1f} %), "
+                    f"swing delay {out['swing_delay_s']:.3f} s (published 0.75 N·m/rad, 6.9 %, 0.21 s)", fontsize=9)
+    ax[1].legend(fontsize=8, loc="upper left")
+    ax[2].plot(sim.time, sim.roller * 1000, "C2", label="roller")
+    ax[2].plot(sim.time, sim.roller_cmd * 1000, color="0.5", ls="--", lw=0.8, label="roller command")
+    ax[2].set_ylabel("roller travel (mm)")
+    ax[2].set_xlabel("time (s)")
+    ax[2].invert_yaxis()
+    ax[2].legend(fontsize=8, loc="lower left")
+    for a in ax:
+        for hs, to, _ in sim.strides:
+            a.axvspan(hs, to, color="0.92", zorder=0)
+    fig.tight_layout()
+    save_figure(fig, outdir / "avspa_hmi.png")
+    plt.close(fig)
+    figs = [{"file": "avspa_hmi.png", "caption": "AVSPA echo-control demonstration: angles, stiffness tracking "
+             "(right stance shaded) and roller travel (axis inverted: up = stiffer)"}]
+    tables = [{"file": "avspa_hmi.csv", "caption": "AVSPA HMI scenario at 200 Hz: angles (rad), stiffness "
+               "(N·m/rad), roller (m), stance flag"}]
+    out["notes"] = bil.notes
+    return out, checks, figs, tables, warnings
+
+
+def _avspa(rec, outdir: Path, modes: list[str], echo_input=None, sensor_map=None,
+           echo_model=None) -> tuple[dict, list, list, list, list]:
     from gaitlab.io.atomic import save_figure, write_csv
     from gaitlab.prosthesis import avspa
 
@@ -83,14 +199,8 @@ def _avspa(rec, outdir: Path, modes: list[str]) -> tuple[dict, list, list, list]
         axk[0].plot(sim.time, sim.stiffness, label=f"{mode}")
         axk[1].plot(sim.time, sim.roller * 1000, label=mode)
         axk[2].plot(sim.time, sim.torque, label=mode)
-        if mode != "passive":
-            checks.append(_check(f"AVSPA {mode} swing stiffening delay", sim.metrics["swing_delay_s"],
-                                 avspa.SWING_STIFFENING_DELAY_S, "s", 1.0,
-                                 "AVSPA §IV.E (HMI demo, different gait and command; tolerance 100 %)"))
-            checks.append(_check(f"AVSPA {mode} stance stiffness RMSE", sim.metrics["stiffness_rmse_pct"],
-                                 avspa.STANCE_STIFFNESS_RMSE_PCT, "%", 1.0,
-                                 "AVSPA §IV.E (HMI demo: K linear in angle; here K = T/dtheta; tolerance 100 %)"))
-    axk[0].plot(sim.time, sim.stiffness_desired, "k:", label="desired (clipped)")
+    axk[0].plot(sim.time, sim.stiffness_desired, "k:", label="desired T/Δθ")
+    axk[0].plot(sim.time, sim.stiffness_command, color="0.5", ls="--", lw=0.8, label="command (clipped)")
     axk[0].set_ylabel("stiffness (N·m/rad)")
     axk[1].set_ylabel("roller travel (mm)")
     axk[2].set_ylabel("torque (N·m)")
@@ -103,13 +213,37 @@ def _avspa(rec, outdir: Path, modes: list[str]) -> tuple[dict, list, list, list]
     save_figure(fig_ta, outdir / "avspa_torque_angle.png")
     save_figure(fig_k, outdir / "avspa_stiffness_tracking.png")
     plt.close("all")
+    out["modes_scenario"] = ("gait_per_kg: one cycle of the input gait, torque applied per kg on the bench "
+                             "prototype, desired stiffness K = T/dtheta (eq. 1); not the experiment behind the "
+                             "published 0.75 N·m/rad and 0.21 s (see hmi_echo)")
     figs += [{"file": "avspa_torque_angle.png", "caption": "AVSPA torque vs angle per mode, HS/FF/HO/TO marked"},
              {"file": "avspa_stiffness_tracking.png",
               "caption": "AVSPA stiffness vs desired, roller travel and torque over one cycle (TO = grey line)"}]
     warnings = []
+    k_soft = float(g.stiffness(avspa.STANCE_ROLLER_RANGE_M[1], "cd"))
+    for mode, mt in out["modes"].items():
+        if mt["saturated_fraction"] > 0.1:
+            warnings.append(
+                f"AVSPA gait scenario ({mode}, torque per kg): the desired stiffness T/dtheta (median "
+                f"{mt['desired_median_Nm_rad']:.2f} N·m/rad) lies outside the 14-35 mm stance range for "
+                f"{100 * mt['saturated_fraction']:.0f} % of stance ({100 * mt['below_range_fraction']:.0f} % below the "
+                f"softest CD setting {k_soft:.2f} N·m/rad): stiffness_rmse_Nm_rad "
+                f"({mt['stiffness_rmse_Nm_rad']:.2f}) is saturation-dominated, and stiffness_rmse_clipped_Nm_rad "
+                f"({mt['stiffness_rmse_clipped_Nm_rad']:.2f}) only measures tracking of the clipped command "
+                "(0 means the roller sat at its end stop). Compare the published 0.75 N·m/rad with avspa.hmi_echo")
     if out["modes"].get("semi-active", {}).get("tracked_fraction", 1.0) < 1.0:
         warnings.append("AVSPA: desired stiffness T/dtheta undefined for part of stance (|dtheta| < 1 deg or "
                         "torque and deflection of opposite sign); RMSE over the rest")
+    try:
+        hmi, c, f, t, w = _avspa_hmi(g, outdir, echo_input, sensor_map, echo_model)
+    except DatasetMissing as exc:
+        warnings.append(f"AVSPA HMI (echo-control) scenario not run: {exc}; pass --echo-input DIR")
+    else:
+        out["hmi_echo"] = hmi
+        checks += c
+        figs += f
+        tables += t
+        warnings += w
     return out, checks, figs, tables, warnings
 
 
@@ -285,7 +419,8 @@ def _admittance(rec, outdir: Path) -> tuple[dict, list, list, list, list]:
 
 
 def run(input: Path | str | None, outdir: Path | str, *, model: str = "all", mode: str | None = None,
-        side: str = "r") -> dict:
+        side: str = "r", echo_input: Path | str | None = None, sensor_map: Path | str | dict | None = None,
+        echo_model: Path | str | None = None) -> dict:
     """Run the prosthesis models on a gait and write results.json, CSVs and figures into ``outdir``.
 
     Parameters
@@ -295,6 +430,12 @@ def run(input: Path | str | None, outdir: Path | str, *, model: str = "all", mod
     model : "avspa", "sea", "admittance" or "all".
     mode : AVSPA mode ("passive", "semi-active", "active"); None runs all three.
     side : "l" or "r" for stage directories.
+    echo_input : directory of Xsens MT Manager exports (both shanks and feet) for the AVSPA
+        echo-control scenario; None reads the ``xsens_opensense`` dataset (skipped with a warning
+        when it is not installed).
+    sensor_map : segment -> device map for ``echo_input`` (file or dict).
+    echo_model : a model written by ``gaitlab echo train`` (left -> right); None trains one on the
+        first 70 % of ``echo_input``.
     """
     from gaitlab.io.atomic import write_json
     from gaitlab.prosthesis import avspa
@@ -315,7 +456,8 @@ def run(input: Path | str | None, outdir: Path | str, *, model: str = "all", mod
     todo = MODELS if model == "all" else (model,)
     for name in todo:
         if name == "avspa":
-            part, c, f, t, w = _avspa(rec, outdir, [mode] if mode else list(avspa.MODES))
+            part, c, f, t, w = _avspa(rec, outdir, [mode] if mode else list(avspa.MODES), echo_input, sensor_map,
+                                      echo_model)
         elif name == "sea":
             part, c, f, t, w = _sea(rec, outdir)
         else:
