@@ -255,7 +255,7 @@ def foot_loads(trial: Any, legs: tuple[str, ...], t: np.ndarray, preset: Preset,
         ``{side: FootLoad}`` (lab frame; force N, moment N·m about the lab origin), the contact log of
         :func:`gaitlab.dynamics.assign_loads`, notes.
     """
-    from gaitlab.dynamics import FootLoad, assign_loads, leg2d_filter
+    from gaitlab.dynamics import FootLoad, assign_loads, contacts, leg2d_filter
     from gaitlab.signal import butter_lowpass
 
     n = t.size
@@ -267,7 +267,8 @@ def foot_loads(trial: Any, legs: tuple[str, ...], t: np.ndarray, preset: Preset,
         side = legs[0]
         loads = {s: FootLoad.zeros(n) for s in legs}
         loads[side] = FootLoad(force=raw[:, :2].copy(), moment=raw[:, 2].copy())
-        log = [{"plate": 0, "start": 0, "stop": n, "side": side, "distance_m": None, "far": False}]
+        log = [{"plate": 0, "start": a, "stop": b, "side": side, "distance_m": None, "far": False}
+               for a, b in contacts(raw[:, 1])]
         notes.append("leg2d raw plate channels (ForX, ForY, -MomZ) applied to the foot, as leg2d.m does")
     else:
         # plates already at the point rate are used as they are (ForcePlate.resampled interpolates even at
@@ -439,7 +440,8 @@ def _figures(res: Any, events: list[Any], outdir: Path, pros: Any | None, pside:
                 if len(cyc):
                     vs_cycle = True
                     m, sd = cyc.mean(axis=0), cyc.std(axis=0)
-                    ax.plot(pct, m, color=colours[side[0]], label=f"{side} (n={len(cyc)})")
+                    ax.plot(pct, m, color=colours[side[0]], ls="--" if side == "left" else "-",
+                            label=f"{side} (n={len(cyc)})")
                     ax.fill_between(pct, m - sd, m + sd, color=colours[side[0]], alpha=0.2)
                 else:
                     ax.plot(res.time, y, color=colours[side[0]], label=side)
