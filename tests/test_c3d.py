@@ -393,3 +393,32 @@ def test_write_refuses_non_integer_analog_ratio(tmp_path):
     with pytest.raises(InputError, match="integer multiple"):
         write_c3d(bad, tmp_path / "bad.c3d")
     assert not (tmp_path / "bad.c3d").exists()
+
+
+def test_long_trial_frame_count(tmp_path):
+    """Beyond the 16-bit header (last frame 65535) the count comes from TRIAL:ACTUAL_START/END_FIELD (two
+    16-bit words each): a file holding 65535 frames that declares 70000 is refused as truncated, the same file
+    declaring 65535 passes the guard."""
+    import ezc3d
+
+    def make(end_field: list[int]) -> str:
+        c = ezc3d.c3d()
+        c["parameters"]["POINT"]["RATE"]["value"] = [1000.0]
+        c["parameters"]["POINT"]["LABELS"]["value"] = ("a",)
+        c["data"]["points"] = np.ones((4, 1, 65535))
+        c.add_parameter("TRIAL", "ACTUAL_START_FIELD", [1, 0])
+        c.add_parameter("TRIAL", "ACTUAL_END_FIELD", end_field)
+        p = str(tmp_path / f"long{end_field[0]}.c3d")
+        c.write(p)
+        return p
+
+    assert inspect_c3d(make([65535, 0])).frames == 65535
+    with pytest.raises(InputError, match="70000 frames"):
+        inspect_c3d(make([70000 - 65536, 1]))
+
+
+def test_write_refuses_more_frames_than_ezc3d_writes(tmp_path):
+    """ezc3d 1.7.2 silently writes a 70000-frame trial as 65535 frames (measured): write_c3d refuses instead."""
+    t = Trial(point_rate=1000.0, markers={"a": np.zeros((70000, 3))})
+    with pytest.raises(InputError, match="at most 65535"):
+        write_c3d(t, tmp_path / "long.c3d")

@@ -807,6 +807,8 @@ def _subject(params: dict, notes: list[str]) -> Subject:
 
 
 # ============================================================================ write
+#: Most frames write_c3d accepts: ezc3d 1.7.2 writes a 70000-frame trial as 65535 frames (measured).
+MAX_WRITE_FRAMES = 65535
 #: Plug-in Gait output groups written back with the units Nexus uses (inverse of the reader).
 _PIG_WRITE = {"rad": ("ANGLES", 180.0 / np.pi), "N.m/kg": ("MOMENTS", 1000.0), "W/kg": ("POWERS", 1.0),
               "N/kg": ("FORCES", 1.0), "%BW": ("FORCES", 1.0)}
@@ -871,6 +873,9 @@ def write_c3d(trial: Trial, path: str | os.PathLike) -> Path:
     rate = float(trial.point_rate)
     if not (math.isfinite(rate) and rate > 0):
         raise InputError(src, f"point rate {rate!r}; expected > 0 Hz", field="point_rate")
+    if n > MAX_WRITE_FRAMES:
+        raise InputError(src, f"{n} frames; expected at most {MAX_WRITE_FRAMES} (ezc3d 1.7.2 writes a 16-bit "
+                         "frame count and silently truncates longer trials)", field="frames")
 
     c = ezc3d.c3d()
     names = list(trial.markers) + list(trial.model_outputs)

@@ -340,10 +340,24 @@ def _check_counts(layout: C3DLayout) -> None:
         raise _fail(p, f"POINT:DATA_START is {pstart} but the header says block {layout.data_block}; expected equal",
                     "POINT:DATA_START")
     frames = layout.last_frame - layout.first_frame + 1 if layout.last_frame >= layout.first_frame else 0
-    # Files longer than 65535 frames carry the true count in POINT:FRAMES / TRIAL:ACTUAL_END_FIELD
     pf = _as_count(layout, "POINT", "FRAMES")
-    if frames == 0 or (pf is not None and pf > frames and layout.last_frame == 65535):
-        frames = pf or 0
+    if layout.last_frame == 65535:
+        # the 16-bit header saturates: longer files carry the count in TRIAL:ACTUAL_START/END_FIELD
+        # (two unsigned 16-bit words each) or POINT:LONG_FRAMES (float)
+        start = layout.parameters.get("TRIAL", {}).get("ACTUAL_START_FIELD")
+        end = layout.parameters.get("TRIAL", {}).get("ACTUAL_END_FIELD")
+        long_frames = layout.get("POINT", "LONG_FRAMES")
+        words = [start, end]
+        if all(w is not None and not isinstance(w.value, str) and len(w.value) == 2
+               and all(math.isfinite(v) and v == int(v) for v in w.value) for w in words):
+            lo = [int(v) % 65536 for v in start.value]
+            hi = [int(v) % 65536 for v in end.value]
+            frames = (hi[0] + 65536 * hi[1]) - (lo[0] + 65536 * lo[1]) + 1
+        elif isinstance(long_frames, float) and math.isfinite(long_frames) and long_frames > frames:
+            frames = int(long_frames)
+        pf = None
+    elif frames == 0 and pf:
+        frames = pf
     if pf is not None and frames < 65535 and pf != frames:
         raise _fail(p, f"POINT:FRAMES is {pf} but the header declares frames {layout.first_frame}-{layout.last_frame} "
                     f"({frames}); expected equal (corrupt header or parameters?)", "POINT:FRAMES")
