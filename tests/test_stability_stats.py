@@ -98,3 +98,47 @@ def test_stride_variability_short_and_bad():
     assert v["n_strides"] == 50 and v["dfa_alpha"] is None and v["sample_entropy"] is None
     with pytest.raises(InputError, match="increasing"):
         stride_variability(np.array([0.0, 1.0, 1.0, 2.0]))
+
+
+def test_exact_with_ties_enumeration():
+    """Ties + small sample: exact conditional p. One value below 179 tied ones: p = 1/180 (the only assignment as
+    extreme is the observed one); the normal approximation would give ~1e-40."""
+    r = rank_sum(np.full(179, 0.135), np.array([0.08]))
+    assert r["p"] == pytest.approx(1 / 180, rel=1e-12) and "permutation" in r["method"]
+    assert r["r_rb"] == 1.0
+
+
+def test_exact_with_ties_matches_bruteforce():
+    """Small tied samples: p equals a brute-force enumeration of all C(11, 5) labellings of the pooled mid-ranks."""
+    from itertools import combinations
+
+    a = np.array([1.0, 2.0, 2.0, 3.0, 3.0, 3.0])
+    b = np.array([2.0, 3.0, 4.0, 4.0, 5.0])
+    ranks = sps.rankdata(np.concatenate([a, b]))
+    w_obs = ranks[:6].sum()
+    ws = np.array([ranks[list(c)].sum() for c in combinations(range(11), 6)])
+    p_ref = np.mean(np.abs(ws - 36.0) >= abs(w_obs - 36.0) - 1e-9)
+    r = rank_sum(a, b)
+    assert r["p"] == pytest.approx(p_ref, rel=1e-12)
+    assert r["w"] == pytest.approx(w_obs)
+
+
+def test_compare_stage_outputs(tmp_path):
+    """compare(): per-window λ and per-step MoS of two stability output folders -> rank-sum per measure."""
+    import pandas as pd
+
+    from gaitlab.stages.stability import compare
+
+    rng = np.random.default_rng(5)
+    for name, shift in (("a", 0.0), ("b", 0.3)):
+        d = tmp_path / name
+        d.mkdir()
+        pd.DataFrame({"signal": "com-ml", "window": range(25), "first_stride": range(25),
+                      "lambda_s": rng.normal(1.0 + shift, 0.05, 25),
+                      "lambda_l": rng.normal(0.05, 0.01, 25)}).to_csv(d / "lyapunov_windows.csv", index=False)
+    res = compare(tmp_path / "a", tmp_path / "b", tmp_path / "out")
+    assert set(res["tests"]) == {"com-ml/lambda_s", "com-ml/lambda_l"}
+    assert res["tests"]["com-ml/lambda_s"]["significant"] and res["tests"]["com-ml/lambda_s"]["r_rb"] < -0.9
+    assert (tmp_path / "out" / "compare.csv").is_file()
+    with pytest.raises(InputError, match="expected the output directory"):
+        compare(tmp_path / "out", tmp_path / "b", tmp_path / "out2")

@@ -1,4 +1,4 @@
-"""``gaitlab stability lyapunov|mos`` — thin layer over :func:`gaitlab.stages.stability.run`."""
+"""``gaitlab stability lyapunov|mos|compare`` — thin layer over :mod:`gaitlab.stages.stability`."""
 
 from __future__ import annotations
 
@@ -85,3 +85,26 @@ def mos(input: Path, outdir: Path, events: Path | None, side: str | None, cutoff
     extra = {} if cutoff is None else {"cutoff": cutoff}
     res = run(input, outdir, analysis="mos", events=events, side=side, figures=not no_figures, **extra)
     _print(res, "mos", as_json)
+
+
+@stability.command(name="compare")
+@click.argument("a", type=click.Path(path_type=Path))
+@click.argument("b", type=click.Path(path_type=Path))
+@click.option("-o", "--outdir", type=click.Path(path_type=Path), required=True, help="Output directory.")
+@click.option("--alpha", type=float, default=None, help="Significance level [paper: 0.01].")
+@click.option("--json", "as_json", is_flag=True, help="Print the tests as JSON.")
+def compare(a: Path, b: Path, outdir: Path, alpha: float | None, as_json: bool) -> None:
+    """Wilcoxon rank-sum (with rank-biserial r) between two 'stability' output directories A and B."""
+    from gaitlab.io.atomic import to_json
+    from gaitlab.stages.stability import compare as run_compare
+
+    res = run_compare(a, b, outdir, alpha=alpha)
+    if as_json:
+        click.echo(to_json(res["tests"]), nl=False)
+        return
+    for w in res["warnings"]:
+        click.echo(f"gaitlab: warning: {w}", err=True)
+    for name, r in res["tests"].items():
+        star = " *" if r["significant"] else ""
+        click.echo(f"{name}: median {r['median_a']:.4g} vs {r['median_b']:.4g}, p = {r['p']:.3g}, "
+                   f"r_rb = {r['r_rb']:+.2f} (n {r['n_a']}/{r['n_b']}){star}")

@@ -534,3 +534,75 @@ def run(input: Path, outdir: Path, *, analysis: str = "lyapunov", signals: list[
         log.warning("%s", w)
     write_json(outdir / "results.json", res)
     return res
+
+
+# ------------------------------------------------------------------------------------------ compare
+def compare(a: Path, b: Path, outdir: Path, *, alpha: float | None = None) -> dict:
+    """Wilcoxon rank-sum between two conditions from two ``stability`` output directories.
+
+    Samples are the per-window exponents (``lyapunov_windows.csv``: λ_S and λ_L per signal) and
+    the per-step margins (``mos_steps.csv``: MoS_ML and MoS_AP per side) — as the paper compares
+    controllers over 25 windows and 175 steps.  Every measure present in both is tested.
+
+    Returns
+    -------
+    dict with ``tests``: ``{"<signal or side>/<measure>": rank_sum(...)}`` plus ``checks``,
+    ``warnings``, ``figures``, ``tables``; written to ``outdir/results.json`` and ``compare.csv``.
+    """
+    import pandas as pd
+
+    from gaitlab.io.atomic import write_csv, write_json
+    from gaitlab.stability.stats import PAPER_ALPHA, rank_sum
+
+    alpha = PAPER_ALPHA if alpha is None else float(alpha)
+
+    def samples(d: Path) -> dict[str, np.ndarray]:
+        d = Path(d)
+        if not d.is_dir():
+            raise InputError(d, "not a directory; expected the output directory of 'gaitlab stability'")
+        out: dict[str, np.ndarray] = {}
+        for fname, key, measures in (("lyapunov_windows.csv", "signal", ("lambda_s", "lambda_l")),
+                                     ("mos_steps.csv", "side", ("mos_ml_m", "mos_ap_m"))):
+            p = d / fname
+            if not p.is_file():
+                continue
+            try:
+                df = pd.read_csv(p)
+            except (OSError, ValueError, pd.errors.ParserError) as exc:
+                raise InputError(p, f"not a readable CSV ({exc})") from None
+            missing = [c for c in (key, *measures) if c not in df.columns]
+            if missing:
+                raise InputError(p, f"missing column(s) {missing}; expected a gaitlab stability table",
+                                 field="columns")
+            for group, sub in df.groupby(key):
+                for m in measures:
+                    v = pd.to_numeric(sub[m], errors="coerce").to_numpy(dtype=float)
+                    out[f"{group}/{m}"] = v[np.isfinite(v)]
+        if not out:
+            raise InputError(d, "no lyapunov_windows.csv or mos_steps.csv; expected the output directory of "
+                             "'gaitlab stability lyapunov|mos'")
+        return out
+
+    sa, sb = samples(Path(a)), samples(Path(b))
+    res: dict[str, Any] = {"a": str(a), "b": str(b), "alpha": alpha, "tests": {}, "checks": [], "warnings": [],
+                           "figures": [], "tables": []}
+    rows = []
+    for name in sorted(set(sa) & set(sb)):
+        if sa[name].size == 0 or sb[name].size == 0:
+            res["warnings"].append(f"{name}: no finite values in one condition; not tested")
+            continue
+        r = rank_sum(sa[name], sb[name], alpha)
+        res["tests"][name] = r
+        rows.append({"measure": name, **r})
+    for name in sorted(set(sa) ^ set(sb)):
+        res["warnings"].append(f"{name}: present in only one condition; not tested")
+    if not rows:
+        raise InputError(Path(b), "no measure in common with the first condition; expected outputs of the same "
+                         "analysis", field="measures")
+    outdir = Path(outdir)
+    outdir.mkdir(parents=True, exist_ok=True)
+    write_csv(outdir / "compare.csv", pd.DataFrame(rows))
+    res["tables"].append({"file": "compare.csv", "caption": f"Wilcoxon rank-sum per measure (alpha {alpha:g}), "
+                          "rank-biserial r > 0 when condition a is larger"})
+    write_json(outdir / "results.json", res)
+    return res
