@@ -51,6 +51,7 @@ def test_minimal_fixture_facts():
     assert r.frame_rate == 60.0 and r.version == "4" and r.subject_label == "fixture"
     assert r.segments == ["Pelvis", "LeftLowerLeg", "LeftFoot", "RightLowerLeg", "RightFoot"]
     assert r.joints == ["jLeftAnkle", "jRightAnkle"] and r.contacts[0] == "LeftFoot_Heel"
+    assert r.connectors["jRightAnkle"] == ("RightLowerLeg/jRightAnkle", "RightFoot/jRightAnkle")
     np.testing.assert_allclose(r.time, [0.0, 0.017, 0.033])
     np.testing.assert_array_equal(r.frame_index, [0, 1, 2])
     np.testing.assert_allclose(np.rad2deg(r.flexion("jLeftAnkle")), [10, 12, 14])
@@ -96,7 +97,9 @@ def test_progression_rotation_applied():
 def test_write_read_round_trip(tmp_path):
     """write_mvnx -> read: positions and angles to the 6 written decimals (angles in deg), times to 0.5 ms."""
     rec = synthetic_walk(3.0)
+    rec.connectors = {"jLeftAnkle": ("LeftLowerLeg/jLeftAnkle", "LeftFoot/jLeftAnkle")}
     back = mvnx.read_mvnx_recording(mvnx.write_mvnx(tmp_path / "w.mvnx", rec))
+    assert back.connectors == rec.connectors
     assert back.segments == rec.segments and back.joints == rec.joints and back.contacts == rec.contacts
     np.testing.assert_allclose(back.position, rec.position, atol=1e-6)
     np.testing.assert_allclose(back.orientation, rec.orientation, atol=1e-6)

@@ -7,6 +7,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from gaitlab.errors import InputError
 from gaitlab.io import xsens
@@ -165,6 +167,14 @@ def test_unwrap_counter():
         xsens.unwrap_counter(np.array([5, 6, 6, 7]))
     with pytest.raises(InputError, match="PacketCounter"):
         xsens.unwrap_counter(np.array([5, 9, 7]))
+
+
+@settings(max_examples=200, deadline=None)
+@given(start=st.integers(0, 65535), steps=st.lists(st.integers(1, 300), min_size=1, max_size=400))
+def test_unwrap_counter_property(start, steps):
+    """Any increasing packet sequence (gaps < 32768) written modulo 65536 unwraps to itself."""
+    true = start + np.concatenate([[0], np.cumsum(steps)])
+    np.testing.assert_array_equal(xsens.unwrap_counter(true % 65536), true)
 
 
 def test_dir_alignment_wraparound_and_dropouts(tmp_path):

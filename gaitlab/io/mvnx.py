@@ -66,6 +66,7 @@ class MvnxRecording:
     foot_contacts : contact label -> (n,) bool.
     center_of_mass : (n, 3) m or None.
     version, subject_label : strings from the file.
+    connectors : joint label -> (connector1, connector2), e.g. ``("RightLowerLeg/jRightAnkle", ...)``.
     """
 
     frame_rate: float
@@ -82,7 +83,7 @@ class MvnxRecording:
     version: str = ""
     subject_label: str = ""
     source: str = ""
-    extra: dict = field(default_factory=dict)
+    connectors: dict[str, tuple[str, str]] = field(default_factory=dict)
 
     def flexion(self, joint: str) -> np.ndarray:
         """(n,) rad: the z (flexion / extension; ankle dorsiflexion +) angle of ``joint``."""
@@ -179,7 +180,15 @@ def read_mvnx_recording(path: str | os.PathLike, max_bytes: int = MAX_BYTES) -> 
     segments = [s.get("label", "") for s in _children(_child(subject, "segments"), "segment")]
     if not segments or any(not s for s in segments):
         raise InputError(p, "no labelled <segment> elements; expected <segments><segment label=...>", field="segments")
-    joints = [j.get("label", "") for j in _children(_child(subject, "joints"), "joint")]
+    joint_els = _children(_child(subject, "joints"), "joint")
+    joints = [j.get("label", "") for j in joint_els]
+    if any(not j for j in joints) or len(set(joints)) != len(joints):
+        raise InputError(p, f"joint labels {joints}; expected unique non-empty labels", field="joints")
+    connectors = {}
+    for j in joint_els:
+        c1, c2 = _child(j, "connector1"), _child(j, "connector2")
+        if c1 is not None and c2 is not None:
+            connectors[j.get("label")] = ((c1.text or "").strip(), (c2.text or "").strip())
     cdefs = _children(_child(subject, "footContactDefinition"), "contactDefinition")
     if cdefs:
         order = sorted(cdefs, key=lambda c: int(c.get("index", "0")))
@@ -245,7 +254,8 @@ def read_mvnx_recording(path: str | os.PathLike, max_bytes: int = MAX_BYTES) -> 
         joint_angles={j: angles[:, i, :] for i, j in enumerate(joints)},
         foot_contacts={c: np.array(fc)[:, i].astype(bool) for i, c in enumerate(contacts)} if fc else {},
         center_of_mass=np.array(com) if len(com) == n else None,
-        version=root.get("version", ""), subject_label=subject.get("label", ""), source=str(p))
+        version=root.get("version", ""), subject_label=subject.get("label", ""), source=str(p),
+        connectors=connectors)
 
 
 def joint_angle_table(rec: MvnxRecording):  # -> pandas.DataFrame
@@ -334,8 +344,9 @@ def write_mvnx(path: str | os.PathLike, rec: MvnxRecording) -> Path:
     joints = el(subj, "joints")
     for j in rec.joints:
         e = el(joints, "joint", label=j)
-        el(e, "connector1", f"?/{j}")
-        el(e, "connector2", f"?/{j}")
+        if j in rec.connectors:
+            el(e, "connector1", rec.connectors[j][0])
+            el(e, "connector2", rec.connectors[j][1])
     fcd = el(subj, "footContactDefinition")
     for i, c in enumerate(rec.contacts):
         el(fcd, "contactDefinition", index=str(i), label=c)
