@@ -79,16 +79,11 @@ def test_read_mvnx_trial_and_dispatch():
     assert trial.provenance["format"] == "mvnx" and len(trial.provenance["sha256"]) == 64
 
 
-def test_progression_rotation_applied():
+def test_progression_rotation_applied(tmp_path):
     """Walking along MVN +Y (heading 90 deg) becomes gaitlab +X; Z stays up."""
     rec = synthetic_walk(4.0, heading=np.pi / 2)
-    trial_path = FIX.parent.parent / "__never_written__"
-    assert not trial_path.exists()
-    import tempfile
-
-    with tempfile.TemporaryDirectory() as d:
-        p = mvnx.write_mvnx(Path(d) / "turned.mvnx", rec)
-        trial = mvnx.read_mvnx(p)
+    trial = mvnx.read_mvnx(mvnx.write_mvnx(tmp_path / "turned.mvnx", rec))
+    np.testing.assert_allclose(trial.lab_rotation, [[0, 1, 0], [-1, 0, 0], [0, 0, 1]], atol=1e-12)
     pel = trial.markers["Pelvis"]
     assert pel[-1, 0] - pel[0, 0] == pytest.approx(1.2 * (len(pel) - 1) / 60.0, abs=1e-5)
     assert np.abs(pel[:, 1]).max() < 1e-5 and np.allclose(pel[:, 2], 0.95)
