@@ -186,3 +186,9 @@ def test_nearest_neighbours_property(n, tsep, seed, coarse):
 def test_nearest_neighbours_no_admissible_raises():
     with pytest.raises(InputError, match="no neighbour"):
         nearest_neighbours(np.random.default_rng(0).standard_normal((20, 2)), 15)
+
+
+def test_ami_delay_equals_first_minimum_of_full_curve():
+    """The early-stopping search returns the first minimum of the full AMI curve."""
+    x = lorenz(6000)[:, 0]
+    assert ami_delay(x, max_lag=200) == first_minimum(mutual_information(x, 200))

@@ -103,21 +103,27 @@ def mutual_information(x: np.ndarray, max_lag: int, bins: int | None = None) -> 
     b = sturges_bins(n) if bins is None else int(bins)
     if b < 2:
         raise InputError(None, f"bins {b}; expected >= 2", field="bins")
+    codes = _codes(x, b)
+    return np.array([_mi_at(codes, b, lag) for lag in range(max_lag + 1)])
+
+
+def _codes(x: np.ndarray, b: int) -> np.ndarray:
+    """Equal-width bin index (0..b-1) of every sample over [min x, max x]."""
     lo, hi = float(x.min()), float(x.max())
     if hi <= lo:
         raise InputError(None, "series is constant; mutual information is undefined", field="series")
-    codes = np.minimum(((x - lo) / (hi - lo) * b).astype(np.int64), b - 1)
-    out = np.empty(max_lag + 1)
-    for lag in range(max_lag + 1):
-        a = codes[: n - lag]
-        c = codes[lag:]
-        joint = np.bincount(a * b + c, minlength=b * b).reshape(b, b).astype(float)
-        joint /= joint.sum()
-        pa = joint.sum(axis=1)
-        pc = joint.sum(axis=0)
-        nz = joint > 0
-        out[lag] = float(np.sum(joint[nz] * np.log(joint[nz] / np.outer(pa, pc)[nz])))
-    return out
+    return np.minimum(((x - lo) / (hi - lo) * b).astype(np.int64), b - 1)
+
+
+def _mi_at(codes: np.ndarray, b: int, lag: int) -> float:
+    """Mutual information (nats) of the binned pairs (codes[t], codes[t + lag])."""
+    n = codes.shape[0]
+    joint = np.bincount(codes[: n - lag] * b + codes[lag:], minlength=b * b).reshape(b, b).astype(float)
+    joint /= joint.sum()
+    pa = joint.sum(axis=1)
+    pc = joint.sum(axis=0)
+    nz = joint > 0
+    return float(np.sum(joint[nz] * np.log(joint[nz] / np.outer(pa, pc)[nz])))
 
 
 def first_minimum(values: np.ndarray) -> int | None:
@@ -147,10 +153,23 @@ def ami_delay(x: np.ndarray, max_lag: int | None = None, bins: int | None = None
         When the AMI has no minimum up to ``max_lag`` (too short a series or a trend).
     """
     x = _as_series(x)
+    n = x.shape[0]
     if max_lag is None:
-        max_lag = max(2, min(x.shape[0] // 4, 1000))
-    ami = mutual_information(x, max_lag, bins)
-    k = first_minimum(ami)
+        max_lag = max(2, min(n // 4, 1000))
+    if max_lag < 2 or max_lag >= n - 1:
+        raise InputError(None, f"max_lag {max_lag} must be in [2, {n - 2}] for {n} samples", field="max_lag")
+    b = sturges_bins(n) if bins is None else int(bins)
+    if b < 2:
+        raise InputError(None, f"bins {b}; expected >= 2", field="bins")
+    codes = _codes(x, b)
+    # lag by lag, stopping at the first minimum (same result as first_minimum(mutual_information(...)))
+    ami = [_mi_at(codes, b, 0), _mi_at(codes, b, 1)]
+    k = None
+    for lag in range(2, max_lag + 1):
+        ami.append(_mi_at(codes, b, lag))
+        if ami[lag - 2] > ami[lag - 1] <= ami[lag]:
+            k = lag - 1
+            break
     if k is None:
         raise InputError(None, f"average mutual information has no minimum up to lag {max_lag} samples "
                          "(series too short or non-stationary); give the delay explicitly", field="delay")
