@@ -121,16 +121,25 @@ def pig_id(path, *, centres: str) -> dict:
             ours = res.moment[f"{side[0]}_{joint}"] / mass
             sel = stance & np.isfinite(pig) & np.isfinite(ours)
             d = ours[sel] - pig[sel]
+            # PiG's output low-passed like our markers (6 Hz): separates its frame-to-frame noise
+            fin = np.isfinite(pig)
+            pig_f = np.full_like(pig, np.nan)
+            pig_f[fin] = butter_lowpass(pig[fin], rate, 6.0)
+            df = ours[sel] - pig_f[sel]
             out["metrics"][f"{side[0]}_{joint}"] = {
                 "r": float(np.corrcoef(ours[sel], pig[sel])[0, 1]), "rms": float(np.sqrt(np.mean(d * d))),
+                "r_pig_6hz": float(np.corrcoef(ours[sel], pig_f[sel])[0, 1]),
+                "rms_pig_6hz": float(np.sqrt(np.mean(df * df))),
                 "frames": int(sel.sum()), "pig_peak": float(np.max(np.abs(pig[sel])))}
     return out
 
 
 def _report(record_property, name, out):
     for k, m in out["metrics"].items():
-        record_property(f"{name}:{k}", f"r={m['r']:.3f} rms={m['rms']:.3f} N.m/kg n={m['frames']}")
-    print(name, {k: (round(m["r"], 3), round(m["rms"], 3)) for k, m in out["metrics"].items()})
+        record_property(f"{name}:{k}", f"r={m['r']:.3f} rms={m['rms']:.3f} N.m/kg (vs PiG at 6 Hz: "
+                        f"r={m['r_pig_6hz']:.3f} rms={m['rms_pig_6hz']:.3f}) n={m['frames']}")
+    print(name, {k: (round(m["r"], 3), round(m["rms"], 3), round(m["r_pig_6hz"], 3), round(m["rms_pig_6hz"], 3))
+                 for k, m in out["metrics"].items()})
 
 
 def test_pig_motion3_ankle(shared, record_property):
@@ -158,7 +167,9 @@ def test_pluginc3d_ankle(shared, record_property):
     ANK->TIO distances, constant to 0.04 mm): the subject measurements PiG used, not its results.
     Tolerance: ankle in stance r ≥ 0.95 and RMS ≤ 0.15 N·m/kg (issue 3 §6c).  Measured: ankle r
     0.997 / 0.997, RMS 0.070 / 0.086 (l / r); right knee r 0.995 RMS 0.07, right hip r 0.98 RMS 0.13;
-    left knee / hip r 0.50 / 0.65, RMS 0.20 / 0.50 (left stance covers 39 frames on one plate)."""
+    left knee / hip r 0.50 / 0.65, RMS 0.20 / 0.50: the file's PiG left hip / knee moments carry
+    frame-to-frame spikes (0.51 / 0.18 N·m/kg RMS above 6 Hz in stance); against PiG low-passed at
+    6 Hz they agree at r 0.93 / 0.99, RMS 0.09 / 0.07 (asserted r > 0.9)."""
     out = pig_id(shared("btkdata", "c3d.org/sample09/PlugInC3D.c3d"), centres="recovered")
     _report(record_property, "PlugInC3D", out)
     assert out["mass"] == pytest.approx(66.4, abs=0.5)
@@ -166,6 +177,8 @@ def test_pluginc3d_ankle(shared, record_property):
         m = out["metrics"][f"{side}_ankle"]
         assert m["frames"] > 30
         assert m["r"] >= ANKLE_R_MIN and m["rms"] <= ANKLE_RMS_MAX, m
+    for k in ("l_hip", "l_knee"):
+        assert out["metrics"][k]["r_pig_6hz"] > 0.9, out["metrics"][k]
 
 
 @pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
