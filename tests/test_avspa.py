@@ -121,3 +121,111 @@ def test_leg2d_reference_simulation(shared):
     assert np.max(np.abs(sims["passive"].torque_desired)) == pytest.approx(120.507 / 67.2, rel=1e-2)
     assert np.isfinite(sims["semi-active"].metrics["stiffness_rmse_Nm_rad"])
     assert abs(sims["active"].metrics["swing_delay_s"] - avspa.SWING_STIFFENING_DELAY_S) < 0.15
+
+
+def test_leg2d_per_kg_scenario_reports_saturation(shared):
+    """leg2d per-kg gait: the desired stiffness T/dtheta is mostly below the softest stance setting, so the
+    RMSE vs the desired stiffness is positive in every mode (the active mode's RMSE vs the clipped command is 0
+    because the roller sits at its 35 mm end stop). Measured: 95 % / 95 % / 100 % of stance saturated."""
+    shared("gaitanalysistoolkit", "leg2d_refresults_DERIVED.csv")
+    from gaitlab.prosthesis.gait_input import load_gait
+
+    rec = load_gait()
+    c = rec.cycle(0)
+    g = avspa.identify_geometry().geometry
+    for mo in avspa.MODES:
+        s = avspa.simulate(c.time, c.angle, c.moment, c.strides[0].as_dict(), mo, g, mass=rec.mass)
+        assert s.metrics["below_range_fraction"] > 0.9
+        assert s.metrics["stiffness_rmse_Nm_rad"] > s.metrics["stiffness_rmse_clipped_Nm_rad"]
+        assert s.metrics["stiffness_rmse_Nm_rad"] > 1.0
+        k = np.isfinite(s.stiffness_desired)
+        lo = float(g.stiffness(avspa.STANCE_ROLLER_RANGE_M[1], "cd"))
+        assert np.all(s.stiffness_command[k] >= min(lo, float(g.stiffness(0.035, "cp"))) - 1e-9)
+
+
+# ----------------------------------------------------------------------------- HMI (echo control)
+
+def test_hmi_mean_from_published_rmse():
+    """0.75 N·m/rad is 6.9 % of the desired stiffness (AVSPA §IV.E) -> mean desired 10.87 N·m/rad (exact)."""
+    assert avspa.hmi_mean_desired_stiffness() == pytest.approx(0.75 / 0.069, rel=1e-12)
+
+
+def test_hmi_stiffness_map_mean_and_range():
+    """The map's mean over the design angles is the published 10.87 N·m/rad (1e-12), the command stays inside
+    the CP stance range (eq. 3 at 35 and 14 mm) and touches one end of it (largest admissible gain)."""
+    g = avspa.identify_geometry().geometry
+    a = np.radians(np.r_[np.linspace(-15, 10, 40), 3.0, 4.0])
+    m = avspa.hmi_stiffness_map(a, g)
+    k = m["gain"] * a + m["offset"]
+    assert k.mean() == pytest.approx(avspa.hmi_mean_desired_stiffness(), rel=1e-12)
+    assert m["k_min"] == pytest.approx(float(g.stiffness(0.035, "cp"))) and m["k_max"] == pytest.approx(
+        float(g.stiffness(0.014, "cp")))
+    assert k.min() >= m["k_min"] - 1e-9 and k.max() <= m["k_max"] + 1e-9
+    assert min(k.min() - m["k_min"], m["k_max"] - k.max()) == pytest.approx(0.0, abs=1e-9)
+    assert m["gain"] > 0
+    with pytest.raises(InputError):
+        avspa.hmi_stiffness_map(np.zeros(10), g)
+
+
+class _ConstantEstimator:
+    """Test double with the EchoController interface: always estimates ``value`` rad."""
+
+    window = 3
+
+    def __init__(self, value: float, gain: float, offset: float):
+        self.value, self.gain, self.offset = value, gain, offset
+
+    def step(self, sample: float) -> float:
+        return self.value
+
+
+def test_hmi_constant_command_exact_tracking_and_swing_delay():
+    """Constant stance command K: the roller starts at x(K), so the stance RMSE is 0 (1e-9 N·m/rad). After TO it
+    steps to the 14 mm swing setting at the unloaded lead-screw speed (35 mm / 0.9 s, §IV.C): delay =
+    (x(K) - 14 mm) / (35 mm / 0.9 s) within one 1 ms step, peak = K_cp(14 mm); back to x(K) by the next HS."""
+    g = avspa.identify_geometry().geometry
+    k_target = 10.0
+    t = np.arange(0, 4.0, 1 / 80)
+    ctl = _ConstantEstimator(0.0, 5.0, k_target)
+    lo, hi = float(g.stiffness(0.035, "cp")), float(g.stiffness(0.014, "cp"))
+    strides = [(0.5, 1.3, 2.3), (2.3, 3.1, 3.9)]
+    sim = avspa.simulate_hmi(t, np.zeros_like(t), ctl, strides, g, lo, hi)
+    assert sim.metrics["stiffness_rmse_Nm_rad"] == pytest.approx(0.0, abs=1e-9)
+    assert sim.metrics["desired_mean_Nm_rad"] == pytest.approx(k_target, rel=1e-12)
+    r = g.roller_for(k_target, "cp")
+    expected = (r - avspa.SWING_ROLLER_M) / (avspa.ROLLER_TRAVEL_M / avspa.STIFFEN_FULL_TRAVEL_S[1.0])
+    for p in sim.per_stride:
+        assert p["delay_s"] == pytest.approx(expected, abs=1.5e-3)
+        assert p["peak_Nm_rad"] == pytest.approx(hi, rel=1e-9)
+    i_hs = np.searchsorted(sim.time, 2.3)
+    assert sim.stiffness[i_hs] == pytest.approx(k_target, rel=1e-6)
+    # equilibrium angle follows the (constant) estimate exactly
+    assert sim.metrics["eq_rmse_deg"] == pytest.approx(0.0, abs=1e-12)
+    with pytest.raises(InputError):
+        avspa.simulate_hmi(t, np.zeros_like(t), ctl, [(5.0, 5.5, 6.0)], g, lo, hi)
+
+
+def test_hmi_scenario_on_xsens_opensense(shared, tmp_path):
+    """AVSPA §IV.E reproduced with gaitlab.echo on xsens_opensense (bilateral shank + foot Xsens, 80 Hz; echo MLP
+    trained on the first 70 %, seed 0): stance stiffness RMSE measured 0.82 N·m/rad (7.9 %) vs published 0.75
+    (6.9 %), tolerance: within a factor 2 of the published values (different subject and estimator, gain/offset
+    identified); swing stiffening delay measured 0.126 s vs 0.21 s, tolerance 50 %. The estimate comes from the
+    streaming EchoController (it differs from the measured right angle)."""
+    shared("xsens_opensense", "MT_012005D6_009-001_00B4227D.txt")
+    from gaitlab.stages.prosthesis import run
+
+    res = run(None, tmp_path, model="avspa", mode="semi-active")
+    h = res["avspa"]["hmi_echo"]
+    rmse, pct = avspa.STANCE_STIFFNESS_RMSE_NM_RAD, avspa.STANCE_STIFFNESS_RMSE_PCT
+    assert 0.5 * rmse < h["stiffness_rmse_Nm_rad"] < 2 * rmse
+    assert 0.5 * pct < h["stiffness_rmse_pct"] < 2 * pct
+    assert abs(h["swing_delay_s"] - avspa.SWING_STIFFENING_DELAY_S) < 0.5 * avspa.SWING_STIFFENING_DELAY_S
+    assert h["stiffness_map"]["k_mean"] == pytest.approx(avspa.hmi_mean_desired_stiffness())
+    assert h["saturated_fraction"] < 0.05 and h["n_strides"] >= 2
+    assert 1.0 < h["echo_estimate_rmse_deg"] < 15.0
+    assert (tmp_path / "avspa_hmi.png").is_file() and (tmp_path / "avspa_hmi.csv").is_file()
+    names = {c["name"] for c in res["checks"]}
+    assert {"AVSPA HMI stance stiffness RMSE", "AVSPA HMI swing stiffening delay"} <= names
+    # issue keys kept
+    assert {"a_m", "offset_m", "rmse_pct"} <= set(res["avspa"]["identified"])
+    assert {"stiffness_rmse_Nm_rad", "swing_delay_s", "motor_energy_J"} <= set(res["avspa"]["modes"]["semi-active"])

@@ -267,12 +267,15 @@ def swing_roller_plan(r_to: float, r_hs: float, t_swing: float) -> tuple[float, 
     From ``r_to`` (m) at toe off the roller stiffens (unloaded: the 1 N·m travel time, the
     lightest measured load) toward :data:`SWING_ROLLER_M`, then softens to ``r_hs`` by the next
     heel strike ``t_swing`` s later. Returns (peak position m, time after TO to start softening s).
+    When the 14 mm setting is reached early, the roller holds it until the latest time that still
+    lets it soften to ``r_hs`` by the heel strike.
     """
     v_st = ROLLER_TRAVEL_M / stiffening_time(0.0)
     v_so = ROLLER_TRAVEL_M / SOFTEN_FULL_TRAVEL_S
     r_pk = (r_to / v_st + r_hs / v_so - t_swing) / (1.0 / v_st + 1.0 / v_so)
     r_pk = float(np.clip(r_pk, SWING_ROLLER_M, max(r_to, r_hs)))
-    t_turn = max(0.0, r_to - r_pk) / v_st
+    t_reach = max(0.0, r_to - r_pk) / v_st
+    t_turn = max(t_reach, t_swing - max(0.0, r_hs - r_pk) / v_so)
     return r_pk, t_turn
 
 
