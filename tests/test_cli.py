@@ -105,7 +105,8 @@ def test_info_human(shared, capsys):
 
 def test_ingest_writes_trial_dir(shared, capsys, tmp_path):
     """`gaitlab ingest FILE -o DIR --mass 80`: trial directory loads back equal to a direct read, results.json
-    carries checks/warnings/figures/tables, the mass override is applied and warned about (file: 74 kg)."""
+    carries checks/warnings/figures/tables and passing plate consistency checks, the mass override is applied
+    and warned about (file: 74 kg)."""
     from gaitlab.io.c3d import read_c3d
     from gaitlab.trial import Trial
 
@@ -120,8 +121,10 @@ def test_ingest_writes_trial_dir(shared, capsys, tmp_path):
         np.testing.assert_array_equal(t.markers[k], ref.markers[k])
     res = json.loads((out / "results.json").read_text())
     assert {"checks", "warnings", "figures", "tables"} <= set(res)
+    assert res["checks"] == [], "no published number applies to ingest"
     assert any("overrides 74" in w for w in res["warnings"])
-    assert all(c["pass"] for c in res["checks"]) and len(res["checks"]) == 6
+    cons = res["consistency_checks"]
+    assert all(c["pass"] for c in cons) and len(cons) == 6  # 3 plates x (sign, COP on plate)
     for fig in res["figures"] + res["tables"]:
         assert (out / fig["file"]).stat().st_size > 0
 

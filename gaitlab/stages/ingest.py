@@ -5,7 +5,9 @@ Outputs in ``outdir``:
 * the trial (``trial.json`` + ``markers.npz``, ``analogs.npz``, ``force_plates.npz``,
   ``model_outputs.npz``; :meth:`gaitlab.trial.Trial.save`);
 * ``results.json``: the :meth:`~gaitlab.trial.Trial.summary` of the trial, reader notes,
-  ``checks`` (internal consistency of the force plates), ``warnings``, ``figures``, ``tables``;
+  ``checks`` (empty: no published number applies to reading a file), ``consistency_checks``
+  (sign and geometry of the force plates, same record layout; a failure is also a warning),
+  ``warnings``, ``figures``, ``tables``;
 * ``gaps.csv``: per marker, number of gaps and longest gap (frames, s);
 * ``ingest_overview.png``: vertical force of every plate and marker coverage over time.
 """
@@ -189,7 +191,8 @@ def run(input: Path | str, outdir: Path | str, *, mass: float | None = None, hei
         "input": str(src),
         "notes": trial.provenance.get("notes", []),
         "sha256": trial.provenance.get("sha256"),
-        "checks": checks,
+        "checks": [],
+        "consistency_checks": checks,
         "warnings": warnings,
         "figures": [{"file": "ingest_overview.png",
                      "caption": "Vertical force on the body of each force plate (N) with the file's gait "
