@@ -1,0 +1,165 @@
+"""Synthetic walk: exact ground truth, physical plausibility, C3D round trip, the id stage on it."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from newton_euler import newton_euler
+
+from gaitlab import synth
+from gaitlab.dynamics import inverse_dynamics
+from gaitlab.errors import InputError
+from gaitlab.model.sagittal import GRAVITY
+
+
+@pytest.fixture(scope="module")
+def walk3():
+    return synth.walk(n_strides=3)
+
+
+def test_id_recovers_generating_moments(walk3):
+    """Batched ID (rneaInParallel + J^T w) on the exact kinematics: <= 1e-6 N·m of the per-frame
+    fext truth, base residual <= 1e-6 (no filtering, analytic derivatives)."""
+    w = walk3
+    res = inverse_dynamics(w.model, w.q, w.qd, w.qdd, w.loads)
+    for k in res.keys():
+        assert np.abs(res.moment[k] - w.truth.moment[k]).max() <= 1e-6, k
+    assert np.abs(res.base_residual).max() <= 1e-6
+    assert synth.check(w)["max_moment_error"] <= 1e-6
+
+
+def test_truth_agrees_with_newton_euler(walk3):
+    """Independent numpy Newton–Euler on the synthetic walk: <= 1e-6 N·m."""
+    w = walk3
+    ne = newton_euler(w.model, w.q, w.qd, w.qdd, w.loads)
+    assert np.abs(ne - w.truth.tau).max() <= 1e-6
+
+
+def test_ground_reaction_is_physical(walk3):
+    """Mean vertical GRF over whole strides = body weight (rel. 1e-6 for a periodic walk); vertical
+    force never negative; swing foot unloaded; COP within the foot (heel-0.25 L .. toe+0.25 L) in >= 95 %."""
+    w = walk3
+    hs = [e.time for e in w.events if e.side == "right" and e.label == "Foot Strike"]
+    sel = (w.time >= hs[0]) & (w.time < hs[-1])
+    fz = w.loads["left"].force[:, 1] + w.loads["right"].force[:, 1]
+    assert fz.min() > 0
+    assert fz[sel].mean() == pytest.approx(w.body.mass * GRAVITY, rel=1e-6)
+    for side in ("left", "right"):
+        S = side[0].upper()
+        f = w.loads[side].force[:, 1]
+        assert f.min() >= -1e-9
+        stance = np.zeros(w.time.size, dtype=bool)
+        for a, b in w.contacts[side]:
+            stance |= (w.time >= a - 1e-9) & (w.time <= b + 1e-9)
+        assert np.abs(f[~stance & (f != 0)]).max(initial=0.0) < 1e-6  # load only in stance
+        cop = w.loads[side].cop_x(threshold=50.0)
+        heel, toe = w.markers[f"{S}HEE"][:, 0], w.markers[f"{S}TOE"][:, 0]
+        L = w.body.foot_length
+        ok = np.isfinite(cop)
+        inside = (cop[ok] >= heel[ok] - 0.25 * L) & (cop[ok] <= toe[ok] + 0.25 * L)
+        assert inside.mean() >= 0.95, side
+
+
+def test_double_support_split_rule(walk3):
+    """In double support both feet carry load and the force-weighted COP is the whole-body COP (1e-9 m)."""
+    w = walk3
+    fl, fr = w.loads["left"], w.loads["right"]
+    both = (fl.force[:, 1] > 50) & (fr.force[:, 1] > 50)
+    assert both.sum() > 10
+    total_cop = -(fl.moment + fr.moment) / (fl.force[:, 1] + fr.force[:, 1])
+    weighted = (fl.cop_x(1e-9) * fl.force[:, 1] + fr.cop_x(1e-9) * fr.force[:, 1]) / (fl.force[:, 1] + fr.force[:, 1])
+    assert weighted[both] == pytest.approx(total_cop[both], abs=1e-9)
+    assert np.all(fl.cop_x(1e-9)[both] != fr.cop_x(1e-9)[both])
+
+
+def test_fourier_curves_follow_keypoints():
+    """6-harmonic fit of the design keypoints: within 2.5 degrees of every keypoint."""
+    for joint, kp in synth.DESIGN_KEYPOINTS.items():
+        coef = synth.fourier_fit(kp)
+        for pct, deg in kp:
+            y = synth.fourier_eval(coef, np.array([2 * np.pi * pct / 100]))[0][0]
+            assert np.degrees(y) == pytest.approx(deg, abs=2.5), (joint, pct)
+
+
+def test_fourier_derivatives_exact():
+    coef = synth.fourier_fit(synth.DESIGN_KEYPOINTS["knee"])
+    phi = np.linspace(0, 2 * np.pi, 50)
+    h = 1e-5
+    y, d1, d2 = synth.fourier_eval(coef, phi)
+    yp, _, _ = synth.fourier_eval(coef, phi + h)
+    ym, _, _ = synth.fourier_eval(coef, phi - h)
+    assert d1 == pytest.approx((yp - ym) / (2 * h), abs=1e-7)
+    assert d2 == pytest.approx((yp - 2 * y + ym) / h ** 2, abs=1e-3)
+
+
+def test_variability_seeded_and_exact():
+    """Seeded variability: reproducible, seed-dependent, stride-time SD of the order asked; still exact (1e-6)."""
+    a = synth.walk(n_strides=12, variability=0.03, seed=7)
+    b = synth.walk(n_strides=12, variability=0.03, seed=7)
+    c = synth.walk(n_strides=12, variability=0.03, seed=8)
+    assert np.array_equal(a.q, b.q) and not np.array_equal(a.q, c.q)
+    st = np.diff([e.time for e in a.events if e.side == "right" and e.label == "Foot Strike"])
+    assert 0.1 * 0.03 * 1.1 < st.std() < 3 * 0.03 * 1.1
+    assert synth.check(a)["max_moment_error"] <= 1e-6
+    assert np.all(np.isfinite(a.q))
+
+
+def test_bad_arguments():
+    with pytest.raises(InputError):
+        synth.walk(n_strides=0)
+    with pytest.raises(InputError):
+        synth.walk(variability=-1)
+
+
+def test_c3d_round_trip_and_stage(tmp_path, walk3):
+    """write_c3d -> read_trial keeps markers (1e-6 m), plate forces (1e-3 N), events; the id stage on
+    the C3D (gaitlab defaults: residual-analysis cutoff, filtered markers and loads, numerical
+    derivatives) recovers the generating moments to RMS <= 3 N·m per joint (measured 0.8-2.1 N·m;
+    the error is the filter and finite differences, plus loads < 20 N dropped at contact edges)."""
+    import pandas as pd
+
+    from gaitlab.io.c3d import write_c3d
+    from gaitlab.io.read import read_trial
+    from gaitlab.stages.id import run
+
+    w = walk3
+    trial = w.to_trial()
+    path = write_c3d(trial, tmp_path / "walk.c3d")
+    back = read_trial(path)
+    for k, v in trial.markers.items():
+        assert np.abs(back.markers[k] - v).max() <= 1e-6, k
+    assert len(back.force_plates) == len(trial.force_plates)
+    for p, q in zip(back.force_plates, trial.force_plates, strict=True):
+        assert np.abs(p.force - q.force).max() <= 1e-3
+    assert [(e.label, e.side) for e in back.events] == [(e.label, e.side) for e in trial.events]
+    assert [e.time for e in back.events] == pytest.approx([e.time for e in trial.events], abs=1e-6)
+
+    cols = {"time": w.time} | {f"{k}_moment": w.truth.moment[k] for k in w.truth.keys()}
+    pd.DataFrame(cols).to_csv(tmp_path / "truth.csv", index=False)
+    res = run(path, tmp_path / "id", prosthesis_side="left", figures=False)
+    v = res["validation"]["synth_truth"]
+    for k in w.truth.keys():
+        assert v[k]["moment_rms_Nm"] <= 3.0, k
+    assert res["residual"]["rms_Fz_per_weight"] < 0.05
+    eff = res["prosthesis"]
+    # heavier, higher-inertia shank + foot: swing peaks rise, stance peaks change little
+    assert eff["swing_knee_moment"]["change_pct"] > 5
+    assert eff["swing_hip_moment"]["change_pct"] > 5
+    assert abs(eff["stance_hip_moment"]["change_pct"]) < 10
+    assert {c["side"] for c in res["contacts"]} == {"left", "right"}
+
+
+def test_demo_data_matches_generator():
+    """data/demo/walk.c3d is what ``python -m gaitlab.synth --out data/demo`` writes (markers 1e-6 m)."""
+    from pathlib import Path
+
+    from gaitlab.io.read import read_trial
+
+    demo = Path(__file__).resolve().parents[1] / "data" / "demo" / "walk.c3d"
+    if not demo.is_file():
+        pytest.skip("data/demo/walk.c3d not generated")
+    back = read_trial(demo)
+    w = synth.walk(n_strides=3)
+    assert back.n_frames == w.time.size
+    for k, v in w.markers.items():
+        assert np.abs(back.markers[k] - v).max() <= 1e-6, k
