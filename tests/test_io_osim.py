@@ -213,3 +213,21 @@ def test_missing_and_empty_files(tmp_path):
         read_osim(tmp_path / "absent.osim")
     with pytest.raises(InputError, match="file size 0"):
         read_osim(_write(tmp_path, ""))
+
+
+def test_id_setup(tmp_path):
+    from gaitlab.io.osim import read_id_setup
+
+    p = _write(tmp_path, """<?xml version="1.0"?><OpenSimDocument Version="30000"><InverseDynamicsTool name="x">
+<model_file>m.osim</model_file><time_range> 0.5 1.5</time_range>
+<lowpass_cutoff_frequency_for_coordinates>-1</lowpass_cutoff_frequency_for_coordinates>
+</InverseDynamicsTool></OpenSimDocument>""", "setup.xml")
+    s = read_id_setup(p)
+    assert s.time_range == (0.5, 1.5) and s.cutoff is None and s.model_file == "m.osim"
+    bad = _write(tmp_path, '<?xml version="1.0"?><InverseDynamicsTool><time_range>2 1</time_range>'
+                           '</InverseDynamicsTool>', "bad.xml")
+    with pytest.raises(InputError) as exc:
+        read_id_setup(bad)
+    assert exc.value.field == "time_range"
+    with pytest.raises(InputError):
+        read_id_setup(_write(tmp_path, "<Other/>", "other.xml"))

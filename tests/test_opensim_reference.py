@@ -158,6 +158,7 @@ def files(shared):
                                                      ("xml", "subject01_walk_grf.xml"),
                                                      ("osim", "subject01.osim"),
                                                      ("sto", "subject01_walk_ID.sto"),
+                                                     ("setup", "walk_Setup_ID.xml"),
                                                      ("grf", "subject01_walk_grf.mot"))}
 
 
@@ -193,8 +194,13 @@ def test_gait10dof18musc_matches_opensim_id(files):
     subject01_walk_grf.xml says, subject01.osim, 6 Hz coordinate filter and 0–2.5 s
     (walk_Setup_ID.xml).  Tolerance: RMS ≤ 1 N·m for hip, knee and ankle moments on both sides
     (the issue's target).  Measured here: ≤ 4e-4 N·m RMS, ≤ 3e-3 N·m max."""
-    table, res = run_opensim_id(files["mot"], files["xml"], files["osim"], t0=0.0, t1=2.5,
-                                cutoff=OPENSIM_SETUP_CUTOFF_HZ, reference_sto=files["sto"])
+    from gaitlab.io.osim import read_id_setup
+
+    setup = read_id_setup(files["setup"])  # time range and cutoff as OpenSim's tool used them
+    assert setup.time_range == (0.0, 2.5) and setup.cutoff == OPENSIM_SETUP_CUTOFF_HZ
+    assert setup.forces_to_exclude == ("Muscles",) and setup.model_file.endswith("subject01.osim")
+    table, res = run_opensim_id(files["mot"], files["xml"], files["osim"], t0=setup.time_range[0],
+                                t1=setup.time_range[1], cutoff=setup.cutoff, reference_sto=files["sto"])
     assert table.shape[0] == 151 and res["mass"] == pytest.approx(72.6)
     ref = res["reference"]
     for side in "rl":

@@ -706,3 +706,55 @@ def _joint_axes(P: _Parser, j, jtype: str, coords: list[str], where: str) -> lis
                 raise P.fail("non-constant function without a coordinate; expected <coordinates>", field=w)
             axes.append(TransformAxis(name, kind, axis / norm, coord, func))
     return axes
+
+
+# ----------------------------------------------------------------------------- ID tool setup
+
+
+@dataclass(frozen=True)
+class IDSetup:
+    """The settings of an OpenSim ``InverseDynamicsTool`` setup file.
+
+    Attributes
+    ----------
+    time_range : (t0, t1) s.
+    cutoff : coordinate low-pass cutoff, Hz, or None (OpenSim: a negative value = no filtering).
+    model_file, external_loads_file, coordinates_file : as written in the file (relative to it).
+    forces_to_exclude : e.g. ``("Muscles",)``.
+    """
+
+    time_range: tuple[float, float]
+    cutoff: float | None
+    model_file: str
+    external_loads_file: str
+    coordinates_file: str
+    forces_to_exclude: tuple[str, ...]
+
+
+def read_id_setup(path: str | os.PathLike) -> IDSetup:
+    """Parse an OpenSim ``InverseDynamicsTool`` setup XML (e.g. ``walk_Setup_ID.xml``) with defusedxml.
+
+    Raises
+    ------
+    InputError
+        Not XML, no ``<InverseDynamicsTool>``, malformed time range or cutoff.
+    """
+    p = Path(path)
+    P = _Parser(p)
+    try:
+        root = ElementTree.parse(str(p)).getroot()
+    except (DefusedXmlException, ElementTree.ParseError, OSError) as exc:
+        raise P.fail(f"unreadable XML ({type(exc).__name__}); expected an InverseDynamicsTool setup") from None
+    tool = root if root.tag == "InverseDynamicsTool" else root.find(".//InverseDynamicsTool")
+    if tool is None:
+        raise P.fail(f"root <{root.tag}> holds no <InverseDynamicsTool>", field="InverseDynamicsTool")
+    tr = P.floats(tool, "time_range", 2, "InverseDynamicsTool", default=[-np.inf, np.inf])
+    if not tr[0] <= tr[1]:
+        raise P.fail(f"time_range {tr.tolist()}; expected t0 <= t1", field="time_range")
+    fc = float(P.floats(tool, "lowpass_cutoff_frequency_for_coordinates", 1, "InverseDynamicsTool",
+                        default=[-1.0])[0])
+    return IDSetup(time_range=(float(tr[0]), float(tr[1])), cutoff=fc if fc >= 0 else None,
+                   model_file=P.text(tool, "model_file", "") or "",
+                   external_loads_file=P.text(tool, "external_loads_file", "") or "",
+                   coordinates_file=P.text(tool, "coordinates_file", "") or "",
+                   forces_to_exclude=tuple((P.text(tool, "forces_to_exclude", "") or "").split()))
