@@ -328,3 +328,24 @@ def test_bruijn_cop_matches_nolds_after_normalisation(shared):
     assert np.max(np.abs(mine[ks] - ref)) <= 1e-9
     r = lyapunov_windows(normalised_windows(t, y, hs, 80, 3, 100), 100, 5, 10)
     assert r.summary()["lambda_s"] > r.summary()["lambda_l"]
+
+
+def test_table_with_events_file(tmp_path):
+    """A CSV table with a time column + an events CSV (sides given as L / R) drives the heel-strike normalisation;
+    a table without a time column is refused."""
+    from gaitlab.stages.stability import run
+
+    trial, com = _synthetic_trial(24)
+    v = np.gradient(com[:, 1], 1 / trial.point_rate)
+    csv = tmp_path / "ml.csv"
+    rows = (f"{t!r},{float(x)!r}" for t, x in zip(trial.time.tolist(), v, strict=True))
+    csv.write_text("time,vml\n" + "\n".join(rows) + "\n")
+    ev = tmp_path / "ev.csv"
+    ev.write_text("time,side,label\n" + "".join(f"{e.time!r},L,HS\n" for e in trial.events))
+    res = run(csv, tmp_path / "o", signals=["vml"], events=ev, strides=20, windows=2, follow=3, fit_long=(1, 3),
+              figures=False)
+    assert res["lyapunov"]["vml"]["n_windows"] == 2 and res["lyapunov_parameters"]["side"] == "left"
+    bare = tmp_path / "bare.csv"
+    bare.write_text("\n".join(f"{float(x)!r}" for x in v) + "\n")
+    with pytest.raises(InputError, match="no 'time' column"):
+        run(bare, tmp_path / "o2", events=ev, strides=20, windows=2)

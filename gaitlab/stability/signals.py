@@ -101,8 +101,10 @@ def com_velocity(com: np.ndarray, rate: float) -> np.ndarray:
 
 def heel_strikes_from_events(events: Sequence, side: str) -> np.ndarray:
     """Sorted heel-strike times (s) of ``side`` from objects with ``label``, ``side``, ``time``."""
+    alias = {"l": "left", "r": "right"}
     t = [float(e.time) for e in events
-         if str(e.side).lower() == side and str(e.label).strip().lower() in HEEL_STRIKE_LABELS]
+         if alias.get(str(e.side).strip().lower(), str(e.side).strip().lower()) == side
+         and str(e.label).strip().lower() in HEEL_STRIKE_LABELS]
     return np.unique(np.array(t, dtype=float))
 
 

@@ -250,6 +250,9 @@ def _lyapunov(kind: str, data: Any, source: Path, outdir: Path, o: dict, res: di
                                                        [c for c in data if c != "time"][:1])
     stride_samples = o["stride_samples"]
     hs_side = None
+    if stride_samples is None and kind == "table" and "time" not in data:
+        raise InputError(source, "table has no 'time' column; heel-strike normalisation needs times in s "
+                         "(or give --stride-samples N for an already normalised series)", field="time")
     if stride_samples is None:
         hs = _heel_strikes(kind, data, o["events"], res["warnings"])
         hs_side = _pick_side(hs, o["side"], source)
