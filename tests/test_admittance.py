@@ -8,13 +8,38 @@ from gaitlab.prosthesis import admittance as ad
 
 
 def test_quasi_stiffness_of_linear_loop():
-    """A moment-angle curve M = K q (smooth angle) has mid-stance quasi-stiffness K (tol 0.1 %)."""
+    """A moment-angle curve M = K q (smooth angle) has mid-stance quasi-stiffness K in every cycle (tol 1e-6):
+    the tangent of a straight line is its slope whatever the filter does to both signals."""
     t = np.arange(0, 1.2, 0.01)
     q = 0.2 * np.sin(2 * np.pi * t / 1.2)
     k = 300.0
-    assert ad.midstance_quasi_stiffness(q, k * q + 5.0, 100.0) == pytest.approx(k, rel=1e-3)
+    ks = ad.midstance_quasi_stiffness([q, q], [k * q + 5.0, k * q + 5.0], 100.0)
+    assert ks.shape == (2,)
+    assert ks == pytest.approx(k, rel=1e-6)
     with pytest.raises(InputError):
-        ad.midstance_quasi_stiffness(np.zeros(5), np.zeros(5), 100.0)
+        ad.midstance_quasi_stiffness([np.zeros(5)], [np.zeros(5)], 100.0)
+    with pytest.raises(InputError, match="undefined"):  # angle stationary at mid-stance
+        ad.midstance_quasi_stiffness([np.zeros(120)], [np.zeros(120)], 100.0)
+
+
+def test_quasi_stiffness_is_gaitlab_stiffness_midstance():
+    """The admittance quasi-stiffness is gaitlab.stiffness.midstance_stiffness on the joined cycles (exact):
+    mid-stance at HS + 0.65 * 0.60 of each cycle, 2nd-order 5 Hz Butterworth (stability paper §III.A)."""
+    from gaitlab.stiffness import midstance_stiffness
+
+    rng = np.random.default_rng(1)
+    cyc = []
+    for n in (110, 118, 105):
+        t = np.arange(n) / 100.0
+        q = 0.15 * np.sin(2 * np.pi * t / (n / 100.0)) + 0.01 * rng.standard_normal(n)
+        cyc.append((q, 250 * q + 30 * q**2 + rng.standard_normal(n)))
+    ks = ad.midstance_quasi_stiffness([c[0] for c in cyc], [c[1] for c in cyc], 100.0)
+    time, table = ad.cycle_table([c[0].size for c in cyc], 100.0)
+    assert table["HS"].tolist() == [0.0, 1.10, 2.28] and table["HS_next"].iloc[-1] == pytest.approx(3.33)
+    per, _ = midstance_stiffness(time, np.concatenate([c[0] for c in cyc]), np.concatenate([c[1] for c in cyc]),
+                                 table)
+    assert np.array_equal(ks, per["k"].to_numpy())
+    assert per["t_midstance"].to_numpy() == pytest.approx(table["HS"] + 0.39 * (table["HS_next"] - table["HS"]))
 
 
 def test_rigid_ground_exact_tracking_static():
@@ -41,7 +66,7 @@ def test_leg2d_tracks_kd(shared):
     cycles = []
     for k in range(len(g.strides)):
         c = g.cycle(k)
-        tn = c.time[0] + np.arange(int(round(c.strides[0].duration * 100)) + 1) / 100
+        tn = c.time[0] + np.arange(int(round(c.strides[0].duration * 100))) / 100
         cycles.append((resample(c.time, c.angle, tn), resample(c.time, c.moment, tn)))
     for kd, (pub, _) in zip(ad.KD_NM_DEG, ad.QUASI_STIFFNESS_PUBLISHED, strict=True):
         qs = np.mean(ad.simulate(cycles, kd / ad.DEG, g.mass).quasi_stiffness) * ad.DEG

@@ -3,7 +3,8 @@
 Control law (eq. 1–2): M = K_d(q_d − q_e)  ⇒  q_d = q_e + M/K_d, with M the measured ankle moment,
 q_e the unloaded reference trajectory and K_d the desired stiffness. The prosthesis angle tracks
 q_d at the paper's 100 Hz sensor rate (one-sample loop delay). Quasi-stiffness is measured at
-mid-stance as in §III.A (:func:`midstance_quasi_stiffness`).
+mid-stance as in §III.A with :func:`gaitlab.stiffness.midstance_stiffness` (:func:`midstance_quasi_stiffness`
+joins the cycles and builds the stride table it needs).
 
 Angles rad (dorsiflexion +), moments N·m (internal, plantarflexion +), stiffness N·m/rad inside
 and N·m/deg where named so.
@@ -26,8 +27,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import pandas as pd
 
 from gaitlab.errors import InputError
+from gaitlab.stiffness import MIDSTANCE_FRACTION_KARAKASIS, MIDSTANCE_TABLE_I_KARAKASIS, STANCE_FRACTION_KARAKASIS
 
 DEG = np.pi / 180.0
 G = 9.81
@@ -36,52 +39,63 @@ G = 9.81
 GROUND_STIFFNESS_N_M = 30e3
 #: Karakasis et al., §III.A: prosthesis sensor rate, Hz.
 SENSOR_RATE_HZ = 100.0
-#: Karakasis et al., §III.A: stance = first 65 % of the gait cycle from heel strike.
-STANCE_FRACTION = 0.65
-#: Karakasis et al., §III.A: mid-stance = 60 % of stance.
-MIDSTANCE_FRACTION = 0.60
-#: Karakasis et al., §III.A: 2nd-order low-pass Butterworth, 5 Hz.
-FILTER_ORDER, FILTER_CUTOFF_HZ = 2, 5.0
+#: Stance and mid-stance fractions of the stability paper §III.A (constants live in gaitlab.stiffness).
+STANCE_FRACTION = STANCE_FRACTION_KARAKASIS
+MIDSTANCE_FRACTION = MIDSTANCE_FRACTION_KARAKASIS
 #: Karakasis et al., Table I: desired stiffness of the admittance controller, N·m/deg.
 KD_NM_DEG = (10.0, 15.0, 20.0)
-#: Karakasis et al., Table I: measured mid-stance quasi-stiffness (mean, SD), N·m/deg.
-QUASI_STIFFNESS_PUBLISHED = ((10.1, 0.75), (15.3, 1.27), (21.4, 2.57))
+#: Karakasis et al., Table I: measured mid-stance quasi-stiffness (mean, SD), N·m/deg, per K_d
+#: (the published values themselves are gaitlab.stiffness.MIDSTANCE_TABLE_I_KARAKASIS).
+QUASI_STIFFNESS_PUBLISHED = tuple(MIDSTANCE_TABLE_I_KARAKASIS[f"AC_Kd{k:g}"] for k in KD_NM_DEG)
 #: Karakasis et al., Table I: tibia controller quasi-stiffness (mean, SD), N·m/deg.
-TC_QUASI_STIFFNESS = (5.75, 0.12)
-#: Half-width of the tangent fit around mid-stance, fraction of stance (gaitlab's choice).
-TANGENT_HALF_WIDTH = 0.05
+TC_QUASI_STIFFNESS = MIDSTANCE_TABLE_I_KARAKASIS["TC"]
 
 
-def midstance_quasi_stiffness(angle: np.ndarray, moment: np.ndarray, rate: float) -> float:
-    """Mid-stance quasi-stiffness of one cycle (heel strike to heel strike), N·m/rad.
+def cycle_table(n_samples: list[int], rate: float) -> tuple[np.ndarray, pd.DataFrame]:
+    """Time base (s) of consecutive cycles of ``n_samples`` samples each at ``rate`` Hz, and their
+    stride table (``side``, ``stride``, ``HS``, ``HS_next``) for :func:`gaitlab.stiffness.midstance_stiffness`.
 
-    Both signals are filtered (2nd-order 5 Hz Butterworth, zero lag); stance is the first 65 % of
-    the cycle, mid-stance the instant at 60 % of stance; the slope is the least-squares tangent
-    of the moment–angle curve over ±5 % of stance around it.
+    Cycle k occupies samples [Σ_{j<k} n_j, Σ_{j≤k} n_j); its HS is its first sample and HS_next the first
+    sample of the next cycle (one sample period after its last one).
+    """
+    import pandas as pd
+
+    starts = np.concatenate([[0], np.cumsum(n_samples)]).astype(int)
+    time = np.arange(starts[-1]) / rate
+    table = pd.DataFrame({"side": "prosthesis", "stride": np.arange(len(n_samples)),
+                          "HS": starts[:-1] / rate, "HS_next": starts[1:] / rate})
+    return time, table
+
+
+def midstance_quasi_stiffness(angles: list[np.ndarray], moments: list[np.ndarray], rate: float) -> np.ndarray:
+    """Mid-stance quasi-stiffness of consecutive cycles (each heel strike to the next), N·m/rad.
+
+    The stability paper's method (§III.A) as implemented by :func:`gaitlab.stiffness.midstance_stiffness`:
+    angle and moment low-passed (2nd-order 5 Hz Butterworth, zero lag) over the joined cycles, stance =
+    first 65 % of each cycle, mid-stance = the instant at 60 % of stance, k = (dM/dt)/(dθ/dt) there.
 
     Parameters
     ----------
-    angle : (n,) rad, dorsiflexion +; moment : (n,) N·m, plantarflexion +; rate : Hz.
+    angles : per cycle (n_k,) rad, dorsiflexion +; moments : per cycle (n_k,) N·m, plantarflexion +;
+    rate : Hz.
 
-    Notes
-    -----
-    Local stand-in for ``gaitlab.stiffness`` (phases/stiffness issue) — to be consolidated there.
+    Raises
+    ------
+    InputError
+        When a cycle is shorter than 20 samples or its tangent is undefined (angle stationary there).
     """
-    from gaitlab.signal import butter_lowpass
+    from gaitlab.stiffness import midstance_stiffness
 
-    n = angle.size
-    if n < 20:
-        raise InputError(None, f"cycle has {n} samples; expected at least 20", field="angle")
-    a = butter_lowpass(np.asarray(angle, float), rate, FILTER_CUTOFF_HZ, FILTER_ORDER)
-    m = butter_lowpass(np.asarray(moment, float), rate, FILTER_CUTOFF_HZ, FILTER_ORDER)
-    stance_n = STANCE_FRACTION * (n - 1)
-    c = MIDSTANCE_FRACTION * stance_n
-    h = max(2.0, TANGENT_HALF_WIDTH * stance_n)
-    idx = np.arange(int(np.floor(c - h)), int(np.ceil(c + h)) + 1)
-    x = a[idx] - a[idx].mean()
-    if np.ptp(x) <= 0:
-        raise InputError(None, "angle is constant at mid-stance; quasi-stiffness undefined", field="angle")
-    return float(np.sum(x * (m[idx] - m[idx].mean())) / np.sum(x * x))
+    sizes = [int(np.size(a)) for a in angles]
+    if min(sizes) < 20:
+        raise InputError(None, f"cycle of {min(sizes)} samples; expected at least 20", field="angle")
+    time, table = cycle_table(sizes, rate)
+    per, _ = midstance_stiffness(time, np.concatenate(angles), np.concatenate(moments), table)
+    bad = per[per["status"] != "ok"]
+    if len(bad) or len(per) != len(sizes):
+        why = "; ".join(f"cycle {int(r.stride)}: {r.reason}" for r in bad.itertuples())
+        raise InputError(None, f"mid-stance quasi-stiffness undefined ({why or 'cycle missing'})", field="angle")
+    return per["k"].to_numpy(float)
 
 
 @dataclass
@@ -113,14 +127,14 @@ def simulate(cycles: list[tuple[np.ndarray, np.ndarray]], kd: float, mass: float
         raise InputError(None, f"K_d = {kd}; expected > 0 N·m/rad", field="kd")
     if not (mass > 0 and np.isfinite(mass)):
         raise InputError(None, f"body mass {mass}; expected > 0 kg", field="mass")
-    ts, qs, qes, ms, ks = [], [], [], [], []
+    k_refs = midstance_quasi_stiffness([c[0] for c in cycles], [c[1] for c in cycles], SENSOR_RATE_HZ)
+    if np.any(k_refs <= 0):
+        raise InputError(None, "reference moment does not rise with dorsiflexion at mid-stance; "
+                         "expected a positive mid-stance quasi-stiffness", field="moment")
+    ts, qs, qes, ms = [], [], [], []
     t0 = 0.0
-    for q_ref, m_ref in cycles:
+    for (q_ref, m_ref), k_ref in zip(cycles, k_refs, strict=True):
         n = q_ref.size
-        k_ref = midstance_quasi_stiffness(q_ref, m_ref, SENSOR_RATE_HZ)
-        if k_ref <= 0:
-            raise InputError(None, "reference moment does not rise with dorsiflexion at mid-stance; "
-                             "expected a positive mid-stance quasi-stiffness", field="moment")
         q_e = q_ref - m_ref / k_ref
         i_ms = int(round(MIDSTANCE_FRACTION * STANCE_FRACTION * (n - 1)))
         d = abs(m_ref[i_ms]) / (mass * G)
@@ -137,5 +151,5 @@ def simulate(cycles: list[tuple[np.ndarray, np.ndarray]], kd: float, mass: float
         qs.append(q)
         qes.append(q_e)
         ms.append(m)
-        ks.append(midstance_quasi_stiffness(q, m, SENSOR_RATE_HZ))
+    ks = midstance_quasi_stiffness(qs, ms, SENSOR_RATE_HZ).tolist()
     return AdmittanceRun(kd, np.concatenate(ts), np.concatenate(qs), np.concatenate(qes), np.concatenate(ms), ks)

@@ -377,13 +377,16 @@ def _admittance(rec, outdir: Path) -> tuple[dict, list, list, list, list]:
     cycles = []
     for k in range(len(rec.strides)):
         c = rec.cycle(k)
-        n = int(round(c.strides[0].duration * ad.SENSOR_RATE_HZ)) + 1
+        n = int(round(c.strides[0].duration * ad.SENSOR_RATE_HZ))  # HS up to (not incl.) the next HS
         tn = c.time[0] + np.arange(n) / ad.SENSOR_RATE_HZ
         cycles.append((resample(c.time, c.angle, tn), resample(c.time, c.moment, tn)))
     out = {"kd_Nm_deg": list(ad.KD_NM_DEG), "quasi_stiffness_Nm_deg": [], "quasi_stiffness_sd_Nm_deg": [],
            "per_cycle_Nm_deg": [], "n_cycles": len(cycles),
-           "reference_quasi_stiffness_Nm_deg": [ad.midstance_quasi_stiffness(q, mm, ad.SENSOR_RATE_HZ) * ad.DEG
-                                                for q, mm in cycles]}
+           "reference_quasi_stiffness_Nm_deg": (ad.midstance_quasi_stiffness(
+               [c[0] for c in cycles], [c[1] for c in cycles], ad.SENSOR_RATE_HZ) * ad.DEG).tolist(),
+           "quasi_stiffness_method": "gaitlab.stiffness.midstance_stiffness (stability paper §III.A: 2nd-order "
+                                     "5 Hz Butterworth, mid-stance at 60 % of the first 65 % of the cycle, "
+                                     "tangent (dM/dt)/(dθ/dt))"}
     checks = []
     fig, ax = plt.subplots(figsize=(6.5, 4.8))
     rows = []
