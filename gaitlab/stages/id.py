@@ -244,10 +244,83 @@ def marker_model(t: np.ndarray, markers: dict[str, np.ndarray], preset: Preset, 
                        lengths=lengths, foot_com=tuple(np.mean(com, axis=0)), notes=notes)
 
 
+def generic_kinematics(trial: Any, preset: Preset, cutoff: float | None, body_mass: float, path: str | None
+                       ) -> tuple[Any, ...]:
+    """Kinematics of any marker set :mod:`gaitlab.kinematics` knows (Plug-in Gait, Winter, ISB, ...).
+
+    Markers are gap-filled (<= 0.1 s) and low-passed (Butterworth); :func:`gaitlab.kinematics.sagittal_kinematics`
+    gives q; velocities and accelerations by central differences of the unwrapped q.  The analysed frames are
+    the longest run where every coordinate is finite.
+
+    Returns
+    -------
+    model, q, qd, qdd, frames (slice), cutoff (Hz), cutoff source, feet (side -> (n, k, 3) m), rotation, notes
+    """
+    from gaitlab.kinematics import sagittal_kinematics
+    from gaitlab.model.anthropometry import segment_parameters
+    from gaitlab.model.sagittal import build_model
+    from gaitlab.signal import butter_lowpass, derivative, fill_gaps, find_gaps
+
+    rate = float(trial.point_rate)
+    n = trial.n_frames
+    filled = {}
+    for k, v in trial.markers.items():
+        f, _ = fill_gaps(np.asarray(v, dtype=float), int(round(MAX_GAP_S * rate)), k)
+        filled[k] = f
+    notes: list[str] = []
+    if cutoff is None:
+        cols = [f[:, [0, 2]] for f in filled.values() if np.all(np.isfinite(f))]
+        if not cols:
+            raise InputError(path, "no gap-free marker for residual analysis; pass --cutoff HZ", field="--cutoff")
+        from gaitlab.signal import residual_analysis
+
+        fc, _, _ = residual_analysis(np.column_stack(cols), rate)
+        source = "residual analysis"
+    else:
+        fc, source = float(cutoff), "given"
+    smooth = {}
+    for k, f in filled.items():
+        ok = np.all(np.isfinite(f), axis=1)
+        out = np.full_like(f, np.nan)
+        for a, b in find_gaps(~ok):  # runs of valid frames
+            if b - a >= 16:
+                out[a:b] = butter_lowpass(f[a:b], rate, fc)
+        smooth[k] = out
+    kin = sagittal_kinematics(smooth, rate, path=path)
+    lengths = kin.model_lengths()
+    if "hat" not in lengths:
+        h = trial.subject.height
+        lengths["hat"] = 0.288 * h if h else 0.5
+        notes.append(f"no trunk marker: HAT length {lengths['hat']:.3f} m assumed (only the base residual uses it)")
+    params = segment_parameters(body_mass, lengths, foot_com=kin.foot_com(), table=preset.table, path=path)
+    model = build_model(params, legs=kin.legs)
+    q = kin.to_q(model)
+    ok = np.all(np.isfinite(q), axis=1)
+    runs = [(a, b) for a, b in find_gaps(~ok)]
+    if not runs:
+        raise InputError(path, "no frame with all joint angles defined; expected complete leg markers",
+                         field="markers")
+    a, b = max(runs, key=lambda r: r[1] - r[0])
+    if b - a < 16:
+        raise InputError(path, f"longest complete stretch is {b - a} frames; expected at least 16", field="markers")
+    if (a, b) != (0, n):
+        notes.append(f"analysed frames {a}-{b} of {n} (markers incomplete elsewhere)")
+    frames = slice(a, b)
+    qq = np.unwrap(q[frames], axis=0)
+    qd, qdd = derivative(qq, rate, 1), derivative(qq, rate, 2)
+    notes += list(kin.notes)
+    return model, qq, qd, qdd, frames, float(fc), source, kin.foot_markers, kin.rotation, notes, kin.marker_set
+
+
 # ============================================================================ loads
 def foot_loads(trial: Any, legs: tuple[str, ...], t: np.ndarray, preset: Preset, cutoff: float,
-               path: str | None = None) -> tuple[dict, list[dict], list[str]]:
+               path: str | None = None, feet: dict[str, np.ndarray] | None = None,
+               rotation: np.ndarray | None = None, frames: slice = slice(None)) -> tuple[dict, list[dict], list[str]]:
     """Ground loads per foot, filtered like the markers.
+
+    ``feet``: side -> (n, k, 3) m foot points for the assignment (default the LM / HEE / MT5 markers);
+    ``rotation``: (3, 3) applied to the plates first (the kinematics' progression rotation);
+    ``frames``: the analysed frames (``t`` is ``trial.time[frames]``).
 
     Returns
     -------
@@ -258,7 +331,7 @@ def foot_loads(trial: Any, legs: tuple[str, ...], t: np.ndarray, preset: Preset,
     from gaitlab.dynamics import FootLoad, assign_loads, contacts, leg2d_filter
     from gaitlab.signal import butter_lowpass
 
-    n = t.size
+    n = trial.n_frames
     notes: list[str] = []
     fmt = trial.provenance.get("format")
     if preset.filter == "leg2d" and fmt == "leg2d" and {"FP2.ForX", "FP2.ForY", "FP2.MomZ"} <= set(trial.analogs):
@@ -278,17 +351,19 @@ def foot_loads(trial: Any, legs: tuple[str, ...], t: np.ndarray, preset: Preset,
         if not plates:
             raise InputError(path, "no force plates; expected ground reaction forces for inverse dynamics",
                              field="force_plates")
-        feet = {}
-        for s in legs:
-            S = SIDE_LETTERS[s]
-            feet[s] = np.stack([_marker(trial.markers, f"{S}{m}") for m in ("LM", "HEE", "MT5")], axis=1)
-        loads, log = assign_loads([(p.force, p.cop, p.free_moment) for p in plates], feet, path=path)
+        if feet is None:
+            feet = {}
+            for s in legs:
+                S = SIDE_LETTERS[s]
+                feet[s] = np.stack([_marker(trial.markers, f"{S}{m}") for m in ("LM", "HEE", "MT5")], axis=1)
+        R = np.eye(3) if rotation is None else np.asarray(rotation, dtype=float)
+        loads, log = assign_loads([(p.force @ R.T, p.cop @ R.T, p.free_moment @ R.T) for p in plates], feet, path=path)
         far = [c for c in log if c["far"]]
         if far:
             notes.append(f"{len(far)} plate contacts are > 0.35 m from the nearest foot (check the assignment)")
     out = {}
     for s, ld in loads.items():
-        x = np.column_stack([ld.force, ld.moment])
+        x = np.column_stack([ld.force, ld.moment])[frames]
         if preset.filter == "leg2d":
             y = leg2d_filter(t + trial.start_time, x, cutoff)[0]
         else:
@@ -582,26 +657,50 @@ def run(input: str | Path | None, outdir: str | Path, *, mass: float | None = No
     n = trial.n_frames
     if n < 16:
         raise InputError(path, f"{n} frames; expected at least 16 for filtering and differentiation", field="frames")
-    t = trial.time
+    t_all = trial.time
     warnings: list[str] = []
     legs = tuple(legs_present(trial.markers))
-    if pre.filter == "butterworth" and legs:
-        S = [SIDE_LETTERS[s] for s in legs]
-        pts = {f"{s}{m}": _marker(trial.markers, f"{s}{m}")[:, [0, 2]] for s in S for m in ("GTRO", "LEK", "LM")}
-        fc = float(cutoff) if cutoff is not None else (pre.cutoff or choose_cutoff(t, pts))
-        cutoff_source = "given" if cutoff is not None else ("preset" if pre.cutoff else "residual analysis")
+    names = {k.upper() for k in trial.markers}
+    leg2d_set = bool(legs) and bool({"LSHO", "RSHO"} & names)
+    if not leg2d_set and pre.filter == "leg2d":
+        raise InputError(path, f"preset {name} needs the leg2d marker set ({{S}}SHO GTRO LEK LM HEE MT5)",
+                         field="--preset")
+    if leg2d_set:
+        t = t_all
+        frames = slice(None)
+        if pre.filter == "butterworth":
+            S = [SIDE_LETTERS[s] for s in legs]
+            pts = {f"{s}{m}": _marker(trial.markers, f"{s}{m}")[:, [0, 2]] for s in S for m in ("GTRO", "LEK", "LM")}
+            fc = float(cutoff) if cutoff is not None else (pre.cutoff or choose_cutoff(t, pts))
+            cutoff_source = "given" if cutoff is not None else ("preset" if pre.cutoff else "residual analysis")
+        else:
+            fc = float(cutoff) if cutoff is not None else float(pre.cutoff or 6.0)
+            cutoff_source = "given" if cutoff is not None else "preset"
+        if not 0 < fc < trial.point_rate / 2:
+            raise InputError(None, f"cutoff {fc} Hz; expected between 0 and {trial.point_rate / 2} Hz (Nyquist)",
+                             field="--cutoff")
+        mm = marker_model(t, trial.markers, pre, fc, src, trial.start_time)
+        params = segment_parameters(float(body_mass), mm.lengths, foot_com=mm.foot_com, table=pre.table, path=src)
+        model = build_model(params, legs=mm.legs, sliding=pre.sliding, com_follows_length=pre.com_follows_length)
+        q, qd, qdd = chain_coordinates(model, mm.pelvis, mm.hat_axis, mm.leg_kin)
+        loads, contacts, notes = foot_loads(trial, mm.legs, t, pre, fc, src)
+        marker_set = "leg2d"
+        warnings += notes + mm.notes
     else:
-        fc = float(cutoff) if cutoff is not None else float(pre.cutoff or 6.0)
-        cutoff_source = "given" if cutoff is not None else "preset"
-    if not 0 < fc < trial.point_rate / 2:
-        raise InputError(None, f"cutoff {fc} Hz; expected between 0 and {trial.point_rate / 2} Hz (Nyquist)",
-                         field="--cutoff")
-    mm = marker_model(t, trial.markers, pre, fc, src, trial.start_time)
-    params = segment_parameters(float(body_mass), mm.lengths, foot_com=mm.foot_com, table=pre.table, path=src)
-    model = build_model(params, legs=mm.legs, sliding=pre.sliding, com_follows_length=pre.com_follows_length)
-    q, qd, qdd = chain_coordinates(model, mm.pelvis, mm.hat_axis, mm.leg_kin)
-    loads, contacts, notes = foot_loads(trial, mm.legs, t, pre, fc, src)
-    warnings += notes
+        if cutoff is not None and not 0 < cutoff < trial.point_rate / 2:
+            raise InputError(None, f"cutoff {cutoff} Hz; expected between 0 and {trial.point_rate / 2} Hz (Nyquist)",
+                             field="--cutoff")
+        model, q, qd, qdd, frames, fc, cutoff_source, feet, rot, notes, marker_set = generic_kinematics(
+            trial, pre, cutoff, float(body_mass), src)
+        params = model.params
+        t = t_all[frames]
+        loads, contacts, lnotes = foot_loads(trial, model.legs, t, pre, fc, src, feet=feet, rotation=rot,
+                                             frames=frames)
+        warnings += notes + lnotes
+        start = frames.start or 0
+        for c in contacts:  # contact indices relative to the analysed frames
+            c["start"], c["stop"] = max(0, c["start"] - start), max(0, min(t.size, c["stop"] - start))
+    legs_used = model.legs
     res = inverse_dynamics(model, q, qd, qdd, loads, time=t)
     events = list(trial.events) or events_from_contacts(contacts, t)
     events_source = "file" if trial.events else "force plate contacts"
@@ -617,7 +716,7 @@ def run(input: str | Path | None, outdir: str | Path, *, mass: float | None = No
                                                   columns=["time", "side", "label", "source"]))
     # ---------------------------------------------------------------- results
     joints: dict[str, Any] = {}
-    for side in mm.legs:
+    for side in legs_used:
         hs = sorted(e.time for e in events if e.side == side and e.label == "Foot Strike")
         cycles = list(zip(hs[:-1], hs[1:], strict=True))
         for j in JOINTS:
@@ -629,7 +728,7 @@ def run(input: str | Path | None, outdir: str | Path, *, mass: float | None = No
                                               ("positive", "negative", "net")},
                          "work_basis": f"{len(cycles)} cycles" if cycles else "whole record"}
     residual = None
-    if len(mm.legs) == 2:
+    if len(legs_used) == 2:
         r = res.base_residual
         rms = np.sqrt(np.mean(r ** 2, axis=0))
         residual = {"rms_Fx_N": float(rms[0]), "rms_Fz_N": float(rms[1]), "rms_My_Nm": float(rms[2]),
@@ -661,13 +760,13 @@ def run(input: str | Path | None, outdir: str | Path, *, mass: float | None = No
     pros = None
     effect = None
     if prosthesis_side:
-        if prosthesis_side not in mm.legs:
-            raise InputError(path, f"prosthesis side {prosthesis_side} has no markers; legs present {mm.legs}",
+        if prosthesis_side not in legs_used:
+            raise InputError(path, f"prosthesis side {prosthesis_side} has no markers; legs present {legs_used}",
                              field="--prosthesis-side")
         inertia = None if prosthesis_inertia is None else {"shank": prosthesis_inertia[0],
                                                            "foot": prosthesis_inertia[1]}
         pparams = prosthesis_parameters(params, prosthesis_side, prosthesis_mass, inertia)
-        pmodel = build_model(pparams, legs=mm.legs, sliding=pre.sliding, com_follows_length=pre.com_follows_length)
+        pmodel = build_model(pparams, legs=legs_used, sliding=pre.sliding, com_follows_length=pre.com_follows_length)
         pros = inverse_dynamics(pmodel, q, qd, qdd, loads, time=t)
         effect = prosthesis_effect(res, pros, prosthesis_side, events)
         effect["extra_mass_kg"] = prosthesis_mass
@@ -684,11 +783,12 @@ def run(input: str | Path | None, outdir: str | Path, *, mass: float | None = No
     figs = _figures(res, events, outdir, pros, prosthesis_side) if figures else []
     results = {
         "route": "markers",
+        "marker_set": marker_set,
         "input": src,
         "mass": float(body_mass),
         "frames": int(n),
         "rate_hz": float(trial.point_rate),
-        "legs": list(mm.legs),
+        "legs": list(legs_used),
         "preset": pre.to_dict(),
         "cutoff_hz": fc,
         "cutoff_source": cutoff_source,
@@ -702,7 +802,7 @@ def run(input: str | Path | None, outdir: str | Path, *, mass: float | None = No
         "validation": validation,
         "prosthesis": effect,
         "checks": checks,
-        "warnings": warnings + mm.notes,
+        "warnings": warnings,
         "figures": figs,
         "tables": [{"file": "joints.csv", "caption": "Joint angles (rad), velocities (rad/s), internal moments "
                                                      "(N·m, extensor +) and powers (W) per side."},
