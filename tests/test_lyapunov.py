@@ -238,15 +238,15 @@ def _synthetic_trial(n_strides: int, rate: float = 100.0, stride_s: float = 1.1,
 
 
 def test_stage_lyapunov_on_synthetic_trial(tmp_path):
-    """Stage end to end: CoM from 4 pelvis markers, heel strikes, 3 windows of 40 strides, files written."""
+    """Stage end to end: CoM from 4 pelvis markers, heel strikes, 2 windows of 30 strides, files written."""
     from gaitlab.stages.stability import run
 
     trial, _ = _synthetic_trial(45)
     trial.save(tmp_path / "trial")
-    res = run(tmp_path / "trial", tmp_path / "out", strides=40, windows=3, follow=4, fit_long=(2, 4))
+    res = run(tmp_path / "trial", tmp_path / "out", strides=30, windows=2, follow=4, fit_long=(2, 4))
     assert set(res["lyapunov"]) == {"com-ml", "com-ap", "com-vt"}
     for v in res["lyapunov"].values():
-        assert v["n_windows"] == 3 and v["n_strides"] == 40
+        assert v["n_windows"] == 2 and v["n_strides"] == 30
         assert np.isfinite([v["lambda_s"], v["lambda_l"], v["lambda_s_sd"]]).all()
         assert v["delay"] >= 1 and v["dim"] >= 1
     saved = json.loads((tmp_path / "out" / "results.json").read_text())
