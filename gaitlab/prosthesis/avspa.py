@@ -451,11 +451,10 @@ def simulate(time: np.ndarray, angle: np.ndarray, moment: np.ndarray, events: di
                 if np.isnan(r_cmd[i]):
                     r_cmd[i] = last
                 last = r_cmd[i]
-        # swing: stiffen toward 14 mm, then soften in time for the next HS (planned on the known cycle)
-        r_to = last
-        r_pk, t_turn = swing_roller_plan(r_to, r_hs, ev["HS_next"] - ev["TO"])
-        sw_cmd = np.where(tt < ev["TO"] + t_turn, r_pk, r_hs)
-        r_cmd[~stance] = sw_cmd[~stance]
+        # swing: stiffen toward 14 mm, then soften in time for the next HS (planned on the known cycle
+        # from the roller's actual position at TO, inside the time loop below)
+        r_cmd[~stance] = r_hs
+    i_to = int(np.argmin(stance)) if not stance.all() else n
     # roller dynamics, torque
     roller = np.empty(n)
     roller[0] = r_cmd[0]
@@ -473,6 +472,10 @@ def simulate(time: np.ndarray, angle: np.ndarray, moment: np.ndarray, events: di
     energy = 0.0
     on_time = 0.0
     for i in range(n):
+        if i == i_to and mode != "passive" and i:
+            r_pk, t_turn = swing_roller_plan(roller[i - 1], r_hs, ev["HS_next"] - ev["TO"])
+            sw = ~stance
+            r_cmd[sw] = np.where(tt[sw] < ev["TO"] + t_turn, r_pk, r_hs)
         if i:
             load = abs(trq[i - 1])
             roller[i] = roller_step(roller[i - 1], r_cmd[i], load, dt)
@@ -699,24 +702,27 @@ def simulate_hmi(time: np.ndarray, input_angle: np.ndarray, controller, strides:
     for hs, to, _ in strides:
         stance |= (tt >= hs) & (tt < to)
     per_stride = []
-    plans = []
+    plans = {}
     for _hs, to, hs1 in strides:
-        i_to = max(0, int(np.searchsorted(tt, to)) - 1)
+        i_to = int(np.searchsorted(tt, to))
         i_h1 = min(int(np.searchsorted(tt, hs1)), n - 1)
-        r_pk, t_turn = swing_roller_plan(r_cmd[i_to], r_cmd[i_h1], hs1 - to)
         sw = (tt >= to) & (tt < hs1)
-        r_cmd[sw] = np.where(tt[sw] < to + t_turn, r_pk, r_cmd[i_h1])
-        plans.append((to, hs1, sw))
+        r_cmd[sw] = r_cmd[i_h1]
+        plans[i_to] = (to, hs1, sw, r_cmd[i_h1])
     roller = np.empty(n)
     roller[0] = r_cmd[0]
     for i in range(1, n):
+        if i in plans:  # swing plan from the roller's actual position at TO
+            to, hs1, sw, r_hs = plans[i]
+            r_pk, t_turn = swing_roller_plan(roller[i - 1], r_hs, hs1 - to)
+            r_cmd[sw] = np.where(tt[sw] < to + t_turn, r_pk, r_hs)
         roller[i] = roller_step(roller[i - 1], r_cmd[i], 0.0, dt)
     k_dev = geometry.stiffness(roller, side)
     eq = rate_limit(th_est, dt, PRINCIPAL_MAX_SPEED_RAD_S)
     k_des = np.where(stance, k_cmd_all, np.nan)
     err = k_dev[stance] - k_des[stance]
     rmse = float(np.sqrt(np.mean(err**2)))
-    for to, hs1, sw in plans:
+    for to, hs1, sw, _ in plans.values():
         k_sw = k_dev[sw]
         i_pk = int(np.argmax(k_sw))
         per_stride.append({"TO": float(to), "swing_s": float(hs1 - to), "delay_s": float(tt[sw][i_pk] - to),
