@@ -44,7 +44,8 @@ def butter_lowpass(x: np.ndarray, rate: float, cutoff: float, order: int = 2,
     """
     x = np.asarray(x, dtype=float)
     if not 0 < cutoff < rate / 2:
-        raise ValueError(f"cutoff {cutoff} Hz must be in (0, {rate / 2}) for rate {rate} Hz")
+        raise InputError(None, f"cutoff {cutoff} Hz; expected a value in (0, {rate / 2}) Hz for a "
+                         f"{rate} Hz signal", field="cutoff")
     wc = cutoff / double_pass_correction(order) if correct else cutoff
     wc = min(wc, 0.99 * rate / 2)
     sos = sps.butter(order, wc, btype="low", fs=rate, output="sos")

@@ -62,9 +62,11 @@ def test_passband_stopband_and_zero_lag():
 
 
 def test_cutoff_out_of_range():
-    with pytest.raises(ValueError):
+    """A cutoff at or above Nyquist, or <= 0, is bad input naming the field (CLI exit 3, not 1)."""
+    with pytest.raises(InputError) as ei:
         butter_lowpass(np.zeros(100), 100.0, 60.0)
-    with pytest.raises(ValueError):
+    assert ei.value.field == "cutoff" and "(0, 50.0)" in ei.value.message
+    with pytest.raises(InputError):
         butter_lowpass(np.zeros(100), 100.0, 0.0)
 
 

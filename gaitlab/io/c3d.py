@@ -122,10 +122,71 @@ def _ezc3d_payload(path: str, extract_plates: bool) -> dict[str, Any]:
     }
 
 
-def _child(path: str, extract_plates: bool, wfd: int, extra: int) -> None:  # pragma: no cover - runs in the child
-    """Body of the forked reader: limit memory, read, send a pickle through ``wfd``, never return."""
-    import pickle
+def encode_payload(obj: Any) -> bytes:
+    """Serialise a reader payload without pickle: JSON for the structure, ``.npz`` for arrays.
 
+    Layout: 8-byte little-endian length of the JSON text, the JSON text, then an ``.npz``
+    archive (read back with ``allow_pickle=False``).  Object arrays become lists.
+    """
+    import io
+    import json
+
+    arrays: dict[str, np.ndarray] = {}
+
+    def walk(x: Any) -> Any:
+        if isinstance(x, np.ndarray):
+            if x.dtype == object:
+                return walk(x.tolist())
+            key = f"a{len(arrays)}"
+            arrays[key] = x
+            return {"__nd__": key}
+        if isinstance(x, dict):
+            return {"__dict__": [[walk(k), walk(v)] for k, v in x.items()]}
+        if isinstance(x, list | tuple):
+            return [walk(v) for v in x]
+        if isinstance(x, np.generic):
+            return x.item()
+        if isinstance(x, bytes):
+            return {"__bytes__": x.decode("latin-1")}
+        if isinstance(x, float) and not np.isfinite(x):
+            return {"__float__": repr(x)}
+        return x
+
+    text = json.dumps(walk(obj), allow_nan=False).encode()
+    buf = io.BytesIO()
+    np.savez(buf, **arrays)
+    return len(text).to_bytes(8, "little") + text + buf.getvalue()
+
+
+def decode_payload(data: bytes) -> Any:
+    """Inverse of :func:`encode_payload` (no code can run from the bytes)."""
+    import io
+    import json
+
+    n = int.from_bytes(data[:8], "little")
+    tree = json.loads(data[8:8 + n].decode())
+    with np.load(io.BytesIO(data[8 + n:]), allow_pickle=False) as z:
+        arrays = {k: z[k] for k in z.files}
+
+    def walk(x: Any) -> Any:
+        if isinstance(x, dict):
+            if "__nd__" in x:
+                return arrays[x["__nd__"]]
+            if "__dict__" in x:
+                return {walk(k): walk(v) for k, v in x["__dict__"]}
+            if "__bytes__" in x:
+                return x["__bytes__"].encode("latin-1")
+            if "__float__" in x:
+                return float(x["__float__"])
+        if isinstance(x, list):
+            return [walk(v) for v in x]
+        return x
+
+    return walk(tree)
+
+
+def _child(path: str, extract_plates: bool, wfd: int, extra: int) -> None:  # pragma: no cover - runs in the child
+    """Body of the forked reader: limit memory, read, send the encoded payload through ``wfd``, never return."""
     code = 0
     try:
         try:
@@ -135,7 +196,10 @@ def _child(path: str, extract_plates: bool, wfd: int, extra: int) -> None:  # pr
             msg = ("error", "memory", f"ezc3d needed more than {extra >> 20} MB")
         except BaseException as exc:  # noqa: BLE001 - everything goes back to the parent as text
             msg = ("error", type(exc).__name__, str(exc))
-        data = pickle.dumps(msg, protocol=pickle.HIGHEST_PROTOCOL)
+        try:
+            data = encode_payload(msg)
+        except BaseException as exc:  # noqa: BLE001
+            data = encode_payload(("error", type(exc).__name__, f"cannot encode the payload: {exc}"))
         view = memoryview(data)
         while view:
             view = view[os.write(wfd, view):]
@@ -186,7 +250,6 @@ def _read_isolated(p: Path, extract_plates: bool) -> dict[str, Any]:
     ``os.fork`` is used directly (not ``multiprocessing``) so that reading also works inside
     daemonic worker processes (e.g. Dask workers), which multiprocessing forbids to have children.
     """
-    import pickle
     import select
     import signal
     import warnings
@@ -229,7 +292,11 @@ def _read_isolated(p: Path, extract_plates: bool) -> dict[str, Any]:
         code = os.waitstatus_to_exitcode(status)
         raise InputError(p, f"ezc3d crashed while reading (exit code {code}); expected a readable C3D "
                          "(corrupt file?)", field="data")
-    status_, *rest = pickle.loads(b"".join(chunks))
+    try:
+        status_, *rest = decode_payload(b"".join(chunks))
+    except (ValueError, KeyError, OSError, UnicodeDecodeError) as exc:
+        raise InputError(p, f"the reader process returned an unreadable payload ({exc}); expected a "
+                         "readable C3D", field="data") from None
     if status_ != "ok":
         kind, msg = rest
         if kind == "memory":
