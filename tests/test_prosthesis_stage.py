@@ -1,0 +1,77 @@
+"""Prosthesis stage on real ``gaitlab id`` output: the loader reads the id files, all three models run."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from gaitlab.errors import InputError
+
+
+@pytest.fixture(scope="module")
+def id_dir(tmp_path_factory):
+    """``gaitlab id`` (default preset) on the leg2d raw trial (right leg, FP2, 67.2 kg, 100 Hz)."""
+    from gaitlab import datasets
+
+    try:
+        raw = datasets.path("gaitanalysistoolkit", "leg2d_rawdata.txt")
+    except Exception as exc:  # DatasetMissing
+        pytest.skip(f"gaitanalysistoolkit not available: {exc}")
+    pytest.importorskip("pinocchio")
+    from gaitlab.cli import main
+
+    out = tmp_path_factory.mktemp("id")
+    main(["id", str(raw), "-o", str(out), "--no-figures"])  # returns on success, exits on any error
+    assert (out / "joints.csv").is_file()
+    return out
+
+
+def test_loader_reads_the_id_files(id_dir):
+    """The gait loader takes time / r_ankle_angle / r_ankle_moment from joints.csv unchanged, the mass from
+    results.json and HS / TO from events.csv ('Foot Strike' / 'Foot Off' of the force plate), exactly."""
+    from gaitlab.prosthesis.gait_input import load_gait
+
+    joints = pd.read_csv(id_dir / "joints.csv")
+    ev = pd.read_csv(id_dir / "events.csv")
+    meta = json.loads((id_dir / "results.json").read_text())
+    rec = load_gait(id_dir, "r")
+    assert rec.source == str(id_dir / "joints.csv") and rec.mass == meta["mass"] == pytest.approx(67.2)
+    assert np.array_equal(rec.time, joints["time"].to_numpy())
+    assert np.array_equal(rec.angle, joints["r_ankle_angle"].to_numpy())
+    assert np.array_equal(rec.moment, joints["r_ankle_moment"].to_numpy())
+    right = ev[ev["side"] == "right"]
+    hs = sorted(right.loc[right["label"] == "Foot Strike", "time"])
+    to = sorted(right.loc[right["label"] == "Foot Off", "time"])
+    assert [s.hs for s in rec.strides] == hs[:-1] and [s.hs_next for s in rec.strides] == hs[1:]
+    assert [s.to for s in rec.strides] == to[:len(rec.strides)]
+    assert all(s.hs < s.ff < s.ho < s.to < s.hs_next for s in rec.strides)
+    with pytest.raises(InputError, match="l_ankle_angle: column missing"):
+        load_gait(id_dir, "l")  # leg2d has the right leg only
+
+
+def test_all_models_on_id_output(id_dir, tmp_path):
+    """All three models on the id output. Reference values: the SEA drivetrain numbers do not depend on the gait
+    (V.R. 172, Robotica eq. 4); the admittance mid-stance quasi-stiffness tracks K_d = 10/15/20 N·m/deg within
+    10 % (stability paper §III.A; measured 10.26/15.39/20.53); the AVSPA per-kg scenario sees the id moment per kg
+    (peak within 2 % of leg2d's own 120.5 N·m / 67.2 kg, the id stage's ankle RMS vs leg2d being 0.03 N·m/kg)."""
+    from gaitlab.stages.prosthesis import run
+
+    res = run(id_dir, tmp_path, model="all", mode="semi-active")
+    saved = json.loads((tmp_path / "results.json").read_text())
+    assert saved["input"] == str(id_dir / "joints.csv") and saved["mass_kg"] == pytest.approx(67.2)
+    assert res["n_strides"] == 2
+    assert res["sea"]["drivetrain"]["ratio"] == pytest.approx(172.0)
+    assert set(res["sea"]["bandwidth_hz"]) == {"pid", "pd"}
+    assert res["admittance"]["quasi_stiffness_Nm_deg"] == pytest.approx([10.0, 15.0, 20.0], rel=0.10)
+    m = res["avspa"]["modes"]["semi-active"]
+    assert {"stiffness_rmse_Nm_rad", "swing_delay_s", "motor_energy_J"} <= set(m)
+    assert m["torque_scale_per_Nm"] == pytest.approx(1 / 67.2)
+    df = pd.read_csv(tmp_path / "avspa_semi-active.csv")
+    assert np.max(np.abs(df["torque_desired"])) == pytest.approx(120.507 / 67.2, rel=0.02)
+    for f in res["figures"]:
+        assert (tmp_path / f["file"]).is_file()
+    for t in res["tables"]:
+        assert (tmp_path / t["file"]).is_file()
