@@ -295,7 +295,7 @@ def check_pipeline(pl: Any) -> None:
 
 def check_result(obj: Any) -> None:
     """Raise :class:`Garbage` unless ``obj`` is a correct read (Trial, DataFrame, Storage table, dict of
-    DataFrames, ExternalForce list, OsimModel or Pipeline)."""
+    DataFrames, ExternalForce list, OsimModel, IDSetup or Pipeline)."""
     import pandas as pd
 
     from gaitlab.trial import Trial
@@ -315,6 +315,12 @@ def check_result(obj: Any) -> None:
         for ef in obj:
             if not ef.applied_to_body or not ef.force_identifier:
                 raise Garbage(f"ExternalForce {ef.name!r} without body / force identifier")
+    elif type(obj).__name__ == "IDSetup":
+        t0, t1 = obj.time_range
+        if math.isnan(t0) or math.isnan(t1) or t0 > t1:
+            raise Garbage(f"time_range {obj.time_range}")
+        if obj.cutoff is not None and not (math.isfinite(obj.cutoff) and obj.cutoff >= 0):
+            raise Garbage(f"cutoff {obj.cutoff!r}")
     elif type(obj).__name__ == "OsimModel":
         check_osim(obj)
     elif type(obj).__name__ == "Pipeline":
@@ -356,6 +362,9 @@ def _region(rng: random.Random, lines: list[bytes]) -> tuple[int, int]:
 
 
 # ----------------------------------------------------------------------------- byte level
+Span = tuple[int, int] | None
+
+
 def op_truncate(rng: random.Random, data: bytes) -> tuple[bytes, str]:
     if not data:
         return data, "truncate (empty)"
@@ -369,7 +378,7 @@ def _span(rng: random.Random, n: int, region: tuple[int, int] | None = None) -> 
     return rng.randrange(lo, hi) if n else 0
 
 
-def op_flip(rng: random.Random, data: bytes, region: tuple[int, int] | None = None, what: str = "") -> tuple[bytes, str]:
+def op_flip(rng: random.Random, data: bytes, region: Span = None, what: str = "") -> tuple[bytes, str]:
     b = bytearray(data)
     if not b:
         return data, "flip (empty)"
@@ -381,14 +390,14 @@ def op_flip(rng: random.Random, data: bytes, region: tuple[int, int] | None = No
     return bytes(b), f"flip {k} bytes near {start}{what}"
 
 
-def op_insert(rng: random.Random, data: bytes, region: tuple[int, int] | None = None, what: str = "") -> tuple[bytes, str]:
+def op_insert(rng: random.Random, data: bytes, region: Span = None, what: str = "") -> tuple[bytes, str]:
     at = _span(rng, len(data), region)
     k = rng.choice((1, 3, 17, 512, 4096))
     junk = bytes(rng.randrange(256) for _ in range(k))
     return data[:at] + junk + data[at:], f"insert {k} random bytes at {at}{what}"
 
 
-def op_delete(rng: random.Random, data: bytes, region: tuple[int, int] | None = None, what: str = "") -> tuple[bytes, str]:
+def op_delete(rng: random.Random, data: bytes, region: Span = None, what: str = "") -> tuple[bytes, str]:
     at = _span(rng, len(data), region)
     k = rng.choice((1, 2, 7, 64, 511, 4096))
     return data[:at] + data[at + k:], f"delete {k} bytes at {at}{what}"
@@ -840,22 +849,28 @@ READERS: dict[str, Reader] = {r.name: r for r in (
     Reader("cortex_forces", "text", _s("bmc", "walk1.forces", comp=(("bmc", "walk1.trc"),)), _cortex),
     Reader("osim", "xml", _s("opensim", "gait10dof18musc/subject01.osim", "gait2354/subject01_simbody.osim"),
            _import("gaitlab.io.osim", "read_osim")),
+    Reader("id_setup", "xml", _s("opensim", "gait10dof18musc/walk_Setup_ID.xml",
+                                 "gait2354/subject01_Setup_InverseDynamics.xml"),
+           _import("gaitlab.io.osim", "read_id_setup")),
     Reader("mvnx", "xml", (SeedFile("fixture", "mvnx/minimal.mvnx"), SeedFile("derived", "gaitkit_derived.mvnx")),
            _import("gaitlab.io.mvnx", "read_mvnx")),
-    Reader("xsens", "text", _s("xsens_opensense", "MT_012005D6_009-001_00B421E6.txt", "MT_012005D6_009-001_00B4227D.txt")
+    Reader("xsens", "text", _s("xsens_opensense", "MT_012005D6_009-001_00B421E6.txt",
+                               "MT_012005D6_009-001_00B4227D.txt")
            + _s("xsens_ipol", "1-1_lb.txt", "2-1_rf.txt"), _import("gaitlab.io.xsens", "read_mtmanager")),
     Reader("leg2d", "text", _s("gaitanalysistoolkit", "leg2d_rawdata.txt"), _import("gaitlab.io.tables", "read_leg2d")),
     Reader("leg2d_reference", "text", _s("gaitanalysistoolkit", "leg2d_refresults_DERIVED.csv"),
            _import("gaitlab.io.tables", "read_leg2d_reference")),
     Reader("winter", "text", _s("bmc", "WinterTableA1.txt", "wn35b.txt"), _import("gaitlab.io.tables", "read_winter")),
-    Reader("gaitmap_mocap", "text", _s("gaitmap", "mocap_sample.csv"), _import("gaitlab.io.tables", "read_gaitmap_mocap")),
+    Reader("gaitmap_mocap", "text", _s("gaitmap", "mocap_sample.csv"),
+           _import("gaitlab.io.tables", "read_gaitmap_mocap")),
     Reader("gaitmap_imu", "text", _s("gaitmap", "imu_sample_ms_left.csv", "imu_sample.csv"),
            _import("gaitlab.io.tables", "read_gaitmap_imu")),
     Reader("gaitmap_events", "text", _s("gaitmap", "stride_events_sample.csv", "stride_borders_sample.csv"),
            _import("gaitlab.io.tables", "read_gaitmap_events")),
     Reader("biomec", "text", _s("bmc", "BiomecII2018_gait_n.txt", "BiomecII2018_gait_d.txt"),
            _import("gaitlab.io.tables", "read_biomec")),
-    Reader("bruijn", "text", _s("bruijn_gaitevents", "ExampleCoP.csv"), _import("gaitlab.io.tables", "read_bruijn_cop")),
+    Reader("bruijn", "text", _s("bruijn_gaitevents", "ExampleCoP.csv"),
+           _import("gaitlab.io.tables", "read_bruijn_cop")),
     Reader("dflow", "text", _s("gaitanalysistoolkit", "example_vertical_grf.csv"),
            _import("gaitlab.io.tables", "read_vertical_grf")),
     Reader("gaitkit", "json", _s("gaitkit", "example_healthy.json"), _import("gaitlab.io.tables", "read_gaitkit_json")),
@@ -1200,7 +1215,8 @@ def format_summary(s: dict[str, Any]) -> str:
         for sig, rs in s["failures"].items():
             out.append(f"  [{len(rs)}] {sig}")
             for r in rs[:3]:
-                out.append(f"      {r['key']}  ({r['source']}: {'; '.join(r['mutations'])[:120]}) -> {r['detail'][:160]}")
+                what = "; ".join(r["mutations"])[:120]
+                out.append(f"      {r['key']}  ({r['source']}: {what}) -> {r['detail'][:160]}")
     return "\n".join(out)
 
 
