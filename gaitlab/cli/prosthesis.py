@@ -5,11 +5,12 @@ from __future__ import annotations
 import click
 
 
-def _run(model: str, input: str | None, outdir: str, mode: str | None, side: str, as_json: bool) -> None:
+def _run(model: str, input: str | None, outdir: str, mode: str | None, side: str, as_json: bool,
+         **options) -> None:
     from gaitlab.io.atomic import to_json
     from gaitlab.stages.prosthesis import run
 
-    res = run(input, outdir, model=model, mode=mode, side=side)
+    res = run(input, outdir, model=model, mode=mode, side=side, **options)
     if as_json:
         click.echo(to_json(res), nl=False)
         return
@@ -38,9 +39,18 @@ def prosthesis() -> None:
 @_common
 @click.option("--mode", type=click.Choice(["passive", "semi-active", "active"]), default=None,
               help="AVSPA operating mode (default: all three).")
-def avspa(input: str | None, outdir: str, side: str, as_json: bool, mode: str | None) -> None:
-    """AVSPA variable-stiffness ankle: geometry identification and mode simulation."""
-    _run("avspa", input, outdir, mode, side, as_json)
+@click.option("--echo-input", type=click.Path(exists=True, file_okay=False), default=None,
+              help="Xsens MT Manager exports (both shanks and feet) for the echo-control scenario "
+                   "(default: the xsens_opensense dataset).")
+@click.option("--sensor-map", type=click.Path(exists=True, dir_okay=False), default=None,
+              help="Sensor map for --echo-input (lines 'tibia_r = 00B4227D').")
+@click.option("--echo-model", type=click.Path(), default=None,
+              help="Echo model from 'gaitlab echo train' (left -> right); default: trained on 70 % of the input.")
+def avspa(input: str | None, outdir: str, side: str, as_json: bool, mode: str | None, echo_input: str | None,
+          sensor_map: str | None, echo_model: str | None) -> None:
+    """AVSPA variable-stiffness ankle: geometry identification, per-kg gait modes, echo-control scenario."""
+    _run("avspa", input, outdir, mode, side, as_json, echo_input=echo_input, sensor_map=sensor_map,
+         echo_model=echo_model)
 
 
 @prosthesis.command()
