@@ -70,16 +70,24 @@ R_GAITLAB_FROM_OPENSIM = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0,
 #: ``lowpass_cutoff_frequency_for_coordinates``).
 OPENSIM_SETUP_CUTOFF_HZ = 6.0
 
-#: gaitlab joint -> (OpenSim coordinate stem, sign) for angle and moment, per the
-#: gait10dof18musc / gait2354 coordinate definitions: ``hip_flexion`` + = flexion,
-#: ``knee_angle`` + = extension (range -120°..+10°), ``ankle_angle`` + = dorsiflexion.
-#: Angle sign maps to gaitlab's hip flexion / knee flexion / ankle dorsiflexion +;
-#: the moment sign to internal hip extension / knee extension / ankle plantarflexion +.
-OPENSIM_JOINT_MAP: dict[str, tuple[str, float, float]] = {
-    "hip": ("hip_flexion", 1.0, -1.0),
-    "knee": ("knee_angle", -1.0, 1.0),
-    "ankle": ("ankle_angle", 1.0, -1.0),
-}
+def _joint_map() -> dict[str, tuple[str, float, float]]:
+    from gaitlab.kinematics import OPENSIM_IK_MAP
+
+    out = {}
+    for coord, (key, sign) in OPENSIM_IK_MAP.items():
+        if coord.endswith("_r"):
+            # gaitlab angle = sign * coordinate; the internal extensor moment acts against the
+            # flexion / dorsiflexion direction, so moment = -sign * generalized force
+            out[key.split("_", 1)[1]] = (coord[:-2], sign, -sign)
+    return out
+
+
+#: gaitlab joint -> (OpenSim coordinate stem, angle sign, moment sign), derived from
+#: :data:`gaitlab.kinematics.OPENSIM_IK_MAP` (hip_flexion + = flexion, knee_angle + = extension,
+#: ankle_angle + = dorsiflexion; signs checked by forward kinematics of subject01.osim in
+#: tests/test_opensim_reference.py).  Moments: internal hip extension / knee extension / ankle
+#: plantarflexion +.
+OPENSIM_JOINT_MAP: dict[str, tuple[str, float, float]] = _joint_map()
 
 
 # ----------------------------------------------------------------------------- filtering
