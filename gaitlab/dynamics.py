@@ -309,38 +309,51 @@ def assign_loads(plates: Sequence[tuple[np.ndarray, np.ndarray, np.ndarray | Non
     -------
     loads, log
         Summed :class:`FootLoad` per foot (zero for a foot never in contact), and per contact
-        ``{"plate", "start", "stop", "side", "distance_m"}`` (median horizontal distance from the COP
-        to the nearest point of the chosen foot).
+        ``{"plate", "start", "stop", "side", "distance_m"}`` (mean over the contact of the horizontal
+        distance from the COP to the nearest point of the chosen foot).
 
     Notes
     -----
-    Rule: for each contact the foot whose points are closest (median over the contact of the
+    Rule: for each contact the foot whose points are closest (mean over the contact of the
     minimum horizontal distance from the COP to the foot points) takes the whole contact.  A
     contact whose nearest foot is further than 0.35 m is still assigned and flagged in ``log``.
     """
     sides = [s for s in ("left", "right") if s in feet]
     n = next(iter(feet.values())).shape[0]
-    loads = {s: FootLoad.zeros(n) for s in sides}
+    force_out = {s: np.zeros((n, 2)) for s in sides}
+    moment_out = {s: np.zeros(n) for s in sides}
     log = []
     for ip, (force, cop, free) in enumerate(plates):
         force = np.asarray(force, dtype=float)
         cop = np.asarray(cop, dtype=float)
-        for a, b in contacts(force[:, 2], threshold):
-            dist = {}
-            for s in sides:
-                pts = np.asarray(feet[s], dtype=float)[a:b, :, :2]
-                dd = np.linalg.norm(pts - cop[a:b, None, :2], axis=2)
-                with np.errstate(all="ignore"):
-                    dist[s] = float(np.nanmedian(np.nanmin(np.where(np.isfinite(dd), dd, np.inf), axis=1)))
+        runs = contacts(force[:, 2], threshold)
+        if not runs:
+            continue
+        plate_load = FootLoad.from_cop(np.nan_to_num(force) * (np.abs(np.nan_to_num(force[:, 2:3])) >= threshold),
+                                       cop, None if free is None else np.nan_to_num(free), threshold, path,
+                                       name=f"plate {ip}")
+        # per-sample horizontal distance COP -> nearest point of each foot, averaged per contact
+        lens = np.array([b - a for a, b in runs])
+        sel = np.concatenate([np.arange(a, b) for a, b in runs])
+        mean_d = {}
+        for s in sides:
+            pts = np.asarray(feet[s], dtype=float)[sel][:, :, :2]
+            dd = np.linalg.norm(pts - cop[sel, None, :2], axis=2)
+            dd = np.where(np.isfinite(dd), dd, np.inf).min(axis=1)
+            fin = np.isfinite(dd)
+            offs = np.concatenate([[0], np.cumsum(lens)[:-1]])
+            tot = np.add.reduceat(np.where(fin, dd, 0.0), offs)
+            cnt = np.add.reduceat(fin.astype(float), offs)
+            with np.errstate(invalid="ignore", divide="ignore"):
+                mean_d[s] = np.where(cnt > 0, tot / cnt, np.inf)
+        for i, (a, b) in enumerate(runs):
+            dist = {s: float(mean_d[s][i]) for s in sides}
             side = min(dist, key=dist.get)
-            seg = np.zeros(n, dtype=bool)
-            seg[a:b] = True
-            f = np.where(seg[:, None], np.nan_to_num(force), 0.0)
-            c = np.where(seg[:, None], cop, np.nan)
-            fm = None if free is None else np.where(seg[:, None], np.nan_to_num(free), 0.0)
-            loads[side] = loads[side] + FootLoad.from_cop(f, c, fm, threshold, path, name=f"plate {ip}")
+            force_out[side][a:b] += plate_load.force[a:b]
+            moment_out[side][a:b] += plate_load.moment[a:b]
             log.append({"plate": ip, "start": a, "stop": b, "side": side, "distance_m": dist[side],
                         "far": bool(dist[side] > 0.35)})
+    loads = {s: FootLoad(force=force_out[s], moment=moment_out[s]) for s in sides}
     return loads, log
 
 

@@ -72,6 +72,8 @@ TOE_OFF, DOUBLE_SUPPORT = 0.60, 0.10
 HEEL_X, TOE_X, MT5_X = -0.25, 0.75, 0.55
 #: Lateral (Y) offsets of the hip, knee, ankle and foot markers of the left leg, m (right: negative).
 LATERAL = 0.09
+#: Most per-step plates :meth:`SynthWalk.to_trial` writes (42 plates x 6 channels <= 255 C3D analog channels).
+MAX_STEP_PLATES = 40
 
 
 # ============================================================================ curves
@@ -173,13 +175,16 @@ class SynthWalk:
     body: Body
     config: dict[str, Any] = field(default_factory=dict)
 
-    def to_trial(self, plates: str = "per_step") -> Trial:
+    def to_trial(self, plates: str = "auto") -> Trial:
         """The walk as a gaitlab :class:`Trial` (markers, force plates at the point rate, events).
 
         ``plates="per_step"``: one 0.5 × 0.2 m plate per foot contact, centred under the foot at
         mid-stance (a walkway); ``"per_foot"``: one plate per foot spanning the walk (like a split-belt
-        treadmill, for long walks).
+        treadmill, for long walks); ``"auto"``: per step up to :data:`MAX_STEP_PLATES` contacts (a C3D
+        holds at most 255 analog channels, 6 per plate), else per foot.
         """
+        if plates == "auto":
+            plates = "per_step" if sum(map(len, self.contacts.values())) <= MAX_STEP_PLATES else "per_foot"
         rate = float(self.config["rate"])
         n = self.time.size
         fps: list[ForcePlate] = []

@@ -142,6 +142,7 @@ def filter_points(t: np.ndarray, points: dict[str, np.ndarray], preset: Preset, 
 
     rate = 1.0 / float(np.median(np.diff(t)))
     out: dict[str, Kin] = {}
+    cols: list[np.ndarray] = []
     for name, xz in points.items():
         ok = np.all(np.isfinite(xz), axis=1)
         if ok.sum() < 8:
@@ -152,27 +153,46 @@ def filter_points(t: np.ndarray, points: dict[str, np.ndarray], preset: Preset, 
                 raise InputError(path, "missing at the start or end of the record; expected the marker in the "
                                  "first and last frame (leg2d interpolates only inside)", field=name)
             out[name] = tuple(np.column_stack([np.interp(t, t[ok], a[:, j]) for j in range(2)]) for a in (y, yd, ydd))
-        else:
-            filled, unfilled = fill_gaps(xz, int(round(MAX_GAP_S * rate)), name)
+            continue
+        if not ok.all():
+            xz, unfilled = fill_gaps(xz, int(round(MAX_GAP_S * rate)), name)
             if unfilled:
                 a, b = unfilled[0]
                 raise InputError(path, f"gap of {b - a} frames at frames {a}-{b} not fillable (longer than "
                                  f"{MAX_GAP_S} s or at an end); expected a continuous marker", field=name)
-            y = butter_lowpass(filled, rate, cutoff)
-            out[name] = (y, derivative(y, rate, 1), derivative(y, rate, 2))
+        cols.append(xz)
+    if cols:  # one filter / derivative call for all Butterworth columns
+        y = butter_lowpass(np.column_stack(cols), rate, cutoff)
+        yd, ydd = derivative(y, rate, 1), derivative(y, rate, 2)
+        for i, name in enumerate(points):
+            sl = slice(2 * i, 2 * i + 2)
+            out[name] = (y[:, sl], yd[:, sl], ydd[:, sl])
     return out
 
 
+#: Longest stretch of a record used for the residual analysis, s (centred): enough strides for a stable
+#: cutoff, and the analysis (60 trial filters) stays a fixed cost on long recordings.
+RESIDUAL_WINDOW_S = 30.0
+
+
 def choose_cutoff(t: np.ndarray, points: dict[str, np.ndarray]) -> float:
-    """Winter residual analysis over all marker coordinates (median of per-column cutoffs), Hz."""
+    """Winter residual analysis over the marker coordinates (median of per-column cutoffs), Hz.
+
+    Uses at most :data:`RESIDUAL_WINDOW_S` of the record (the middle part).
+    """
     from gaitlab.signal import fill_gaps, residual_analysis
 
     rate = 1.0 / float(np.median(np.diff(t)))
+    n = t.size
+    m = min(n, int(RESIDUAL_WINDOW_S * rate))
+    win = slice((n - m) // 2, (n - m) // 2 + m)
     cols = []
     for name, xz in points.items():
-        filled, _ = fill_gaps(xz, int(round(MAX_GAP_S * rate)), name)
+        filled, _ = fill_gaps(xz[win], int(round(MAX_GAP_S * rate)), name)
         if np.all(np.isfinite(filled)):
             cols.append(filled)
+    if not cols:
+        raise InputError(None, "no gap-free joint marker for the residual analysis; pass --cutoff HZ", field="--cutoff")
     fc, _, _ = residual_analysis(np.column_stack(cols), rate)
     return float(fc)
 
@@ -269,7 +289,9 @@ def generic_kinematics(trial: Any, preset: Preset, cutoff: float | None, body_ma
         filled[k] = f
     notes: list[str] = []
     if cutoff is None:
-        cols = [f[:, [0, 2]] for f in filled.values() if np.all(np.isfinite(f))]
+        m = min(n, int(RESIDUAL_WINDOW_S * rate))
+        win = slice((n - m) // 2, (n - m) // 2 + m)
+        cols = [f[win][:, [0, 2]] for f in filled.values() if np.all(np.isfinite(f[win]))]
         if not cols:
             raise InputError(path, "no gap-free marker for residual analysis; pass --cutoff HZ", field="--cutoff")
         from gaitlab.signal import residual_analysis

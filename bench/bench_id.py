@@ -1,0 +1,131 @@
+"""Inverse-dynamics speed (issue 3 §3, §9): the id stage's computation in µs per frame.
+
+Input: a long synthetic walk (``gaitlab.synth.walk``, 450 strides at 100 Hz, ~50 000 frames, both
+legs, one force plate per foot), held in memory.  Measured on one core, best of 3:
+
+* ``id_compute`` — what the stage computes from raw markers and plates: marker filtering
+  (Butterworth, fixed 6 Hz cutoff) and differentiation, segment geometry, model build, joint
+  coordinates, plate -> foot assignment, load filtering, batched ID and powers — no file I/O;
+  target <= 3 µs/frame.  Baselines: the bare ``pinocchio.rneaInParallel`` batch (1 thread) on the
+  same coordinates, the numpy Newton–Euler solver of the tests, and the per-frame Python loop
+  (``pinocchio.rnea`` with fext per frame) the issue measured at 51-55 µs/frame.
+* ``id_compute_residual_cutoff`` — the same with the cutoff chosen by residual analysis (the
+  default when ``--cutoff`` is not given).
+* ``id_stage_files`` — the whole ``gaitlab.stages.id.run`` on a C3D of the walk (read, compute,
+  write joints.csv / events.csv / results.json; no figures), per frame.
+* OpenSim's InverseDynamicsSolver is not compared: the ``opensim`` package is not installed in this
+  environment (``pip install .[bench]``); the entry records that.
+"""
+
+from __future__ import annotations
+
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+N_STRIDES = 450
+REPEATS = 3
+LOOP_FRAMES = 5000
+
+
+def _best(fn, repeats: int = REPEATS) -> float:
+    best = float("inf")
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def _compute(trial, cutoff: float | None) -> dict:
+    """The id stage's computation on an in-memory trial (gaitlab preset)."""
+    from gaitlab.dynamics import inverse_dynamics
+    from gaitlab.model.anthropometry import segment_parameters
+    from gaitlab.model.sagittal import build_model, chain_coordinates
+    from gaitlab.stages.id import PRESETS, SIDE_LETTERS, _marker, choose_cutoff, foot_loads, legs_present, marker_model
+
+    pre = PRESETS["gaitlab"]
+    t = trial.time
+    if cutoff is None:
+        legs = legs_present(trial.markers)
+        pts = {f"{SIDE_LETTERS[s]}{m}": _marker(trial.markers, f"{SIDE_LETTERS[s]}{m}")[:, [0, 2]]
+               for s in legs for m in ("GTRO", "LEK", "LM")}
+        cutoff = choose_cutoff(t, pts)
+    mm = marker_model(t, trial.markers, pre, cutoff)
+    params = segment_parameters(float(trial.subject.mass), mm.lengths, foot_com=mm.foot_com)
+    model = build_model(params, legs=mm.legs)
+    q, qd, qdd = chain_coordinates(model, mm.pelvis, mm.hat_axis, mm.leg_kin)
+    loads, _, _ = foot_loads(trial, mm.legs, t, pre, cutoff)
+    res = inverse_dynamics(model, q, qd, qdd, loads, time=t)
+    return {"moment": res.moment, "power": res.power}
+
+
+def run() -> dict:
+    from gaitlab import synth
+    from gaitlab.dynamics import rnea_batch, rnea_loop
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+    from newton_euler import newton_euler
+
+    w = synth.walk(n_strides=N_STRIDES)
+    trial = w.to_trial("per_foot")
+    n = w.time.size
+    us = 1e6 / n
+
+    t_stage = _best(lambda: _compute(trial, 6.0))
+    t_stage_ra = _best(lambda: _compute(trial, None), repeats=1)
+    t_rnea = _best(lambda: rnea_batch(w.model, w.q, w.qd, w.qdd))
+    t_ne = _best(lambda: newton_euler(w.model, w.q, w.qd, w.qdd, w.loads))
+    m = LOOP_FRAMES
+    sub = {s: type(ld)(ld.force[:m], ld.moment[:m]) for s, ld in w.loads.items()}
+    t_loop = _best(lambda: rnea_loop(w.model, w.q[:m], w.qd[:m], w.qdd[:m], sub), repeats=1) / m * n
+
+    # whole stage with files, on a shorter walk written as C3D (per-step plates)
+    from gaitlab.io.c3d import write_c3d
+    from gaitlab.stages.id import run as stage_run
+
+    ws = synth.walk(n_strides=40)
+    with tempfile.TemporaryDirectory() as tmp:
+        p = write_c3d(ws.to_trial("per_foot"), Path(tmp) / "walk.c3d")
+        t_files = _best(lambda: stage_run(p, Path(tmp) / "out", cutoff=6.0, figures=False), repeats=2)
+    ns = ws.time.size
+    t_files_us = t_files * 1e6 / ns
+
+    try:
+        import opensim  # noqa: F401
+
+        osim_note = "opensim is installed but the OpenSim comparison is not implemented in this bench"
+    except ImportError:
+        osim_note = "opensim not installed (pip install .[bench]); OpenSim InverseDynamicsSolver not compared"
+
+    note = f"{n} frames, 2 legs, synthetic walk; 1 core"
+    return {
+        "id_compute_us_per_frame": {
+            "value": t_stage * us, "unit": "us/frame", "baseline": t_rnea * us, "ratio": t_stage / t_rnea,
+            "note": f"stage computation (filter 6 Hz, derivatives, model, assignment, ID, power) vs bare "
+                    f"pinocchio.rneaInParallel batch (1 thread); target <= 3 us/frame; {note}"},
+        "id_compute_vs_numpy_newton_euler": {
+            "value": t_stage * us, "unit": "us/frame", "baseline": t_ne * us, "ratio": t_stage / t_ne,
+            "note": f"stage computation vs the vectorised numpy Newton-Euler solver (tests/newton_euler.py, "
+                    f"kinematics given); {note}"},
+        "id_compute_vs_python_loop": {
+            "value": t_stage * us, "unit": "us/frame", "baseline": t_loop * us, "ratio": t_stage / t_loop,
+            "note": f"stage computation vs per-frame pinocchio.rnea with fext (measured on {m} frames); {note}"},
+        "id_compute_residual_cutoff_us_per_frame": {
+            "value": t_stage_ra * us, "unit": "us/frame", "baseline": t_stage * us, "ratio": t_stage_ra / t_stage,
+            "note": f"stage computation with the cutoff chosen by residual analysis (60 trial cutoffs) vs fixed "
+                    f"cutoff; {note}"},
+        "id_stage_files_us_per_frame": {
+            "value": t_files_us, "unit": "us/frame", "baseline": t_stage * us, "ratio": t_files_us / (t_stage * us),
+            "note": f"gaitlab.stages.id.run on a C3D ({ns} frames, 40 strides, 2 plates): read + compute + write "
+                    f"CSV/JSON, "
+                    f"no figures, vs the in-memory computation"},
+        "opensim_id": {"value": None, "unit": "us/frame", "baseline": None, "ratio": None, "note": osim_note},
+    }
+
+
+if __name__ == "__main__":  # pragma: no cover
+    import json
+
+    print(json.dumps(run(), indent=2))
