@@ -75,3 +75,31 @@ def test_all_models_on_id_output(id_dir, tmp_path):
         assert (tmp_path / f["file"]).is_file()
     for t in res["tables"]:
         assert (tmp_path / t["file"]).is_file()
+
+
+def test_hmi_scenario_skipped_with_warning_without_imu_data(id_dir, tmp_path, monkeypatch):
+    """Without the xsens_opensense dataset the AVSPA echo-control scenario is skipped with a warning saying how to
+    provide it; the per-kg gait modes still run on the id output."""
+    from gaitlab.stages.prosthesis import run
+
+    empty = tmp_path / "nodata"
+    empty.mkdir()
+    monkeypatch.setenv("GAITLAB_DATA", str(empty))
+    res = run(id_dir, tmp_path / "out", model="avspa", mode="semi-active")
+    assert "hmi_echo" not in res["avspa"] and "semi-active" in res["avspa"]["modes"]
+    assert any("echo-control" in w and "--echo-input" in w for w in res["warnings"])
+    assert not any(c["name"].startswith("AVSPA HMI") for c in res["checks"])
+
+
+def test_cli_bad_echo_model_is_one_line_exit_3(id_dir, tmp_path, capsys):
+    """A missing --echo-model is reported as one 'gaitlab: error:' line with exit code 3 (no traceback)."""
+    from gaitlab import datasets
+    from gaitlab.cli import main
+
+    if not datasets.available("xsens_opensense", "MT_012005D6_009-001_00B4227D.txt"):
+        pytest.skip("xsens_opensense not available")
+    with pytest.raises(SystemExit) as exc:
+        main(["prosthesis", "avspa", str(id_dir), "-o", str(tmp_path / "o"), "--echo-model", str(tmp_path / "none")])
+    assert exc.value.code == 3
+    err = capsys.readouterr().err
+    assert err.startswith("gaitlab: error:") and "missing model file" in err and "Traceback" not in err
