@@ -38,7 +38,6 @@ from gaitlab.errors import InputError
 SIDES = ("left", "right")
 OTHER = {"left": "right", "right": "left"}
 PIG_ANKLE = {"left": ("LAnkleAngles", "LAnkleAnglesV"), "right": ("RAnkleAngles", "RAnkleAnglesV")}
-MARKERS = {"knee": ("KNE",), "ankle": ("ANK",), "heel": ("HEE",), "toe": ("TOE",)}
 
 
 # ================================================================================== input
@@ -118,40 +117,40 @@ def load_bilateral(path: str | os.PathLike, sensor_map: str | os.PathLike | dict
     from gaitlab.signal import fill_gaps, find_gaps
 
     rate = float(trial.point_rate)
-    angles = {side: fill_gaps(marker_ankle_angle(trial, side, p), max_gap=int(0.1 * rate) + 1)[0] for side in SIDES}
+    angles = {side: fill_gaps(a, max_gap=int(0.1 * rate) + 1)[0] for side, a in marker_ankle_angles(trial, p).items()}
     valid = np.isfinite(angles["left"]) & np.isfinite(angles["right"])
     runs = find_gaps(~valid)  # runs of frames where both ankles are known
     if not runs:
         raise InputError(p, "no frame with all knee/ankle/heel/toe markers on both sides; expected continuous "
                          "marker trajectories", field="markers")
     a, b = max(runs, key=lambda r: r[1] - r[0])
-    notes = ["ankle angle from knee/ankle/heel/toe markers in the X-Z plane, 90 deg = neutral"]
+    notes = ["ankle angle from the markers by gaitlab.kinematics (dorsiflexion +)"]
     if (a, b) != (0, valid.size):
         notes.append(f"marker gaps: using frames {a}..{b - 1} of {valid.size} (longest span with both ankles; "
                      "gaps <= 0.1 s filled)")
     return Bilateral({s: v[a:b] for s, v in angles.items()}, rate, p, sha, "markers", notes)
 
 
-def marker_ankle_angle(trial: Any, side: str, path: Path) -> np.ndarray:
-    """Sagittal ankle angle (rad, dorsiflexion +) from knee, ankle, heel and toe markers.
+def marker_ankle_angles(trial: Any, path: Path) -> dict[str, np.ndarray]:
+    """Sagittal ankle angles (rad, dorsiflexion +) of both sides from the markers.
 
-    In the lab X–Z plane (X progression, Z up): ``θ = 90° − angle(ankle→knee, heel→toe)``.  The
-    heel→toe line is not the plantar surface, so θ carries a constant offset of a few degrees
-    (irrelevant to the echo estimate, which is trained on the same definition).  ``(n,)``, NaN where
-    a marker is missing.
+    Uses :func:`gaitlab.kinematics.kinematics_from_trial`, so every marker set gaitlab knows
+    (Plug-in Gait, ISB, Winter, leg2d names) works; ``{"left": (n,), "right": (n,)}``, NaN
+    where a marker is missing.
     """
-    s = "L" if side == "left" else "R"
+    from gaitlab.kinematics import kinematics_from_trial
+
     try:
-        xyz = {k: trial.marker(*[f"{s}{n}" for n in names]) for k, names in MARKERS.items()}
-    except InputError:
-        raise InputError(path, f"no {side} ankle: neither Plug-in Gait {PIG_ANKLE[side][0]} nor the markers "
-                         f"{[s + n[0] for n in MARKERS.values()]}; expected a recording with both ankles",
-                         field="ankle angle") from None
-    shank = (xyz["knee"] - xyz["ankle"])[:, [0, 2]]
-    foot = (xyz["toe"] - xyz["heel"])[:, [0, 2]]
-    cross = shank[:, 0] * foot[:, 1] - shank[:, 1] * foot[:, 0]
-    ang = np.arctan2(np.abs(cross), np.sum(shank * foot, axis=1))
-    return np.pi / 2 - ang
+        kin = kinematics_from_trial(trial)
+    except InputError as exc:
+        raise InputError(path, f"no ankle angles: neither Plug-in Gait {PIG_ANKLE['left'][0]} / "
+                         f"{PIG_ANKLE['right'][0]} nor a known marker set ({exc.message}); expected a "
+                         "recording with both ankles", field="ankle angle") from None
+    missing = [s for s in SIDES if s not in kin.legs]
+    if missing:
+        raise InputError(path, f"no {' / '.join(missing)} ankle markers; expected a recording with both ankles",
+                         field="ankle angle")
+    return {side: np.asarray(kin.joint_angles[f"{side[0]}_ankle"], dtype=float) for side in SIDES}
 
 
 def resampled(bil: Bilateral, rate: float) -> dict[str, np.ndarray]:
