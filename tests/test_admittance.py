@@ -79,3 +79,21 @@ def test_bad_inputs():
         ad.simulate([(np.zeros(50), np.zeros(50))], kd=-1.0, mass=70.0)
     with pytest.raises(InputError):
         ad.simulate([(np.zeros(50), np.zeros(50))], kd=1.0, mass=float("nan"))
+
+
+def test_loop_gain_and_instability_on_stiff_ground():
+    """Loop gain = k_g d² / K_d with d = |M_ref(mid-stance)| / (m g) (exact); above 1 the one-sample-delay loop
+    diverges (the deviation from the reference alternates and grows), below 1 it stays bounded."""
+    n = 120
+    t = np.arange(n) / 100.0
+    q_ref = 0.1 * np.sin(2 * np.pi * t / 1.2)
+    m_ref = 60.0 + 400.0 * q_ref
+    i_ms = int(round(0.6 * 0.65 * (n - 1)))
+    d = abs(m_ref[i_ms]) / (70.0 * ad.G)
+    k_gr = ad.GROUND_STIFFNESS_N_M * d * d
+    stable = ad.simulate([(q_ref, m_ref)], kd=2.0 * k_gr, mass=70.0)
+    assert stable.loop_gain[0] == pytest.approx(0.5, rel=1e-12) and stable.stable
+    unstable = ad.simulate([(q_ref, m_ref)], kd=0.5 * k_gr, mass=70.0)
+    assert unstable.loop_gain[0] == pytest.approx(2.0, rel=1e-12) and not unstable.stable
+    dev_s, dev_u = np.abs(stable.angle - q_ref), np.abs(unstable.angle - q_ref)
+    assert dev_u[-10:].max() > 1e3 * dev_u[1:10].max() and dev_s.max() < 1.0

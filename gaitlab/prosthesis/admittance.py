@@ -109,6 +109,15 @@ class AdmittanceRun:
     angle_eq: np.ndarray
     moment: np.ndarray
     quasi_stiffness: list[float]
+    loop_gain: list[float]
+
+    @property
+    def stable(self) -> bool:
+        """The sampled loop is stable in every cycle: ground rotational stiffness k_g·d² < K_d.
+
+        With the one-sample delay the deviation from the reference obeys e[k] = −(k_g d²/K_d)·e[k−1].
+        """
+        return max(self.loop_gain) < 1.0
 
 
 def simulate(cycles: list[tuple[np.ndarray, np.ndarray]], kd: float, mass: float,
@@ -131,7 +140,7 @@ def simulate(cycles: list[tuple[np.ndarray, np.ndarray]], kd: float, mass: float
     if np.any(k_refs <= 0):
         raise InputError(None, "reference moment does not rise with dorsiflexion at mid-stance; "
                          "expected a positive mid-stance quasi-stiffness", field="moment")
-    ts, qs, qes, ms = [], [], [], []
+    ts, qs, qes, ms, gains = [], [], [], [], []
     t0 = 0.0
     for (q_ref, m_ref), k_ref in zip(cycles, k_refs, strict=True):
         n = q_ref.size
@@ -139,6 +148,7 @@ def simulate(cycles: list[tuple[np.ndarray, np.ndarray]], kd: float, mass: float
         i_ms = int(round(MIDSTANCE_FRACTION * STANCE_FRACTION * (n - 1)))
         d = abs(m_ref[i_ms]) / (mass * G)
         k_gr = k_ground * d * d
+        gains.append(float(k_gr / kd))
         q = np.empty(n)
         m = np.empty(n)
         q[0] = q_ref[0]
@@ -152,4 +162,5 @@ def simulate(cycles: list[tuple[np.ndarray, np.ndarray]], kd: float, mass: float
         qes.append(q_e)
         ms.append(m)
     ks = midstance_quasi_stiffness(qs, ms, SENSOR_RATE_HZ).tolist()
-    return AdmittanceRun(kd, np.concatenate(ts), np.concatenate(qs), np.concatenate(qes), np.concatenate(ms), ks)
+    return AdmittanceRun(kd, np.concatenate(ts), np.concatenate(qs), np.concatenate(qes), np.concatenate(ms), ks,
+                         gains)

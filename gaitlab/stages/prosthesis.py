@@ -388,11 +388,16 @@ def _admittance(rec, outdir: Path) -> tuple[dict, list, list, list, list]:
                                      "5 Hz Butterworth, mid-stance at 60 % of the first 65 % of the cycle, "
                                      "tangent (dM/dt)/(dθ/dt))"}
     checks = []
+    unstable: list[str] = []
     fig, ax = plt.subplots(figsize=(6.5, 4.8))
     rows = []
     for kd, (pub, _sd) in zip(ad.KD_NM_DEG, ad.QUASI_STIFFNESS_PUBLISHED, strict=True):
         run = ad.simulate(cycles, kd / ad.DEG, rec.mass)
         qs = np.array(run.quasi_stiffness) * ad.DEG
+        out.setdefault("loop_gain_max", []).append(max(run.loop_gain))
+        if not run.stable:
+            unstable.append(f"K_d = {kd:g} N·m/deg (loop gain k_g d²/K_d up to {max(run.loop_gain):.2f})")
+            qs = np.full(qs.shape, np.nan)
         out["quasi_stiffness_Nm_deg"].append(float(qs.mean()))
         out["quasi_stiffness_sd_Nm_deg"].append(float(qs.std(ddof=1)) if qs.size > 1 else 0.0)
         out["per_cycle_Nm_deg"].append(qs.tolist())
@@ -418,6 +423,10 @@ def _admittance(rec, outdir: Path) -> tuple[dict, list, list, list, list]:
     warnings = []
     if len(cycles) < 10:
         warnings.append(f"admittance: quasi-stiffness over {len(cycles)} cycles (paper: 175 steps)")
+    if unstable:
+        warnings.append("admittance: the sampled loop (100 Hz, one-sample delay) is unstable on the 30 kN/m ground for "
+                        + ", ".join(unstable) + ": the ground's rotational stiffness k_g d² (d = mid-stance moment / "
+                        "body weight) exceeds K_d; quasi-stiffness reported as NaN")
     return out, checks, figs, tables, warnings
 
 
