@@ -279,3 +279,42 @@ def test_comparison_figure(files, tmp_path):
     assert axes[-1].get_xlabel() == "time (s)"
     out = save_figure(fig, tmp_path / "opensim.png")
     assert out.stat().st_size > 10_000
+
+
+def test_seven_link_model_reproduces_opensim(files):
+    """gaitlab's 7-link model (gaitlab.model.sagittal + gaitlab.dynamics, batched rnea + Jᵀw) with the
+    subject01.osim segments (sagittal_bridge) and a sliding knee driven by the .osim splines, fed
+    the same filtered IK coordinates and GRF.  Reference: subject01_walk_ID.sto.  Tolerance: 0.01
+    N·m RMS for hip, knee (OpenSim's projected knee force) and ankle, both sides (measured ≤ 4e-4);
+    the knee's rotational force alone (the moment about the tibia origin) differs from OpenSim's
+    generalized force by the translation terms — measured 2.3 / 2.7 N·m RMS (l / r), asserted > 1."""
+    from gaitlab.dynamics import FootLoad, inverse_dynamics
+    from gaitlab.model.sagittal import build_model
+    from gaitlab.opensim_id import _read_storage, opensim_generalized_forces, sagittal_bridge, sagittal_state
+
+    osim = read_osim(files["osim"])
+    bridge = sagittal_bridge(osim)
+    assert bridge.params.model_mass == pytest.approx(osim.total_mass)
+    model = build_model(bridge.params, sliding=("knee",), gravity=bridge.gravity)
+    df, _ = _read_storage(files["mot"])
+    coords = [c for c in df.columns if c != "time"]
+    t = df["time"].to_numpy()
+    q = np.column_stack([np.deg2rad(df[c]) if osim.coordinates[c].motion == "rotational" else df[c]
+                         for c in coords])
+    Q, QD, QDD = coordinate_derivatives(t, q, 6.0)
+    q7, v7, a7 = sagittal_state(bridge, model, coords, Q, QD, QDD)
+    loads = {}
+    for ld in load_external_loads(files["xml"], t)[0]:
+        F, P, T = ld.force, ld.point, ld.torque  # gaitlab lab frame; moment about +Y through the origin
+        loads["right" if ld.body.endswith("_r") else "left"] = FootLoad(
+            force=np.column_stack([F[:, 0], F[:, 2]]), moment=P[:, 2] * F[:, 0] - P[:, 0] * F[:, 2] + T[:, 1])
+    res = inverse_dynamics(model, q7, v7, a7, loads, time=t)
+    gen = opensim_generalized_forces(bridge, model, res.tau,
+                                     {s: Q[:, coords.index(f"knee_angle_{s}")] for s in "lr"})
+    ref, _ = _read_storage(files["sto"])
+    for col, g in gen.items():
+        d = g - np.interp(t, ref["time"], ref[col])
+        assert np.sqrt(np.mean(d * d)) < 0.01, col
+    for s in "lr":
+        d = res.moment[f"{s}_knee"] - np.interp(t, ref["time"], ref[f"knee_angle_{s}_moment"])
+        assert np.sqrt(np.mean(d * d)) > 1.0
