@@ -117,9 +117,12 @@ def pig_id(path, *, centres: str) -> dict:
         stance = np.abs(loads[side].force[:, 1]) > 20.0
         for joint in ("hip", "knee", "ankle"):
             key = next(k for k in trial.model_outputs if k.startswith(f"{S}{joint.capitalize()}Moment"))
-            pig = trial.model_outputs[key][a:b, 0]
+            pig3 = trial.model_outputs[key][a:b]
+            pig = pig3[:, 0]
             ours = res.moment[f"{side[0]}_{joint}"] / mass
             sel = stance & np.isfinite(pig) & np.isfinite(ours)
+            rs = [float(np.corrcoef(ours[sel], pig3[sel, c])[0, 1]) for c in range(3)]
+            best = int(np.argmax(np.abs(rs)))
             d = ours[sel] - pig[sel]
             # PiG's output low-passed like our markers (6 Hz): separates its frame-to-frame noise
             fin = np.isfinite(pig)
@@ -130,7 +133,8 @@ def pig_id(path, *, centres: str) -> dict:
                 "r": float(np.corrcoef(ours[sel], pig[sel])[0, 1]), "rms": float(np.sqrt(np.mean(d * d))),
                 "r_pig_6hz": float(np.corrcoef(ours[sel], pig_f[sel])[0, 1]),
                 "rms_pig_6hz": float(np.sqrt(np.mean(df * df))),
-                "frames": int(sel.sum()), "pig_peak": float(np.max(np.abs(pig[sel])))}
+                "frames": int(sel.sum()), "pig_peak": float(np.max(np.abs(pig[sel]))),
+                "best_component": best, "best_sign": int(np.sign(rs[best]))}
     return out
 
 
@@ -158,6 +162,8 @@ def test_pig_motion3_ankle(shared, record_property):
         assert m["r"] >= ANKLE_R_MIN and m["rms"] <= ANKLE_RMS_MAX, m
     for k, m in out["metrics"].items():  # the other joints are reported; a gross error still fails
         assert m["r"] > 0.9, (k, m)
+        # PiG's sign convention read off the data: X component, same sign as gaitlab's extensor +
+        assert (m["best_component"], m["best_sign"]) == (0, 1), (k, m)
 
 
 def test_pluginc3d_ankle(shared, record_property):
