@@ -561,8 +561,9 @@ def sagittal_kinematics(markers: Mapping[str, np.ndarray], rate: float, *, marke
         Legs to compute (default: every leg whose markers are present).
     hjc
         Hip joint centre for 'pig' / 'isb': 'harrington' (default) or 'davis' (needs
-        ``hjc_params={"leg_length": {"left": m, "right": m}}``, optionally ``asis_trochanter``,
-        ``inter_asis``, ``marker_diameter`` in m).
+        ``hjc_params={"leg_length": {"left": m, "right": m}}``, optionally ``asis_trochanter``
+        (per side), ``inter_asis``, ``marker_diameter`` in m and ``theta``, ``beta`` in rad —
+        :data:`PIG_DAVIS_THETA_RAD` / :data:`PIG_DAVIS_BETA_RAD` to match Plug-in Gait).
     pitch_from
         'auto' (trunk marker if present, else pelvis), 'trunk' or 'pelvis'.
     foot_offset
@@ -646,6 +647,11 @@ def sagittal_kinematics(markers: Mapping[str, np.ndarray], rate: float, *, marke
                 raise InputError(path, "hjc='davis' needs hjc_params['leg_length'] = {'left': m, 'right': m}",
                                  field="hjc_params")
             hp = dict(hjc_params)
+            hp.setdefault("marker_diameter", marker_diameter)
+            unknown = set(hp) - {"leg_length", "asis_trochanter", "inter_asis", "marker_diameter", "theta", "beta"}
+            if unknown:
+                raise InputError(path, f"hjc_params {sorted(unknown)} not understood; expected leg_length, "
+                                 "asis_trochanter, inter_asis, marker_diameter, theta, beta", field="hjc_params")
             hips = hjc_davis(la, ra, mid_psis, hp.pop("leg_length"), **hp)
             notes.append("hip joint centres: Davis et al. 1991 regression")
         else:
