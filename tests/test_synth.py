@@ -163,3 +163,24 @@ def test_demo_data_matches_generator():
     assert back.n_frames == w.time.size
     for k, v in w.markers.items():
         assert np.abs(back.markers[k] - v).max() <= 1e-6, k
+
+
+def test_cli_id_on_generated_c3d(tmp_path, capsys, walk3):
+    """``gaitlab id FILE -o DIR``: outputs written; bad input -> one error line, exit code 3."""
+    from gaitlab.cli import main
+    from gaitlab.io.c3d import write_c3d
+
+    path = write_c3d(walk3.to_trial(), tmp_path / "walk.c3d")
+    main(["id", str(path), "-o", str(tmp_path / "out"), "--cutoff", "8", "--no-figures"])
+    assert {"joints.csv", "events.csv", "results.json"} <= {p.name for p in (tmp_path / "out").iterdir()}
+    out = capsys.readouterr().out
+    assert "r_ankle" in out and "peak moment" in out
+    with pytest.raises(SystemExit) as exc:
+        main(["id", str(tmp_path / "missing.c3d"), "-o", str(tmp_path / "x")])
+    assert exc.value.code == 3
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("gaitlab: error:")
+    with pytest.raises(SystemExit) as exc:
+        main(["id", str(path), "-o", str(tmp_path / "y"), "--cutoff", "80"])
+    assert exc.value.code == 3
+    assert "Nyquist" in capsys.readouterr().err
