@@ -67,6 +67,9 @@ from gaitlab.io.osim import OsimFunction, OsimModel, read_osim
 #: (X forward, Y left, Z up): ``x_gaitlab = R @ x_opensim``.
 R_GAITLAB_FROM_OPENSIM = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
 
+#: issue 3 §6b: hip / knee / ankle moments within this RMS of OpenSim's ID result, N·m.
+REFERENCE_RMS_TOLERANCE_NM = 1.0
+
 #: Default coordinate low-pass cutoff of the OpenSim route, Hz (walk_Setup_ID.xml,
 #: ``lowpass_cutoff_frequency_for_coordinates``).
 OPENSIM_SETUP_CUTOFF_HZ = 6.0
@@ -531,6 +534,10 @@ def run_opensim_id(coordinates_mot: str | os.PathLike, external_loads_xml: str |
     extra = [c for c in df.columns if c != "time" and c not in model.coordinates]
     if extra:
         warnings.append(f"{mot.name}: columns {extra} are not coordinates of {model.name or 'the model'}; ignored")
+    rate = 1.0 / float(np.mean(steps))
+    if cutoff is not None and not 0.0 < cutoff < 0.5 * rate:
+        raise InputError(mot, f"cutoff {cutoff} Hz; expected 0 < cutoff < {0.5 * rate:g} Hz (half the "
+                         f"{rate:g} Hz sampling rate)", field="cutoff")
     q, qd, qdd = coordinate_derivatives(t_all, q_all, cutoff)
     lo = t_all[0] if t0 is None else t0
     hi = t_all[-1] if t1 is None else t1
@@ -575,7 +582,15 @@ def run_opensim_id(coordinates_mot: str | os.PathLike, external_loads_xml: str |
             if qty == "moment":
                 entry["peak_moment_per_kg"] = float(v[k] / mass)
     if reference_sto is not None:
-        results["reference"] = compare_with_reference(table, reference_sto)
+        ref = compare_with_reference(table, reference_sto)
+        results["reference"] = ref
+        for col, m in ref.items():
+            if col.split("_")[0] in ("hip", "knee", "ankle"):
+                results["checks"].append({
+                    "name": f"opensim_id_rms_{col}", "measured": m["rms"], "published": None, "unit": "N·m",
+                    "tolerance": REFERENCE_RMS_TOLERANCE_NM, "pass": bool(m["rms"] <= REFERENCE_RMS_TOLERANCE_NM),
+                    "source": f"RMS difference to OpenSim's own ID result {Path(reference_sto).name} "
+                              "(issue 3 §6b target)"})
     return table, results
 
 
@@ -613,7 +628,8 @@ def gaitlab_joint_table(coordinates: tuple[str, ...] | list[str], q: np.ndarray,
     return pd.DataFrame(cols)
 
 
-def compare_with_reference(table: pd.DataFrame, reference_sto: str | os.PathLike) -> dict[str, dict[str, float]]:
+def compare_with_reference(table: pd.DataFrame, reference_sto: str | os.PathLike
+                           ) -> dict[str, dict[str, float | None]]:
     """RMS difference and correlation of each generalized force against an OpenSim ID ``.sto``.
 
     The reference is interpolated linearly at ``table["time"]`` (OpenSim's output times may be
@@ -621,8 +637,8 @@ def compare_with_reference(table: pd.DataFrame, reference_sto: str | os.PathLike
 
     Returns
     -------
-    ``{column: {"rms": N·m or N, "r": correlation, "max_abs": ..., "ref_range": ...}}`` for
-    every column present in both.
+    ``{column: {"rms": N·m or N, "r": correlation (None for a constant series), "max_abs": ...,
+    "ref_range": ...}}`` for every column present in both.
     """
     path = Path(reference_sto)
     ref, _ = _read_storage(path)
@@ -630,7 +646,7 @@ def compare_with_reference(table: pd.DataFrame, reference_sto: str | os.PathLike
         raise InputError(path, "no 'time' column; expected an OpenSim ID result", field="time")
     tr = ref["time"].to_numpy(dtype=float)
     t = table["time"].to_numpy(dtype=float)
-    out: dict[str, dict[str, float]] = {}
+    out: dict[str, dict[str, float | None]] = {}
     for col in ref.columns:
         if col == "time" or col not in table.columns:
             continue
@@ -638,7 +654,7 @@ def compare_with_reference(table: pd.DataFrame, reference_sto: str | os.PathLike
         g = table[col].to_numpy(dtype=float)
         d = g - r
         out[col] = {"rms": float(np.sqrt(np.mean(d * d))), "max_abs": float(np.max(np.abs(d))),
-                    "r": float(np.corrcoef(g, r)[0, 1]) if np.std(r) > 0 and np.std(g) > 0 else float("nan"),
+                    "r": float(np.corrcoef(g, r)[0, 1]) if np.std(r) > 0 and np.std(g) > 0 else None,
                     "ref_range": float(np.ptp(r))}
     if not out:
         raise InputError(path, "no generalized-force column in common with the computed table; expected "

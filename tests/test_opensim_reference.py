@@ -211,6 +211,8 @@ def test_gait10dof18musc_matches_opensim_id(files):
     # the rest of the model's generalized forces agree too (pelvis residuals, lumbar)
     for col in ("pelvis_tilt_moment", "pelvis_tx_force", "pelvis_ty_force", "lumbar_extension_moment"):
         assert ref[col]["rms"] <= 1.0
+    checks = {c["name"]: c for c in res["checks"]}
+    assert len(checks) == 6 and all(c["pass"] and c["tolerance"] == 1.0 for c in checks.values())
     # gaitlab's joint columns are the OpenSim ones with the documented signs
     np.testing.assert_allclose(table["r_knee_moment"], table["knee_angle_r_moment"])
     np.testing.assert_allclose(table["r_ankle_moment"], -table["ankle_angle_r_moment"])
@@ -266,6 +268,12 @@ def test_bad_inputs(files, tmp_path):
     assert exc.value.field == "time"
     with pytest.raises(InputError, match="cover"):
         load_external_loads(files["xml"], np.array([0.0, 5.0]))
+    with pytest.raises(InputError) as exc:
+        run_opensim_id(files["mot"], files["xml"], files["osim"], cutoff=45.0)
+    assert exc.value.field == "cutoff"
+    with pytest.raises(InputError) as exc:
+        run_opensim_id(files["mot"], files["xml"], files["osim"], t0=3.0, t1=4.0)
+    assert exc.value.field == "time_range"
 
 
 def test_comparison_figure(files, tmp_path):
