@@ -188,3 +188,30 @@ def test_leg2d_filter_properties():
     assert np.abs(y - x)[sl].max() < 2e-3
     assert np.abs(yd - np.pi * np.cos(np.pi * t))[sl].max() < 2e-2
     assert np.abs(ydd + np.pi ** 2 * x)[sl].max() < 0.2
+
+
+def test_stage_opensim_route(shared, tmp_path):
+    """``gaitlab id --coordinates --external-loads --osim`` goes through gaitlab.opensim_id (engineer C2).
+
+    Reference: opensim-models gait10dof18musc ``subject01_walk_ID.sto`` (OpenSim's own ID); tolerance
+    RMS <= 1 N·m per hip / knee / ankle coordinate (issue 3 §6b) — checks the wiring of the route.
+    """
+    import pandas as pd
+
+    from gaitlab.stages.id import run
+
+    d = "gait10dof18musc/"
+    files = {k: shared("opensim", d + v) for k, v in (("mot", "subject01_walk_IK.mot"),
+                                                      ("xml", "subject01_walk_grf.xml"),
+                                                      ("osim", "subject01.osim"), ("sto", "subject01_walk_ID.sto"))}
+    shared("opensim", d + "subject01_walk_grf.mot")
+    res = run(None, tmp_path, coordinates=files["mot"], external_loads=files["xml"], osim=files["osim"],
+              reference=files["sto"])
+    df = pd.read_csv(tmp_path / "joints.csv")
+    assert df["time"].iloc[0] == 0.0
+    assert {f"{s}_{j}_moment" for s in "lr" for j in ("hip", "knee", "ankle")} <= set(df.columns)
+    for col in ("hip_flexion_r_moment", "knee_angle_r_moment", "ankle_angle_r_moment",
+                "hip_flexion_l_moment", "knee_angle_l_moment", "ankle_angle_l_moment"):
+        assert res["reference"][col]["rms"] <= 1.0, col
+    with pytest.raises(InputError, match="together"):
+        run(None, tmp_path / "x", coordinates=files["mot"])
