@@ -749,6 +749,13 @@ def run(input: str | Path | None, outdir: str | Path, *, mass: float | None = No
                          "work_per_cycle_J": {key: float(np.mean([c[key] for c in w])) for key in
                                               ("positive", "negative", "net")},
                          "work_basis": f"{len(cycles)} cycles" if cycles else "whole record"}
+            for phase, (a, b) in (("stance", ("Foot Strike", "Foot Off")), ("swing", ("Foot Off", "Foot Strike"))):
+                iv = phase_intervals(events, side, a, b)
+                if iv:
+                    wp = joint_work(t, res.power[k], iv)
+                    joints[k][f"work_{phase}_J"] = {key: float(np.mean([c[key] for c in wp]))
+                                                     for key in ("positive", "negative", "net")}
+                    joints[k][f"work_{phase}_J"]["n"] = len(iv)
     residual = None
     if len(legs_used) == 2:
         r = res.base_residual
