@@ -538,6 +538,52 @@ def _legs_present(markers: Mapping[str, np.ndarray], marker_set: str) -> tuple[s
     return tuple(legs)
 
 
+def used_markers(markers: Mapping[str, Any], marker_set: str = "auto", *, chord: bool = False) -> list[str]:
+    """Names of the markers :func:`sagittal_kinematics` reads for this trial (as spelled in ``markers``).
+
+    ``chord``: include the Plug-in Gait thigh / shank wands (needed with ``joint_widths``).
+    Optional markers (trunk, medial knee / ankle, sacrum) are included when present.
+    """
+    ms = detect_marker_set(list(markers)) if marker_set == "auto" else marker_set
+    lut = _lookup(markers)
+    roles = [r for r in MARKER_SETS[ms] if chord or r not in ("thigh_wand", "shank_wand")]
+    out: list[str] = []
+    for side in SIDES:
+        for role in roles:
+            for n in _side_names(ms, side, role):
+                if n.upper() in lut and lut[n.upper()] not in out:
+                    out.append(lut[n.upper()])
+    return out
+
+
+def valid_window(markers: Mapping[str, np.ndarray], names: list[str] | tuple[str, ...], max_gap: int = 0
+                 ) -> tuple[int, int]:
+    """Longest frame range ``[start, stop)`` in which every marker in ``names`` is present.
+
+    Gaps of at most ``max_gap`` frames inside the range are tolerated (fill them afterwards,
+    e.g. :func:`gaitlab.signal.fill_gaps`).  Markers leaving the capture volume at the start or
+    the end of a trial (PlugInC3D.c3d) are the usual reason to crop.
+
+    Raises
+    ------
+    InputError
+        When no frame has all the markers.
+    """
+    from gaitlab.signal import find_gaps
+
+    if not names:
+        raise InputError(None, "no marker names given", field="markers")
+    ok = np.all([np.all(np.isfinite(np.asarray(markers[n], dtype=float)), axis=1) for n in names], axis=0)
+    for a, b in find_gaps(ok):
+        if 0 < a and b < ok.size and b - a <= max_gap:
+            ok[a:b] = True
+    runs = [(a, b) for a, b in find_gaps(~ok)]
+    if not runs:
+        raise InputError(None, f"no frame where all of {list(names)} are present", field="markers")
+    a, b = max(runs, key=lambda r: r[1] - r[0])
+    return int(a), int(b)
+
+
 def sagittal_kinematics(markers: Mapping[str, np.ndarray], rate: float, *, marker_set: str = "auto",
                         legs: tuple[str, ...] | None = None, hjc: str = "harrington",
                         hjc_params: Mapping[str, Any] | None = None, pitch_from: str = "auto",

@@ -396,3 +396,22 @@ def test_foot_pitch_is_heading_independent(shared):
         # measured: -32° (toes up at heel strike) to +70° (toe-off), median -1.5° (flat foot)
         assert -45 * DEG < np.nanmin(v) < -15 * DEG and 50 * DEG < np.nanmax(v) < 80 * DEG
         assert abs(np.nanmedian(v)) < 10 * DEG
+
+
+def test_used_markers_and_valid_window():
+    from gaitlab.kinematics import used_markers, valid_window
+
+    ang = {k: np.zeros(30) for k in ("l_hip", "l_knee", "l_ankle", "r_hip", "r_knee", "r_ankle")}
+    m = pig_markers(np.zeros(30), ang) | {"C7": np.zeros((30, 3)), "LELB": np.zeros((30, 3))}
+    names = used_markers(m)
+    assert "C7" in names and "LELB" not in names and "LTHI" not in names
+    assert "LTHI" in used_markers(m, chord=True)
+    m["LKNE"] = m["LKNE"].copy()
+    m["LKNE"][:4] = np.nan   # enters late
+    m["LKNE"][15:17] = np.nan  # a short gap
+    m["RTOE"] = m["RTOE"].copy()
+    m["RTOE"][26:] = np.nan  # leaves early
+    assert valid_window(m, names) == (4, 15)
+    assert valid_window(m, names, max_gap=2) == (4, 26)
+    with pytest.raises(InputError):
+        valid_window({"a": np.full((3, 3), np.nan)}, ["a"])

@@ -22,7 +22,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from gaitlab.kinematics import PIG_DAVIS_BETA_RAD, PIG_DAVIS_THETA_RAD, apply_rotation, sagittal_kinematics
+from gaitlab.kinematics import (
+    PIG_DAVIS_BETA_RAD,
+    PIG_DAVIS_THETA_RAD,
+    apply_rotation,
+    sagittal_kinematics,
+    used_markers,
+    valid_window,
+)
 
 #: Acceptance at the ankle in stance (issue 3 §6c).
 ANKLE_R_MIN = 0.95
@@ -31,7 +38,6 @@ ANKLE_RMS_MAX = 0.15  # N·m/kg
 HAT_LENGTH_PER_HEIGHT = 0.818 - 0.530
 #: Plug-in Gait default marker diameter, m.
 MARKER_DIAMETER = 0.014
-PIG_ROLES = ("ASI", "PSI", "KNE", "ANK", "HEE", "TOE", "THI", "TIB")
 
 
 def _virtual(c3d, trial, name):
@@ -59,10 +65,8 @@ def pig_id(path, *, centres: str) -> dict:
     trial = read_trial(path)
     c3d = ezc3d.c3d(str(path))
     rate = trial.point_rate
-    need = [n for n in trial.markers if n[1:] in PIG_ROLES or n in ("SACR", "C7")]
-    ok = np.all([np.all(np.isfinite(trial.markers[n]), axis=1) for n in need], axis=0)
-    idx = np.nonzero(ok)[0]
-    a, b = int(idx[0]), int(idx[-1]) + 1  # the window where every marker used is seen
+    need = used_markers(trial.markers, "pig", chord=centres != "markers")
+    a, b = valid_window(trial.markers, need, max_gap=10)  # the window where every marker used is seen
     markers = {n: butter_lowpass(fill_gaps(trial.markers[n][a:b], 10, n)[0], rate, 6.0) for n in need}
 
     options: dict = {"pitch_from": "pelvis"}
@@ -191,7 +195,7 @@ def test_pluginc3d_ankle(shared, record_property):
     "Markers-only joint centres (KNE / ANK markers, Harrington HJC) on PlugInC3D.c3d: the file has no "
     "knee / ankle widths, and the ANK marker lies 19-22 mm posterior of PiG's ankle centre (TIO) in the "
     "sagittal plane, i.e. ~0.15 N·m/kg of GRF lever at the ankle.  Measured: ankle stance r 0.966 / 0.988, "
-    "RMS 0.191 / 0.169 N·m/kg (l / r).  With the chord-function centres it passes (test_pluginc3d_ankle)."))
+    "RMS 0.190 / 0.169 N·m/kg (l / r).  With the chord-function centres it passes (test_pluginc3d_ankle)."))
 def test_pluginc3d_ankle_markers_only(shared, record_property):
     out = pig_id(shared("btkdata", "c3d.org/sample09/PlugInC3D.c3d"), centres="markers")
     _report(record_property, "PlugInC3D markers-only", out)
