@@ -528,7 +528,7 @@ def op_separators(rng: random.Random, data: bytes) -> tuple[bytes, str]:
 # ----------------------------------------------------------------------------- XML
 _ROOT_RE = re.compile(rb"<([A-Za-z_][\w:.-]*)")
 _TEXT_RE = re.compile(rb">([^<>\s][^<>]*)<")
-_ATTR_RE = re.compile(rb'([\w:.-]+)="([^"]*)"')
+_ATTR_RE = re.compile(rb'(?<=\s)([\w:.-]+)="([^"]*)"')  # anchored: no quadratic scan of long runs
 
 
 def _after_prolog(data: bytes) -> int:
