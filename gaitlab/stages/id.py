@@ -289,14 +289,24 @@ def generic_kinematics(trial: Any, preset: Preset, cutoff: float | None, body_ma
         filled[k] = f
     notes: list[str] = []
     if cutoff is None:
-        m = min(n, int(RESIDUAL_WINDOW_S * rate))
-        win = slice((n - m) // 2, (n - m) // 2 + m)
-        cols = [f[win][:, [0, 2]] for f in filled.values() if np.all(np.isfinite(f[win]))]
-        if not cols:
-            raise InputError(path, "no gap-free marker for residual analysis; pass --cutoff HZ", field="--cutoff")
         from gaitlab.signal import residual_analysis
 
-        fc, _, _ = residual_analysis(np.column_stack(cols), rate)
+        # per marker: its longest complete stretch (at most RESIDUAL_WINDOW_S, at least 1 s)
+        cuts = []
+        for f in filled.values():
+            ok = np.all(np.isfinite(f), axis=1)
+            runs = find_gaps(~ok)
+            if not runs:
+                continue
+            a, b = max(runs, key=lambda r: r[1] - r[0])
+            if b - a < max(32, int(rate)):
+                continue
+            b = min(b, a + int(RESIDUAL_WINDOW_S * rate))
+            cuts.append(residual_analysis(f[a:b][:, [0, 2]], rate)[0])
+        if not cuts:
+            raise InputError(path, "no marker with 1 s of gap-free data for the residual analysis; pass --cutoff HZ",
+                             field="--cutoff")
+        fc = float(np.median(cuts))
         source = "residual analysis"
     else:
         fc, source = float(cutoff), "given"
