@@ -56,6 +56,7 @@ import sys
 import tempfile
 import time
 import traceback
+import warnings
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
@@ -249,13 +250,25 @@ def check_trial(tr: Any) -> None:
 
 
 def check_frame(df: Any, name: str = "table") -> None:
-    """A pandas DataFrame: at least one row, numeric columns free of +-inf."""
+    """A pandas DataFrame: at least one row, numeric columns free of +-inf and of the int64 minimum (the
+    value a NaN / overflowing float becomes when cast to an integer)."""
     if len(df) == 0:
         raise Garbage(f"{name}: 0 rows; expected data or an error")
     num = df.select_dtypes(include=[np.number])
     if num.shape[1] == 0:
         raise Garbage(f"{name}: no numeric column")
+    for c in num.columns:
+        col = num[c].to_numpy()
+        if col.dtype.kind == "i" and col.size and col.min() == np.iinfo(col.dtype).min:
+            raise Garbage(f"{name}: column {c} holds {col.min()} (overflowed integer cast)")
     _arr(name, num.to_numpy(dtype=float))
+
+
+def check_gaitmap_events(df: Any) -> None:
+    """gaitmap stride lists hold non-negative sample indices (reader docstring) and times >= 0 s."""
+    num = df.select_dtypes(include=[np.number])
+    if (num.to_numpy(dtype=float) < 0).any():
+        raise Garbage("negative sample index / time in a stride list")
 
 
 def check_osim(m: Any) -> None:
@@ -796,6 +809,8 @@ class Reader:
     kind: str
     seeds: tuple[SeedFile, ...]
     call: Callable[[Path, list[Path]], Any]
+    #: Extra reader-specific check of a read (raises Garbage), after :func:`check_result`.
+    check: Callable[[Any], None] | None = None
 
 
 def _c3d(p: Path, _: list[Path]) -> Any:
@@ -866,7 +881,7 @@ READERS: dict[str, Reader] = {r.name: r for r in (
     Reader("gaitmap_imu", "text", _s("gaitmap", "imu_sample_ms_left.csv", "imu_sample.csv"),
            _import("gaitlab.io.tables", "read_gaitmap_imu")),
     Reader("gaitmap_events", "text", _s("gaitmap", "stride_events_sample.csv", "stride_borders_sample.csv"),
-           _import("gaitlab.io.tables", "read_gaitmap_events")),
+           _import("gaitlab.io.tables", "read_gaitmap_events"), check_gaitmap_events),
     Reader("biomec", "text", _s("bmc", "BiomecII2018_gait_n.txt", "BiomecII2018_gait_d.txt"),
            _import("gaitlab.io.tables", "read_biomec")),
     Reader("bruijn", "text", _s("bruijn_gaitevents", "ExampleCoP.csv"),
@@ -1043,9 +1058,15 @@ def run_case(reader: str, case: int, seed: int = 0, workdir: Path | None = None)
         res = CaseResult(seed, reader, case, s.label, done, "FAILURE")
         obj = None
         try:
-            with budget() as m:
+            with budget() as m, warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always")
                 obj = spec.call(target, comps)
                 check_result(obj)
+                if spec.check is not None:
+                    spec.check(obj)
+                casts = [str(w.message) for w in caught if "encountered in cast" in str(w.message)]
+                if casts:  # NaN / inf / out-of-range floats turned into integers: undefined values returned
+                    raise Garbage(f"{casts[0]} during the read (integer overflow / NaN cast)")
         except Hang as exc:
             res.detail = f"hang: {exc}"
             res.where = _gaitlab_frame(exc.__traceback__)
