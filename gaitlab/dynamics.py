@@ -309,8 +309,8 @@ def assign_loads(plates: Sequence[tuple[np.ndarray, np.ndarray, np.ndarray | Non
     -------
     loads, log
         Summed :class:`FootLoad` per foot (zero for a foot never in contact), and per contact
-        ``{"plate", "start", "stop", "side", "distance_m"}`` (mean over the contact of the horizontal
-        distance from the COP to the nearest point of the chosen foot).
+        ``{"plate", "start", "stop", "side", "distance_m"}`` (mean over the contact — at most ~50 evenly
+        spaced samples — of the horizontal distance from the COP to the nearest point of the chosen foot).
 
     Notes
     -----
@@ -333,8 +333,11 @@ def assign_loads(plates: Sequence[tuple[np.ndarray, np.ndarray, np.ndarray | Non
                                        cop, None if free is None else np.nan_to_num(free), threshold, path,
                                        name=f"plate {ip}")
         # per-sample horizontal distance COP -> nearest point of each foot, averaged per contact
-        lens = np.array([b - a for a, b in runs])
-        sel = np.concatenate([np.arange(a, b) for a, b in runs])
+        # at most ~50 samples per contact are enough to decide which foot it is
+        steps = [max(1, (b - a) // 50) for a, b in runs]
+        idx = [np.arange(a, b, k) for (a, b), k in zip(runs, steps, strict=True)]
+        lens = np.array([i.size for i in idx])
+        sel = np.concatenate(idx)
         mean_d = {}
         for s in sides:
             pts = np.asarray(feet[s], dtype=float)[sel][:, :, :2]

@@ -393,14 +393,13 @@ def foot_loads(trial: Any, legs: tuple[str, ...], t: np.ndarray, preset: Preset,
         far = [c for c in log if c["far"]]
         if far:
             notes.append(f"{len(far)} plate contacts are > 0.35 m from the nearest foot (check the assignment)")
-    out = {}
-    for s, ld in loads.items():
-        x = np.column_stack([ld.force, ld.moment])[frames]
-        if preset.filter == "leg2d":
-            y = leg2d_filter(t + trial.start_time, x, cutoff)[0]
-        else:
-            y = butter_lowpass(x, 1.0 / float(np.median(np.diff(t))), cutoff)
-        out[s] = FootLoad(force=y[:, :2], moment=y[:, 2])
+    sides = list(loads)
+    x = np.column_stack([np.column_stack([loads[s].force, loads[s].moment]) for s in sides])[frames]
+    if preset.filter == "leg2d":
+        y = leg2d_filter(t + trial.start_time, x, cutoff)[0]
+    else:  # one call for both feet
+        y = butter_lowpass(x, 1.0 / float(np.median(np.diff(t))), cutoff)
+    out = {s: FootLoad(force=y[:, 3 * i: 3 * i + 2], moment=y[:, 3 * i + 2]) for i, s in enumerate(sides)}
     return out, log, notes
 
 
