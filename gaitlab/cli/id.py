@@ -16,10 +16,11 @@ import click
               help="Low-pass cutoff (Hz) for markers and loads; default: residual analysis (or the preset's).")
 @click.option("--prosthesis-side", type=click.Choice(["left", "right"]), default=None,
               help="Also run with that shank and foot given the prosthesis parameters (Robotica §6.2).")
-@click.option("--prosthesis-mass", type=float, default=0.5, show_default=True,
-              help="Extra mass of the prosthesis leg (kg), shared by shank and foot.")
-@click.option("--prosthesis-inertia", type=(float, float), default=(0.139, 0.008), show_default=True,
-              help="Prosthesis shank and foot moments of inertia about their COM (kg·m², Robotica Table VII).")
+@click.option("--prosthesis-mass", type=float, default=None,
+              help="Extra mass of the prosthesis leg (kg), shared by shank and foot; default: Robotica §6.2's.")
+@click.option("--prosthesis-inertia", type=(float, float), default=None,
+              help="Prosthesis shank and foot moments of inertia about their COM (kg·m²); "
+                   "default: Robotica Table VII's.")
 @click.option("--preset", type=click.Choice(["gaitlab", "leg2d", "leg2d-refresults"]), default=None,
               help="Processing preset (default gaitlab).")
 @click.option("--format", "fmt", default=None, help="Force a reader when the extension is ambiguous (e.g. leg2d, c3d).")
@@ -32,7 +33,8 @@ import click
 @click.option("--no-figures", is_flag=True, help="Skip the PNG figures.")
 @click.option("--json", "as_json", is_flag=True, help="Print the results as JSON.")
 def id_cmd(input: str | None, out: str, mass: float | None, cutoff: float | None, prosthesis_side: str | None,  # noqa: A002
-           prosthesis_mass: float, prosthesis_inertia: tuple[float, float], preset: str | None, fmt: str | None,
+           prosthesis_mass: float | None, prosthesis_inertia: tuple[float, float] | None, preset: str | None,
+           fmt: str | None,
            coordinates: str | None, external_loads: str | None, osim: str | None, reference: str | None,
            no_figures: bool, as_json: bool) -> None:
     """Joint moments and powers of INPUT (C3D, trial directory or leg2d text) by Pinocchio inverse dynamics.
@@ -40,8 +42,10 @@ def id_cmd(input: str | None, out: str, mass: float | None, cutoff: float | None
     Writes DIR/joints.csv, DIR/events.csv, DIR/results.json and moment / power figures.
     """
     from gaitlab.io.atomic import to_json
-    from gaitlab.stages.id import run
+    from gaitlab.stages.id import PROSTHESIS_EXTRA_MASS_KG, run
 
+    if prosthesis_mass is None:
+        prosthesis_mass = PROSTHESIS_EXTRA_MASS_KG
     res = run(input, out, mass=mass, cutoff=cutoff, prosthesis_side=prosthesis_side, prosthesis_mass=prosthesis_mass,
               prosthesis_inertia=prosthesis_inertia, preset=preset, format=fmt, coordinates=coordinates,
               external_loads=external_loads, osim=osim, reference=reference, figures=not no_figures)
