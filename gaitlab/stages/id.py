@@ -683,7 +683,8 @@ def run(input: str | Path | None, outdir: str | Path, *, mass: float | None = No
         raise InputError(None, f"prosthesis side {prosthesis_side!r}; expected left or right",
                          field="--prosthesis-side")
     if not (np.isfinite(prosthesis_mass) and 0 <= prosthesis_mass <= 20):
-        raise InputError(None, f"prosthesis mass {prosthesis_mass!r} kg; expected 0 to 20 kg", field="--prosthesis-mass")
+        raise InputError(None, f"prosthesis mass {prosthesis_mass!r} kg; expected 0 to 20 kg",
+                         field="--prosthesis-mass")
     if prosthesis_inertia is not None and not all(np.isfinite(v) and 0 <= v <= 5 for v in prosthesis_inertia):
         raise InputError(None, f"prosthesis inertia {prosthesis_inertia!r}; expected two values 0 to 5 kg·m²",
                          field="--prosthesis-inertia")
