@@ -80,8 +80,13 @@ def _overview_figure(trial: Any, path: Path) -> None:
     from gaitlab.io.atomic import save_figure
 
     names = list(trial.markers)
-    fig, axes = plt.subplots(2, 1, figsize=(9, 3.0 + 0.12 * max(len(names), 10)), sharex=True,
-                             gridspec_kw={"height_ratios": [2, max(1.5, 0.06 * len(names))]})
+    cover = (np.array([np.all(np.isfinite(trial.markers[n]), axis=1) for n in names], dtype=bool)
+             if names else np.zeros((0, trial.n_frames), dtype=bool))
+    gappy = [i for i in range(len(names)) if not cover[i].all()]
+    # a full coverage map of complete markers is one black block: show only the markers with gaps (at most 40)
+    show = gappy[:40]
+    fig, axes = plt.subplots(2, 1, figsize=(9, 4.4 + 0.14 * len(show)), sharex=True,
+                             gridspec_kw={"height_ratios": [3, max(0.45, 0.12 * len(show))]})
     ax = axes[0]
     for fp in trial.force_plates:
         t = np.arange(fp.force.shape[0]) / fp.rate
@@ -90,21 +95,36 @@ def _overview_figure(trial: Any, path: Path) -> None:
         ax.axvline(e.time, color="0.5" if e.label != "Foot Strike" else "k", lw=0.8,
                    ls="--" if e.side == "left" else ":")
     ax.set_ylabel("vertical force on body (N)")
-    ax.set_title(f"{Path(str(trial.provenance.get('source', ''))).name}: force plates and marker coverage "
-                 f"(events: dashed left, dotted right; black strike, grey off)", fontsize=9)
-    if trial.force_plates:
-        ax.legend(fontsize=8, loc="upper right")
-    else:
-        ax.text(0.5, 0.5, "no force plates", transform=ax.transAxes, ha="center")
+    src = Path(str(trial.provenance.get("source", ""))).name
+    ax.set_title(f"{src}: force plates and gait events", fontsize=11)
+    handles, _ = ax.get_legend_handles_labels()
+    from matplotlib.lines import Line2D
+
+    ev_handles = [Line2D([], [], color="k", ls="--", lw=0.8, label="left strike"),
+                  Line2D([], [], color="k", ls=":", lw=0.8, label="right strike"),
+                  Line2D([], [], color="0.5", ls="--", lw=0.8, label="left off"),
+                  Line2D([], [], color="0.5", ls=":", lw=0.8, label="right off")] if trial.events else []
+    if handles or ev_handles:
+        ax.legend(handles=handles + ev_handles, fontsize=8, loc="upper left", bbox_to_anchor=(1.005, 1.0),
+                  borderaxespad=0.0)
+    if not trial.force_plates:
+        ax.text(0.5, 0.5, "no force plates in this file", transform=ax.transAxes, ha="center", va="center")
     ax.grid(alpha=0.3)
     ax2 = axes[1]
-    if names:
-        cover = np.array([np.all(np.isfinite(trial.markers[n]), axis=1) for n in names], dtype=float)
-        ax2.imshow(cover, aspect="auto", interpolation="nearest", cmap="Greys", vmin=0, vmax=1,
-                   extent=(0, trial.n_frames / trial.point_rate, len(names) - 0.5, -0.5))
-        ax2.set_yticks(range(len(names)))
-        ax2.set_yticklabels(names, fontsize=6)
-    ax2.set_ylabel("marker (black = present)")
+    duration = trial.n_frames / trial.point_rate
+    if show:
+        ax2.imshow(~cover[show], aspect="auto", interpolation="nearest", cmap="Reds", vmin=0, vmax=1.4,
+                   extent=(0, duration, len(show) - 0.5, -0.5))
+        ax2.set_yticks(range(len(show)))
+        ax2.set_yticklabels([names[i] for i in show], fontsize=8)
+        more = f"; {len(gappy) - len(show)} more not shown" if len(gappy) > len(show) else ""
+        ax2.set_title(f"marker gaps (red): {len(gappy)} of {len(names)} markers have gaps{more}", fontsize=10)
+    else:
+        ax2.set_yticks([])
+        ax2.text(0.5, 0.5, f"no gaps: all {len(names)} markers present in every frame" if names else
+                 "no markers in this file", transform=ax2.transAxes, ha="center", va="center", fontsize=10)
+        ax2.set_title("marker coverage", fontsize=10)
+    ax2.set_xlim(0, duration)
     ax2.set_xlabel("time from first frame (s)")
     fig.tight_layout()
     save_figure(fig, path)
@@ -196,7 +216,7 @@ def run(input: Path | str, outdir: Path | str, *, mass: float | None = None, hei
         "warnings": warnings,
         "figures": [{"file": "ingest_overview.png",
                      "caption": "Vertical force on the body of each force plate (N) with the file's gait "
-                                "events, and marker coverage over time."}],
+                                "events, and the markers with gaps over time."}],
         "tables": [{"file": "gaps.csv", "caption": "Per marker: number of gaps and longest gap (frames, s)."}],
     })
     write_json(outdir / "results.json", results)
