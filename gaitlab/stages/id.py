@@ -754,7 +754,7 @@ def run(input: str | Path | None, outdir: str | Path, *, mass: float | None = No
     # ---------------------------------------------------------------- results
     joints: dict[str, Any] = {}
     for side in legs_used:
-        hs = sorted(e.time for e in events if e.side == side and e.label == "Foot Strike")
+        hs = sorted(e.time for e in events if e.side == side and e.label == "Foot Strike" and t[0] <= e.time <= t[-1])
         cycles = list(zip(hs[:-1], hs[1:], strict=True))
         for j in JOINTS:
             k = f"{side[0]}_{j}"
@@ -765,7 +765,7 @@ def run(input: str | Path | None, outdir: str | Path, *, mass: float | None = No
                                               ("positive", "negative", "net")},
                          "work_basis": f"{len(cycles)} cycles" if cycles else "whole record"}
             for phase, (a, b) in (("stance", ("Foot Strike", "Foot Off")), ("swing", ("Foot Off", "Foot Strike"))):
-                iv = phase_intervals(events, side, a, b)
+                iv = [(x, y) for x, y in phase_intervals(events, side, a, b) if t[0] <= x and y <= t[-1]]
                 if iv:
                     wp = joint_work(t, res.power[k], iv)
                     joints[k][f"work_{phase}_J"] = {key: float(np.mean([c[key] for c in wp]))
