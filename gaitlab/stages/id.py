@@ -457,8 +457,9 @@ def _peak_in(t: np.ndarray, x: np.ndarray, intervals: list[tuple[float, float]])
 def prosthesis_effect(intact: Any, pros: Any, side: str, events: list[Any]) -> dict[str, Any]:
     """Change of peak knee / hip moment and power, swing and stance, prosthesis vs intact (%)."""
     s = side[0]
-    swing = phase_intervals(events, side, "Foot Off", "Foot Strike")
-    stance = phase_intervals(events, side, "Foot Strike", "Foot Off")
+    t0, t1 = float(intact.time[0]), float(intact.time[-1])
+    swing = [(a, b) for a, b in phase_intervals(events, side, "Foot Off", "Foot Strike") if t0 <= a and b <= t1]
+    stance = [(a, b) for a, b in phase_intervals(events, side, "Foot Strike", "Foot Off") if t0 <= a and b <= t1]
     out: dict[str, Any] = {"side": side, "swing_intervals": len(swing), "stance_intervals": len(stance)}
     for phase, iv in (("swing", swing), ("stance", stance)):
         for joint in ("knee", "hip"):
