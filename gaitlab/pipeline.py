@@ -225,14 +225,25 @@ def _swap_into_place(tmp: Path, final: Path) -> None:
     shutil.rmtree(trash, ignore_errors=True)
 
 
+def _remove_leftovers(out: Path) -> None:
+    """Delete what a killed run leaves behind: stage folders being built (``.<stage>.tmp-<pid>``),
+    replaced folders not yet deleted (``.<stage>.old-<pid>``) and atomic-write temporaries of
+    ``results.json`` / ``provenance.json``.  None of them is ever visible under a final name."""
+    from gaitlab.io.atomic import remove_stale_temporaries
+
+    for stale in (*out.glob(".*.tmp-*"), *out.glob(".*.old-*")):
+        if stale.is_dir() and not stale.is_symlink():
+            shutil.rmtree(stale, ignore_errors=True)
+    remove_stale_temporaries(out)
+
+
 def run(pipeline: Pipeline | str | os.PathLike, out: str | os.PathLike, *, only: str | None = None,
         force: bool = False, progress: bool = False) -> dict[str, Any]:
     """Run a pipeline into ``out``; returns ``{"stages": [StageReport...], "results": {...}}``."""
     pl = pipeline if isinstance(pipeline, Pipeline) else load(pipeline)
     out = Path(out).resolve()
     out.mkdir(parents=True, exist_ok=True)
-    for stale in out.glob(".*.tmp-*"):  # leftovers of a killed run: never visible as final outputs
-        shutil.rmtree(stale, ignore_errors=True)
+    _remove_leftovers(out)
     memo: dict[Path, str] = {}
     keys: dict[str, str] = {k: _hash_path(p, memo) for k, p in pl.inputs.items()}
     paths: dict[str, Path] = dict(pl.inputs)
@@ -293,7 +304,10 @@ def run(pipeline: Pipeline | str | os.PathLike, out: str | os.PathLike, *, only:
                                 pipeline_name=pl.name, pipeline_file=str(pl.path))
                 log.info("%s: running %s on %s with %s", st.name, st.kind, inp, opts)
                 try:
-                    fn(inp, tmp, **opts)
+                    from gaitlab.io.atomic import paths_relative_to
+
+                    with paths_relative_to(out):  # results name upstream folders relative to OUT
+                        fn(inp, tmp, **opts)
                 except BaseException:
                     shutil.rmtree(tmp, ignore_errors=True)
                     raise

@@ -7,6 +7,7 @@ the final name, never a partial file (lesson of opensim-core#2564).
 from __future__ import annotations
 
 import contextlib
+import contextvars
 import json
 import math
 import os
@@ -14,6 +15,9 @@ import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 from typing import IO, Any
+
+#: Suffix of :func:`atomic_open`'s temporary files (``.<name>.<random>.tmp``).
+TMP_SUFFIX = ".tmp"
 
 
 def _default_mode() -> int:
@@ -25,12 +29,53 @@ def _default_mode() -> int:
 
 _MODE = _default_mode()
 
+#: Output root under which paths are recorded relative to it (see :func:`paths_relative_to`).
+_PATH_ROOT: contextvars.ContextVar[str | None] = contextvars.ContextVar("gaitlab_path_root", default=None)
+
+
+@contextlib.contextmanager
+def paths_relative_to(root: str | os.PathLike) -> Iterator[None]:
+    """Within this context, JSON written by :func:`to_json` records paths under ``root`` relative to it.
+
+    Every string (value or key) that contains ``root`` followed by a path separator has that
+    prefix removed: ``/runs/a/ingest`` becomes ``ingest`` when ``root`` is ``/runs/a``.  A
+    pipeline run sets it to its output folder, so the same pipeline written into two different
+    folders gives byte-identical ``results.json`` (issue 9 §4) and the folder can be moved.
+    Context-local (``contextvars``): threads running other pipelines are unaffected.
+    """
+    r = os.path.abspath(os.fspath(root))
+    prefix = None if r == os.path.dirname(r) else r + os.sep  # the filesystem root: nothing to strip
+    token = _PATH_ROOT.set(prefix)
+    try:
+        yield
+    finally:
+        _PATH_ROOT.reset(token)
+
+
+def remove_stale_temporaries(directory: str | os.PathLike) -> list[Path]:
+    """Delete the temporary files :func:`atomic_open` leaves when a process is killed mid-write.
+
+    Only names of the form ``.<name>.<random>.tmp`` directly in ``directory`` are removed (the
+    pattern :func:`atomic_open` creates); returns the paths removed.  Call it only on a folder the
+    caller owns exclusively (a pipeline's output folder), never on one another process may be
+    writing into.
+    """
+    d = Path(directory)
+    removed = []
+    for p in sorted(d.glob(f".*.*{TMP_SUFFIX}")):
+        if p.is_file() and not p.is_symlink():
+            with contextlib.suppress(FileNotFoundError):
+                p.unlink()
+                removed.append(p)
+    return removed
+
+
 @contextlib.contextmanager
 def atomic_open(path: str | os.PathLike, mode: str = "w", **kwargs: Any) -> Iterator[IO]:
     """Open a temporary sibling of ``path``; on success fsync and rename it over ``path``."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=TMP_SUFFIX, dir=path.parent)
     os.close(fd)
     try:
         with open(tmp, mode, **kwargs) as fh:
@@ -67,7 +112,7 @@ def _clean(obj: Any, digits: int | None = 10) -> Any:
     except ImportError:  # pragma: no cover
         np = None
     if isinstance(obj, dict):
-        return {str(k): _clean(v, digits) for k, v in obj.items()}
+        return {_relative(str(k)): _clean(v, digits) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
         return [_clean(v, digits) for v in obj]
     if np is not None:
@@ -80,9 +125,14 @@ def _clean(obj: Any, digits: int | None = 10) -> Any:
             return None
         # fixed significant digits: byte-stable results across platforms / BLAS builds
         return obj if digits is None else float(f"{obj:.{digits}g}")
-    if isinstance(obj, Path):
-        return str(obj)
+    if isinstance(obj, str | Path):
+        return _relative(str(obj))
     return obj
+
+
+def _relative(text: str) -> str:
+    root = _PATH_ROOT.get()
+    return text.replace(root, "") if root and root in text else text
 
 
 def to_json(obj: Any, digits: int | None = 10) -> str:
