@@ -327,7 +327,7 @@ def _figure_test(res: dict[str, Any], path: Path, k: np.ndarray) -> Path:
     fig, ax = plt.subplots(3, 1, figsize=(10, 8), sharex=True, constrained_layout=True)
     ax[0].plot(t, np.degrees(res["x"][res["t_test"] + cfg.horizon]), color="0.3")
     ax[0].set_ylabel(f"{cfg.input_side} ankle-foot\nangle (deg)")
-    ax[0].set_title(f"Echo control: {cfg.input_side} -> {other} ankle ({res['n_test']} test windows, "
+    ax[0].set_title(f"Echo control: {cfg.input_side} → {other} ankle ({res['n_test']} test windows, "
                     f"{cfg.rate:g} Hz, window {cfg.window})")
     ax[1].plot(t, np.degrees(res["y_test"]), color="k", lw=2, label=f"true {other}")
     ax[1].plot(t, np.degrees(res["pred"]), color="C3", label=f"ANN (RMSE {res['rmse_deg']:.2f} deg)")
@@ -355,13 +355,21 @@ def _figure_training(model: echo.EchoMLP, path: Path) -> Path:
 
     from gaitlab.io.atomic import save_figure
 
-    fig, ax = plt.subplots(figsize=(6, 4), constrained_layout=True)
+    fig, ax = plt.subplots(figsize=(7, 4.2), constrained_layout=True)
     ep = np.arange(1, len(model.history_["train"]) + 1)
     ax.semilogy(ep, model.history_["train"], label="training (dropout off)")
     ax.semilogy(ep, model.history_["val"], label="validation")
     ax.axvline(model.best_epoch_, color="k", ls=":", label=f"kept: epoch {model.best_epoch_}")
     ax.set_xlabel("epoch")
     ax.set_ylabel("loss (½·MSE, standardised, dimensionless)")
+    ax.set_title("Echo ANN training: loss per epoch (weights kept at the best validation epoch)", fontsize=10)
+    lo, hi = ax.get_ylim()
+    if np.log10(hi / lo) < 2.5:  # short log range: plain 1-2-5 labels, not every minor tick in 10^x form
+        from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+
+        ax.yaxis.set_major_locator(LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
+        ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+        ax.yaxis.set_minor_formatter(NullFormatter())
     ax.legend()
     ax.grid(alpha=0.3)
     save_figure(fig, path)

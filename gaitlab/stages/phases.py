@@ -256,19 +256,27 @@ def events_figure(kin: Kinetics, sides: list[str], table: pd.DataFrame, path: Pa
         if has_m and s in kin.moment:
             series.append(kin.moment[s])
         for ax, y in zip(axes[:, 0], series, strict=False):
-            ax.plot(t, y, color=colours[s], lw=1.2, label=f"{s}")
+            ax.plot(t, y, color=colours[s], lw=1.2, label=f"{s}" if ax is axes[0, 0] else None)
             for e, mk in marks.items():
                 te = ok[ok["side"] == s][e].to_numpy(dtype=float)
-                ax.plot(te, np.interp(te, t, y), mk, color=colours[s], ms=6, mfc="white",
-                        label=f"{s} {e}" if ax is axes[0, 0] else None)
-    axes[0, 0].set_ylabel("ankle angle (deg, dorsiflexion +)")
+                ax.plot(te, np.interp(te, t, y), mk, color=colours[s], ms=6, mfc="white")
+    from matplotlib.lines import Line2D
+
+    names = {"HS": "heel strike", "FF": "foot flat", "MDF": "max. dorsiflexion", "TO": "toe off"}
+    handles = axes[0, 0].get_legend_handles_labels()[0] + [
+        Line2D([], [], ls="none", marker=mk, color="k", mfc="white", ms=6, label=f"{e} {names[e]}")
+        for e, mk in marks.items()]
+    axes[0, 0].set_ylabel("ankle angle (deg)\ndorsiflexion +")
     if has_m:
-        axes[1, 0].set_ylabel(f"ankle moment ({kin.moment_unit}, plantarflexion +)")
+        axes[1, 0].set_ylabel(f"ankle moment ({kin.moment_unit})\nplantarflexion +")
     axes[-1, 0].set_xlabel("time (s)")
-    axes[0, 0].legend(ncol=5, fontsize=7, loc="lower left", bbox_to_anchor=(0.0, 1.01), frameon=False)
+    axes[0, 0].legend(handles=handles, ncol=len(handles), fontsize=8, loc="lower left", bbox_to_anchor=(0.0, 1.0),
+                      frameon=False, handletextpad=0.3, columnspacing=1.0)
     for ax in axes[:, 0]:
         ax.grid(alpha=0.3)
-    fig.suptitle("Gait events: HS ▼, FF ●, MDF ▲, TO ■ (accepted strides)")
+    n_ok = {sd: int((ok["side"] == sd).sum()) for sd in sides}
+    fig.suptitle("Ankle gait events on the accepted strides (" + ", ".join(f"{sd}: {n}" for sd, n in n_ok.items())
+                 + ")", fontsize=11)
     fig.tight_layout()
     save_figure(fig, path)
     plt.close(fig)

@@ -432,13 +432,16 @@ def _mos_figure(outdir: Path, per_side: dict) -> None:
             ax.plot(k, v * 100, "o-", color=colours[side], ms=5 if k.size <= 30 else 2, lw=1 if k.size <= 30 else 0.6,
                     alpha=0.85, label=f"{side} (mean {np.nanmean(v) * 100:.1f} cm)")
             ax.set_ylabel(f"{lab} (cm)")
+    n_steps = max((st.ml.size for st in per_side.values()), default=1)
     for ax, title in zip(axes, ("mediolateral: min per step", "anteroposterior: max per step"), strict=True):
         ax.set_xlabel("step number")
-        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True, min_n_ticks=1))
+        ax.set_xlim(0.5, n_steps + 0.5)  # integer ticks even for a single step
         ax.set_title(title)
         ax.axhline(0, color="0.5", lw=0.8)
         ax.legend(fontsize=8)
         ax.grid(alpha=0.3)
+    fig.suptitle("Margin of stability per step (positive = extrapolated CoM inside the base of support)", fontsize=10)
     fig.tight_layout()
     save_figure(fig, outdir / "mos_steps.png")
     plt.close(fig)
