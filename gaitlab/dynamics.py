@@ -45,6 +45,8 @@ from gaitlab.model.sagittal import JOINTS, SagittalModel
 
 #: |Fz| below which a plate is treated as unloaded, N (COP undefined there).
 CONTACT_THRESHOLD_N = 20.0
+#: COP-to-foot distance beyond which a contact is flagged (and, for single-leg models, not applied), m.
+FAR_CONTACT_M = 0.35
 
 
 @dataclass(frozen=True)
@@ -291,7 +293,7 @@ def contacts(fz: np.ndarray, threshold: float = CONTACT_THRESHOLD_N, min_samples
 
 def assign_loads(plates: Sequence[tuple[np.ndarray, np.ndarray, np.ndarray | None]],
                  feet: Mapping[str, np.ndarray], threshold: float = CONTACT_THRESHOLD_N,
-                 path: str | None = None) -> tuple[dict[str, FootLoad], list[dict]]:
+                 path: str | None = None, max_distance: float | None = None) -> tuple[dict[str, FootLoad], list[dict]]:
     """Assign every force-plate contact to the foot nearest its centre of pressure.
 
     Parameters
@@ -304,6 +306,10 @@ def assign_loads(plates: Sequence[tuple[np.ndarray, np.ndarray, np.ndarray | Non
         side, lab frame; NaN allowed.
     threshold
         N, contact threshold on ``|Fz|``.
+    max_distance
+        m: contacts whose nearest foot is further are not applied (``side`` None in the log) — use it
+        when a foot is missing from ``feet`` (single-leg data), so the other foot's steps are not
+        put on the modelled one.
 
     Returns
     -------
@@ -316,7 +322,8 @@ def assign_loads(plates: Sequence[tuple[np.ndarray, np.ndarray, np.ndarray | Non
     -----
     Rule: for each contact the foot whose points are closest (mean over the contact of the
     minimum horizontal distance from the COP to the foot points) takes the whole contact.  A
-    contact whose nearest foot is further than 0.35 m is still assigned and flagged in ``log``.
+    contact whose nearest foot is further than :data:`FAR_CONTACT_M` is flagged in ``log`` (and skipped when
+    ``max_distance`` says so).
     """
     sides = [s for s in ("left", "right") if s in feet]
     n = next(iter(feet.values())).shape[0]
@@ -352,10 +359,13 @@ def assign_loads(plates: Sequence[tuple[np.ndarray, np.ndarray, np.ndarray | Non
         for i, (a, b) in enumerate(runs):
             dist = {s: float(mean_d[s][i]) for s in sides}
             side = min(dist, key=dist.get)
+            if max_distance is not None and dist[side] > max_distance:
+                log.append({"plate": ip, "start": a, "stop": b, "side": None, "distance_m": dist[side], "far": True})
+                continue
             force_out[side][a:b] += plate_load.force[a:b]
             moment_out[side][a:b] += plate_load.moment[a:b]
             log.append({"plate": ip, "start": a, "stop": b, "side": side, "distance_m": dist[side],
-                        "far": bool(dist[side] > 0.35)})
+                        "far": bool(dist[side] > FAR_CONTACT_M)})
     loads = {s: FootLoad(force=force_out[s], moment=moment_out[s]) for s in sides}
     return loads, log
 

@@ -239,3 +239,15 @@ def test_com_follows_length_equals_rigid_without_sliding_motion():
     d = inverse_dynamics(split, q2, qd, qdd, loads, method="loop").tau[:, joints]
     assert np.abs(c - d).max() <= 1e-9          # J^T w route still exact with split bodies
     assert np.abs(c - a).max() > 1e-3             # and the slid knee changes the moments
+
+
+def test_assign_loads_single_leg_skips_far_contacts():
+    """With only one foot modelled, a contact far from it (the other foot's step) is not applied."""
+    n = 10
+    feet = {"left": np.tile([[0.0, 0.1, 0.0], [0.2, 0.1, 0.0]], (n, 1, 1))}
+    f = np.zeros((n, 3))
+    f[2:8, 2] = 600.0
+    plates = [(f, np.tile([0.1, 0.1, 0.0], (n, 1)), None), (f, np.tile([1.2, -0.1, 0.0], (n, 1)), None)]
+    loads, log = assign_loads(plates, feet, max_distance=0.35)
+    assert [c["side"] for c in log] == ["left", None]
+    assert loads["left"].force[5, 1] == 600.0

@@ -389,10 +389,15 @@ def foot_loads(trial: Any, legs: tuple[str, ...], t: np.ndarray, preset: Preset,
                 S = SIDE_LETTERS[s]
                 feet[s] = np.stack([_marker(trial.markers, f"{S}{m}") for m in ("LM", "HEE", "MT5")], axis=1)
         R = np.eye(3) if rotation is None else np.asarray(rotation, dtype=float)
-        loads, log = assign_loads([(p.force @ R.T, p.cop @ R.T, p.free_moment @ R.T) for p in plates], feet, path=path)
+        from gaitlab.dynamics import FAR_CONTACT_M
+
+        single = len(legs) == 1
+        loads, log = assign_loads([(p.force @ R.T, p.cop @ R.T, p.free_moment @ R.T) for p in plates], feet, path=path,
+                                  max_distance=FAR_CONTACT_M if single else None)
         far = [c for c in log if c["far"]]
         if far:
-            notes.append(f"{len(far)} plate contacts are > 0.35 m from the nearest foot (check the assignment)")
+            what = "not applied (single-leg model: taken as the other foot's)" if single else "check the assignment"
+            notes.append(f"{len(far)} plate contacts are > {FAR_CONTACT_M} m from the nearest foot; {what}")
     sides = list(loads)
     x = np.column_stack([np.column_stack([loads[s].force, loads[s].moment]) for s in sides])[frames]
     if preset.filter == "leg2d":
@@ -409,6 +414,8 @@ def events_from_contacts(log: list[dict], t: np.ndarray) -> list[Any]:
 
     ev = []
     for c in log:
+        if c["side"] is None:
+            continue
         if c["start"] > 0:
             ev.append(Event("Foot Strike", c["side"], float(t[c["start"]]), "force plate"))
         if c["stop"] < t.size:
