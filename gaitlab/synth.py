@@ -40,14 +40,9 @@ from scipy.interpolate import CubicSpline
 
 from gaitlab.dynamics import FootLoad, IDResult, inverse_dynamics, rnea_loop
 from gaitlab.errors import InputError
-from gaitlab.model.anthropometry import segment_parameters
+from gaitlab.model.anthropometry import WINTER_HEIGHT_FRACTIONS, segment_parameters
 from gaitlab.model.sagittal import BodyParameters, SagittalModel, build_model, rotate
 from gaitlab.trial import Event, ForcePlate, Subject, Trial
-
-#: Winter, D. A. (2009) *Biomechanics and Motor Control of Human Movement*, 4th ed., Fig. 4.1:
-#: landmark heights / lengths as fractions of body height H — shoulder 0.818, greater trochanter
-#: 0.530, knee 0.285, ankle 0.039, foot length 0.152.
-WINTER_HEIGHT_FRACTIONS = {"shoulder": 0.818, "hip": 0.530, "knee": 0.285, "ankle": 0.039, "foot_length": 0.152}
 
 #: Design keypoints of the generator's joint-angle curves: (% gait cycle from heel strike, degrees),
 #: hip flexion +, knee flexion +, ankle dorsiflexion +.  Shapes typical of level walking, chosen

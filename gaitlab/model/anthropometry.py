@@ -52,6 +52,11 @@ WINTER_SEGMENTS: dict[str, TableRow] = {
     "foot": TableRow(0.0145, 0.500, 0.475, "LMAL-MT2"),
 }
 
+#: Winter, D. A. (2009) *Biomechanics and Motor Control of Human Movement*, 4th ed., Fig. 4.1:
+#: landmark heights / lengths as fractions of body height H — shoulder 0.818, greater trochanter
+#: 0.530, knee 0.285, ankle 0.039, foot length 0.152.
+WINTER_HEIGHT_FRACTIONS = {"shoulder": 0.818, "hip": 0.530, "knee": 0.285, "ankle": 0.039, "foot_length": 0.152}
+
 #: Plausible range of body mass, kg (outside it the input is refused as a units error).
 BODY_MASS_RANGE_KG = (1.0, 500.0)
 #: Plausible range of a segment length, m.

@@ -40,7 +40,7 @@ from typing import Any
 import numpy as np
 
 from gaitlab.errors import InputError
-from gaitlab.model.anthropometry import WINTER_SEGMENTS, TableRow
+from gaitlab.model.anthropometry import WINTER_HEIGHT_FRACTIONS, WINTER_SEGMENTS, TableRow
 
 #: Robotica 2023 (Rostami Barooji et al.) §6.2: the prosthesis adds about 0.5 kg to the leg.
 PROSTHESIS_EXTRA_MASS_KG = 0.5
@@ -321,9 +321,13 @@ def generic_kinematics(trial: Any, preset: Preset, cutoff: float | None, body_ma
     kin = sagittal_kinematics(smooth, rate, path=path)
     lengths = kin.model_lengths()
     if "hat" not in lengths:
+        # Winter's height fractions: HAT (hip -> shoulder) from the subject height, or from the measured hip height
+        f = WINTER_HEIGHT_FRACTIONS
         h = trial.subject.height
-        lengths["hat"] = 0.288 * h if h else 0.5
-        notes.append(f"no trunk marker: HAT length {lengths['hat']:.3f} m assumed (only the base residual uses it)")
+        hip_z = float(np.nanmedian(kin.joint_centres["pelvis"][:, 1]))
+        lengths["hat"] = (f["shoulder"] - f["hip"]) * (h if h else hip_z / f["hip"])
+        notes.append(f"no trunk marker: HAT length {lengths['hat']:.3f} m from Winter's height fractions "
+                     f"({'subject height' if h else 'hip height'}; only the base residual depends on it)")
     params = segment_parameters(body_mass, lengths, foot_com=kin.foot_com(), table=preset.table, path=path)
     model = build_model(params, legs=kin.legs)
     q = kin.to_q(model)
