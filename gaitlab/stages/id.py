@@ -63,6 +63,9 @@ LEG2D_REFRESULTS_TABLE = {
     "shank": TableRow(0.0145, 0.433, 0.475, "KJC-LMAL (as refresults.mat was generated)"),
     "foot": WINTER_SEGMENTS["foot"],
 }
+#: Tolerance of the synthetic-truth check, N·m RMS per joint (filtering and finite differences of a
+#: 100 Hz C3D; measured 0.5-2.1 N·m on data/demo).
+SYNTH_RMS_TOLERANCE_NM = 3.0
 #: Longest marker gap filled by spline (s); longer gaps are refused.
 MAX_GAP_S = 0.1
 SIDE_LETTERS = {"left": "L", "right": "R"}
@@ -799,11 +802,22 @@ def run(input: str | Path | None, outdir: str | Path, *, mass: float | None = No
             if (path.parent / cand).is_file():
                 ref = path.parent / cand
                 break
-    if ref is None and (path.parent / "truth.csv").is_file() and path.suffix.lower() == ".c3d":
-        ref = path.parent / "truth.csv"
+    if ref is None:  # a synth C3D (or a trial directory ingested from one) with its truth.csv beside it
+        src0 = Path(str(trial.provenance.get("source") or path))
+        for cand in (path, src0):
+            if cand.suffix.lower() == ".c3d" and (cand.parent / "truth.csv").is_file():
+                ref = cand.parent / "truth.csv"
+                break
     if ref is not None:
         if ref.name == "truth.csv":
-            validation["synth_truth"] = truth_validation(res, ref)
+            v = truth_validation(res, ref)
+            validation["synth_truth"] = v
+            for k in res.keys():
+                if k in v:
+                    checks.append({"name": f"synthetic truth: {k} moment RMS", "measured": v[k]["moment_rms_Nm"],
+                                   "published": 0.0, "unit": "N.m", "tolerance": SYNTH_RMS_TOLERANCE_NM,
+                                   "pass": bool(v[k]["moment_rms_Nm"] <= SYNTH_RMS_TOLERANCE_NM),
+                                   "source": f"gaitlab.synth generating moments ({ref})"})
         else:
             v = leg2d_validation(res, ref)
             validation["leg2d"] = v
