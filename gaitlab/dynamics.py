@@ -7,7 +7,8 @@ Public API
   force plate's force / COP / free moment).
 * :func:`inverse_dynamics` ``(model, q, qd, qdd, loads, *, time=None, method="batch")`` ->
   :class:`IDResult` — joint moments (internal, extensor +), powers, base residual.
-* :func:`assign_loads` — split force-plate contacts onto the left / right foot.
+* :func:`assign_loads` — split force-plate contacts onto the left / right foot (:func:`contacts` finds them).
+* :func:`rnea_batch` (bare batched RNEA, no loads), :func:`rnea_loop` (per-frame reference route with fext).
 * :func:`joint_work`, :func:`time_normalise_cycles`, :func:`peak` — summaries.
 * :func:`leg2d_filter` — the leg2d preset's filter-with-derivatives (van den Bogert's
   ``myfiltfilt.m`` method).
