@@ -82,13 +82,16 @@ WATCHDOG_S = 60.0
 # ============================================================================ seeds
 @dataclass(frozen=True)
 class SeedFile:
-    """A seed: ``source`` is a registry dataset name, ``"fixture"`` (path under tests/fixtures) or
-    ``"derived"`` (built at run time by :data:`DERIVED`); ``companions`` are unmutated files the
-    reader also needs, as ``(dataset, file)``."""
+    """A seed: ``source`` is a registry dataset name, ``"fixture"`` (path under tests/fixtures), ``"repo"``
+    (path in the repository, e.g. ``pipelines/demo.toml``) or ``"derived"`` (built at run time by
+    :data:`DERIVED`); ``companions`` are unmutated files the reader also needs, as ``(dataset, file)``."""
 
     source: str
     file: str
     companions: tuple[tuple[str, str], ...] = ()
+    #: Symlinks made beside the mutated copy (name relative to it -> path relative to the repository), so
+    #: relative paths inside a repository pipeline file still resolve.
+    links: tuple[tuple[str, str], ...] = ()
 
     @property
     def label(self) -> str:
@@ -643,7 +646,7 @@ def op_toml(rng: random.Random, data: bytes) -> tuple[bytes, str]:
         if ms:
             m = rng.choice(ms)
             v = rng.choice(TOML_VALUES)
-            return data[:m.start(4)] + v + data[m.end(4):], f"TOML {m.group(2).decode()} = {v[:60]!r}"
+            return data[:m.start(4)] + v + data[m.end(4):], f"TOML {m.group(2).decode("latin-1")} = {v[:60]!r}"
     if kind == "stage-name":
         ms = list(_TOML_SECTION.finditer(data))
         if ms:
@@ -658,8 +661,10 @@ def op_toml(rng: random.Random, data: bytes) -> tuple[bytes, str]:
         ms = list(re.finditer(rb"^\[[^\]]+\]\s*$", data, re.M))
         if ms:
             m = rng.choice(ms)
-            return data[:m.start()] + data[m.end():], f"TOML drop header {m.group().strip().decode()}"
+            return data[:m.start()] + data[m.end():], f"TOML drop header {m.group().strip().decode("latin-1")}"
     lines = _lines(data)
+    if not lines:
+        return op_empty(rng, data)
     i = rng.randrange(len(lines))
     lines.insert(i, lines[i])
     return b"".join(lines), f"TOML duplicate line {i}"
@@ -889,7 +894,10 @@ READERS: dict[str, Reader] = {r.name: r for r in (
     Reader("dflow", "text", _s("gaitanalysistoolkit", "example_vertical_grf.csv"),
            _import("gaitlab.io.tables", "read_vertical_grf")),
     Reader("gaitkit", "json", _s("gaitkit", "example_healthy.json"), _import("gaitlab.io.tables", "read_gaitkit_json")),
-    Reader("pipeline", "toml", (SeedFile("derived", "pipeline_pig.toml"), SeedFile("derived", "pipeline_trc.toml")),
+    Reader("pipeline", "toml", (SeedFile("derived", "pipeline_pig.toml"), SeedFile("derived", "pipeline_trc.toml"),
+                                SeedFile("repo", "pipelines/demo.toml", links=(("../data", "data"),)),
+                                SeedFile("repo", "pipelines/reference.toml",
+                                         links=(("xsens_opensense.map", "pipelines/xsens_opensense.map"),))),
            _import("gaitlab.pipeline", "load")),
 )}
 
@@ -902,8 +910,8 @@ def _seed_dir() -> Path:
 @cache
 def seed_path(seed: SeedFile) -> Path | None:
     """Where the seed's unmutated bytes are (None when unavailable: dataset missing)."""
-    if seed.source == "fixture":
-        p = ROOT / "tests" / "fixtures" / seed.file
+    if seed.source in ("fixture", "repo"):
+        p = ROOT / "tests" / "fixtures" / seed.file if seed.source == "fixture" else ROOT / seed.file
         return p if p.is_file() else None
     if seed.source == "derived":
         return DERIVED[seed.file](_seed_dir())
@@ -1046,13 +1054,22 @@ def run_case(reader: str, case: int, seed: int = 0, workdir: Path | None = None)
     from gaitlab.errors import GaitlabError
 
     spec = READERS[reader]
-    s, data, done = case_input(reader, case, seed)
+    try:
+        s, data, done = case_input(reader, case, seed)
+    except Exception as exc:  # noqa: BLE001 - a bug of the harness: visible as a FAILURE, never a dead worker
+        return CaseResult(seed, reader, case, "", [], "FAILURE", f"harness: {type(exc).__name__}: {exc}",
+                          _gaitlab_frame(exc.__traceback__), traceback="".join(traceback.format_exception(exc)))
     base = Path(workdir) if workdir is not None else Path(tempfile.gettempdir())
     d = Path(tempfile.mkdtemp(prefix=f"{reader}-{case}-", dir=base))
     try:
-        if s.source == "derived" and s.file.endswith(".toml"):
-            (d / "notes.txt").write_text("fuzz seed companion\n")
-        target = d / Path(s.file).name
+        case_dir = d / "case"
+        case_dir.mkdir()
+        if s.source == "derived" and s.file.endswith(".toml"):  # the relative input of the derived pipelines
+            (case_dir / "notes.txt").write_text("fuzz seed companion\n")
+        for name, rel in s.links:
+            if (ROOT / rel).exists():
+                (case_dir / name).symlink_to(ROOT / rel)
+        target = case_dir / Path(s.file).name
         target.write_bytes(data)
         comps = [p for p in (_registry_path(ds, f) for ds, f in s.companions) if p is not None]
         res = CaseResult(seed, reader, case, s.label, done, "FAILURE")

@@ -30,14 +30,36 @@ SEED = 0
 
 #: (reader, case) of seed 0 -> what crashes, found by this battery, reported to the owner.
 KNOWN_FAILURES: dict[tuple[str, int], str] = {
-    ("dflow", 6): "gaitlab/io/tables.py read_vertical_grf: a finite Fz of 1e308 passes require_finite_columns, "
-                  "np.interp overflows and the table holds +-inf; expected a plausibility limit on |Fz| (owner B)",
-    ("id_setup", 14): "gaitlab/io/osim.py:745 read_id_setup: an unknown encoding in the XML declaration "
-                      "(encoding='UTFinf') raises LookupError from the parser, not caught (owner C2)",
-    ("mvnx", 8): "gaitlab/io/mvnx.py:145 _parse: an unknown encoding in the XML declaration raises LookupError, "
-                 "not caught (owner E)",
-    ("pipeline", 16): "gaitlab/pipeline.py:145 load: a stage 'input' that is a table / array (not a string) "
-                      "raises TypeError unhashable in 'inp not in known' (pipeline owner)",
+    # gaitlab/io/tables.py (owner B)
+    ("dflow", 6): "tables.read_vertical_grf: a finite Fz of 1e308 passes require_finite_columns, np.interp "
+                  "overflows and the returned table holds +-inf; expected a plausibility limit on |Fz|",
+    ("gaitmap_events", 2894): "tables.read_gaitmap_events: a whole-number index of 1e23 passes the checks and "
+                              "astype(int64) overflows to -9223372036854775808 (silent garbage)",
+    # gaitlab/io/opensim.py (owner B)
+    ("trc", 7321): "opensim.read_trc:139: NumFrames '-inf' -> int(float(...)) raises OverflowError, only ValueError "
+                   "is caught",
+    # gaitlab/io/osim.py (owner C2)
+    ("id_setup", 14): "osim.read_id_setup:745: an unknown encoding in the XML declaration (encoding='UTFinf') "
+                      "raises LookupError from the parser, not caught",
+    ("osim", 4045): "osim.read_osim:539: unknown encoding in the XML declaration -> uncaught LookupError",
+    # gaitlab/io/mvnx.py (owner E)
+    ("mvnx", 8): "mvnx._parse:145: unknown encoding in the XML declaration -> uncaught LookupError",
+    ("mvnx", 8247): "mvnx.read_mvnx_recording:194: contactDefinition/@index '1e400' -> int() ValueError in the "
+                    "sort key, uncaught",
+    # gaitlab/io/xsens.py (owner E)
+    ("xsens", 1368): "xsens.read_mtmanager: a cell 'Infinity' / '1e400' is parsed as +-inf and returned; expected "
+                     "an InputError for non-finite samples",
+    ("xsens", 7892): "xsens.read_mtmanager:125: header columns swapped so 'PacketCounter' is missing -> KeyError; "
+                     "expected an InputError naming the column",
+    # gaitlab/pipeline.py (pipeline owner) and gaitlab/datasets.py (foundation)
+    ("pipeline", 599): "pipeline.load:145: a stage 'input' that is an array / table raises TypeError (unhashable) "
+                       "in 'inp not in known'; expected an InputError naming stages.<name>.input",
+    ("pipeline", 7299): "pipeline.load:130: 'subject = [1]' -> dict() TypeError; [subject] / [inputs] / [pipeline] "
+                        "that are not tables are not checked",
+    ("pipeline", 7839): "pipeline._resolve_input:94: an input path with a NUL character -> ValueError from "
+                        "Path.exists(); expected an InputError",
+    ("pipeline", 31): "datasets.path:79: { dataset = ..., file = [..] } -> TypeError unhashable list "
+                      "(file not checked to be a string by pipeline._resolve_input or datasets.path)",
 }
 
 
