@@ -92,6 +92,9 @@ def run_batch(pipeline: str, trials: str, out: str | os.PathLike, *, input_name:
     files = expand_trials(trials)
     out = Path(out).resolve()
     out.mkdir(parents=True, exist_ok=True)
+    from gaitlab.io.atomic import remove_stale_temporaries
+
+    remove_stale_temporaries(out)  # summary / report temporaries of a killed batch
     taken: set[str] = set()
     jobs = [(str(f), str(out / trial_folder_name(f, taken))) for f in files]
     pipeline = str(Path(pipeline).resolve())
