@@ -218,10 +218,10 @@ def test_stage_opensim_route(shared, tmp_path):
 
 
 def test_com_follows_length_equals_rigid_without_sliding_motion():
-    """Two-point-mass segments (leg2d preset) with the sliders at rest = rigid segments: 1e-9 N·m.
+    """COM-slider segments (leg2d presets) with every slider at rest = rigid segments: 1e-9 N·m.
 
-    Same mass, COM and inertia at the nominal length, so with tx = tz = 0 (and their derivatives 0)
-    the joint moments of both models coincide; with sliding motion they differ.
+    Same masses, COMs and inertias, so with all translations and their derivatives 0 the joint moments
+    of both models coincide; with sliding motion they differ.
     """
     rigid = build_model(PARAMS, legs=("right",), sliding=("knee", "ankle"))
     split = build_model(PARAMS, legs=("right",), sliding=("knee", "ankle"), com_follows_length=True)
@@ -229,14 +229,23 @@ def test_com_follows_length_equals_rigid_without_sliding_motion():
     sliders = [i for i, k in enumerate(rigid.coordinate_names) if k.endswith(("_tx", "_tz"))]
     for a in (q, qd, qdd):
         a[:, sliders] = 0.0
+
+    def on(model, arr):  # rigid-model coordinates -> the split model's (its COM sliders at rest)
+        out = np.zeros((arr.shape[0], model.nq))
+        for i, k in enumerate(rigid.coordinate_names):
+            out[:, model.index(k)] = arr[:, i]
+        return out
+
     joints = [rigid.index(k) for k in ("r_hip", "r_knee", "r_ankle")]
+    sj = [split.index(k) for k in ("r_hip", "r_knee", "r_ankle")]
     a = inverse_dynamics(rigid, q, qd, qdd, loads).tau[:, joints]
-    b = inverse_dynamics(split, q, qd, qdd, loads).tau[:, joints]
+    b = inverse_dynamics(split, on(split, q), on(split, qd), on(split, qdd), loads).tau[:, sj]
     assert np.abs(a - b).max() <= 1e-9
-    q2 = q.copy()
-    q2[:, rigid.index("r_knee_tz")] = -0.02
-    c = inverse_dynamics(split, q2, qd, qdd, loads, method="batch").tau[:, joints]
-    d = inverse_dynamics(split, q2, qd, qdd, loads, method="loop").tau[:, joints]
+    q2 = on(split, q)
+    q2[:, split.index("r_knee_tz")] = -0.02
+    q2[:, split.index("r_thigh_com_tz")] = -0.01
+    c = inverse_dynamics(split, q2, on(split, qd), on(split, qdd), loads, method="batch").tau[:, sj]
+    d = inverse_dynamics(split, q2, on(split, qd), on(split, qdd), loads, method="loop").tau[:, sj]
     assert np.abs(c - d).max() <= 1e-9          # J^T w route still exact with split bodies
     assert np.abs(c - a).max() > 1e-3             # and the slid knee changes the moments
 

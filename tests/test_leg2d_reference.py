@@ -31,17 +31,16 @@ def test_refresults_configuration_reproduces_reference(leg2d_files, tmp_path):
     """Preset ``leg2d-refresults`` (4 Hz, foot mass / gyration fractions on thigh and shank).
 
     Expected values: leg2d_refresults.mat.  Tolerances: angles 1e-10 rad and angular velocities
-    1e-9 rad/s (the filter is reproduced exactly, measured 1e-14); moments RMS <= 0.05 N·m/kg each
-    (issue 3 §6a) and, as a regression bound on this implementation, <= 0.015 N·m/kg (measured
-    0.0089 / 0.0046 / 0.0009 hip / knee / ankle: the remaining difference is the foot COM, fixed in
-    the foot frame here but the heel-MT5 midpoint of every frame in leg2d).
+    1e-9 rad/s (the filter is reproduced exactly, measured 1e-14 / 9e-14); moments RMS <= 0.05 N·m/kg
+    each (issue 3 §6a) and, since gaitlab's Pinocchio ID with sliding joints and COM sliders is then
+    leg2d's method exactly, max |difference| <= 1e-9 N·m/kg (measured 2.5e-14).
     """
     v = _run(leg2d_files, tmp_path, "leg2d-refresults")
     for j in ("hip", "knee", "ankle"):
         assert v[j]["angle_max_rad"] <= 1e-10, j
         assert v[j]["velocity_max_rad_s"] <= 1e-9, j
         assert v[j]["moment_rms_Nm_kg"] <= LEG2D_RMS_TOLERANCE, j
-        assert v[j]["moment_rms_Nm_kg"] <= 0.015, j
+        assert v[j]["moment_max_Nm_kg"] <= 1e-9, j
 
 
 def test_documented_leg2d_method(leg2d_files, tmp_path):
@@ -49,7 +48,7 @@ def test_documented_leg2d_method(leg2d_files, tmp_path):
 
     Expected values: leg2d_refresults.mat, which was NOT produced with these settings (it is
     reproduced by 4 Hz and other thigh / shank fractions, previous test).  Tolerance: knee and ankle
-    RMS <= 0.05 N·m/kg (issue 3 §6a; measured 0.026 / 0.019); the hip misses 0.05 (measured 0.067:
+    RMS <= 0.05 N·m/kg (issue 3 §6a; measured 0.025 / 0.019); the hip misses 0.05 (measured 0.068:
     the thigh's 6.7 kg vs 0.97 kg changes its gravity and inertia moments) and is held to a
     regression band of <= 0.08 N·m/kg.
     """

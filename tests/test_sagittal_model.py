@@ -164,23 +164,68 @@ def test_chain_coordinates_round_trip(sliding):
     assert qdd2 == pytest.approx(qdd, abs=1e-4)
 
 
-def test_com_follows_length_split_preserves_mass_com_inertia():
-    """Two-point-mass split of a segment keeps mass, COM and inertia about the COM (1e-12)."""
-    from gaitlab.model.sagittal import _split_segment
+def test_com_sliders_follow_measured_com():
+    """COM sliders (com_follows_length): the model's COMs land on the measured ones (1e-12 m).
 
-    seg = PARAMS.thigh
-    a, b = _split_segment(seg)
-    m = a.mass + b.mass
-    z_a, z_b = a.lever[2], -seg.length + b.lever[2]
-    com = (a.mass * z_a + b.mass * z_b) / m
-    inertia = a.mass * (z_a - com) ** 2 + b.mass * (z_b - com) ** 2
-    assert m == pytest.approx(seg.mass, rel=1e-12)
-    assert com == pytest.approx(seg.com[1], abs=1e-12)
-    assert inertia == pytest.approx(seg.inertia, rel=1e-12)
-    # with the knee slid down by 1 cm the COM stays at the same fraction of the new length
-    c = -seg.com[1] / seg.length
-    z_b2 = z_b - 0.01
-    assert (a.mass * z_a + b.mass * z_b2) / m == pytest.approx(-c * (seg.length + 0.01), abs=1e-12)
+    Thigh / shank COM at its fraction of the instantaneous hip-knee / knee-ankle distance, foot COM at
+    the given foot-COM point; checked against the model's forward kinematics and Pinocchio's.
+    """
+    m = build_model(PARAMS, sliding=("knee", "ankle"), com_follows_length=True)
+    rigid = build_model(PARAMS, sliding=("knee", "ankle"))
+    t = np.linspace(0, 1, 7)
+    q0, _, _ = _fk_motion(rigid, t)
+    q0[:, rigid.index("l_knee_tz")] = 0.015 * np.sin(3 * t)           # thigh 1.5 cm longer / shorter
+    fk = rigid.forward_kinematics(q0)
+    zero = np.zeros((t.size, 2))
+
+    def k(x):
+        return (x, zero, zero)
+
+    foot_com = fk["l_ankle"] + np.array([0.07, -0.03])                  # a measured foot COM
+    legs = {side: {"knee": k(fk[f"{side[0]}_knee"]), "ankle": k(fk[f"{side[0]}_ankle"]),
+                   "foot_axis": k(np.stack([np.cos(fk[f"theta_{side[0]}_foot"]),
+                                            -np.sin(fk[f"theta_{side[0]}_foot"])], axis=1)),
+                   "foot_com": k(foot_com if side == "left" else fk["r_foot_com"])} for side in ("left", "right")}
+    hat = np.stack([np.sin(fk["theta_hat"]), np.cos(fk["theta_hat"])], axis=1)
+    q, _, _ = chain_coordinates(m, k(fk["pelvis"]), k(hat), legs)
+    fk2 = m.forward_kinematics(q)
+    c = -PARAMS.thigh.com[1] / PARAMS.thigh.length
+    assert fk2["l_thigh_com"] == pytest.approx(fk["pelvis"] + c * (fk["l_knee"] - fk["pelvis"]), abs=1e-12)
+    assert fk2["l_foot_com"] == pytest.approx(foot_com, abs=1e-12)
+    assert fk2["r_thigh_com"] == pytest.approx(fk["pelvis"] + c * (fk["r_knee"] - fk["pelvis"]), abs=1e-12)
+    d = m.pin_model.createData()
+    for i in range(t.size):
+        pin.forwardKinematics(m.pin_model, d, q[i])
+        pos = d.oMi[m.pin_model.getJointId("l_foot_com_tz")].translation
+        assert pos[[0, 2]] == pytest.approx(foot_com[i], abs=1e-12)
+
+
+def test_in_frame_derivatives():
+    """Derivatives of a lab vector seen in a rotating frame (used for the foot-COM sliders): 1e-6."""
+    from gaitlab.model.sagittal import _in_frame, rotate
+
+    t = np.linspace(0, 2, 41)
+    h = 1e-4
+
+    def u_of(tt):
+        return np.stack([0.1 + 0.02 * np.sin(2 * tt), -0.05 + 0.01 * np.cos(3 * tt)], axis=1)
+
+    def th_of(tt):
+        return 0.4 * np.sin(1.5 * tt)
+
+    def w_of(tt):
+        return rotate(th_of(tt), u_of(tt))
+
+    def d1(f):
+        return (f(t + h) - f(t - h)) / (2 * h)
+
+    def d2(f):
+        return (f(t + h) - 2 * f(t) + f(t - h)) / h ** 2
+
+    u, ud, udd = _in_frame((w_of(t), d1(w_of), d2(w_of)), (th_of(t), d1(th_of), d2(th_of)))
+    assert u == pytest.approx(u_of(t), abs=1e-12)
+    assert ud == pytest.approx(d1(u_of), abs=1e-6)
+    assert udd == pytest.approx(d2(u_of), abs=1e-4)
 
 
 def test_pack():

@@ -220,7 +220,12 @@ class SagittalModel:
             out[f"{s}_knee"], out[f"{s}_ankle"] = knee, ankle
             for seg, origin, th in (("thigh", pelvis, th_thigh), ("shank", knee, th_shank), ("foot", ankle, th_foot)):
                 out[f"theta_{s}_{seg}"] = th
-                out[f"{s}_{seg}_com"] = origin + rotate(th, p.segment(side, seg).com)
+                com = np.broadcast_to(p.segment(side, seg).com, (q.shape[0], 2)).copy()
+                for k, ax in (("tx", 0), ("tz", 1)):
+                    name = f"{s}_{seg}_com_{k}"
+                    if name in self.coordinate_names:
+                        com[:, ax] += q[:, self.index(name)]
+                out[f"{s}_{seg}_com"] = origin + rotate(th, com)
         return out
 
     def _offset(self, q: np.ndarray, side: str, joint: str) -> np.ndarray:
@@ -317,35 +322,6 @@ def _inertia(seg: Segment):
     return pin.Inertia(seg.mass, lever, np.eye(3) * seg.inertia)
 
 
-def _split_segment(seg: Segment) -> tuple[Any, Any]:
-    """Two point masses with the segment's mass, COM and inertia, the distal one riding on the distal joint.
-
-    Mass ``(1 - c) m`` at ``(0, -a)`` in the segment frame and ``c m`` at ``b`` above the distal joint,
-    with ``c = |com_z| / L``, ``d = k L sqrt(c / (1 - c))`` (``k L`` the radius of gyration),
-    ``a = c L - d`` and ``b = (1 - c) a / c``: total mass, COM and inertia about the COM equal the
-    segment's at the nominal length, and when the distal joint slides along the segment axis by
-    ``dL`` the COM stays at the fraction ``c`` of the instantaneous length (leg2d's marker-defined
-    segments, whose COM is ``P + c (D - P)`` in every frame).
-    """
-    import pinocchio as pin
-
-    L, m = seg.length, seg.mass
-    if abs(seg.com[0]) > 1e-12 or not 0 < -seg.com[1] < L:
-        raise InputError(None, f"segment COM {seg.com.tolist()} m: a length-following COM needs the COM "
-                         f"on the segment axis between the joints (0, -c L), L = {L} m", field="com")
-    c = -seg.com[1] / L
-    kL2 = seg.inertia / m
-    d = np.sqrt(kL2 * c / (1 - c))
-    a = c * L - d
-    if a < 0:
-        raise InputError(None, f"segment with c = {c:.3f} and radius of gyration {np.sqrt(kL2):.3f} m cannot be "
-                         "split into two point masses inside its length", field="inertia")
-    b = (1 - c) * a / c
-    zero = np.zeros((3, 3))
-    return (pin.Inertia((1 - c) * m, np.array([0.0, 0.0, -a]), zero),
-            pin.Inertia(c * m, np.array([0.0, 0.0, b]), zero))
-
-
 def build_model(params: BodyParameters, legs: tuple[str, ...] = SIDES,
                 sliding: tuple[str, ...] = (), gravity: float = GRAVITY,
                 com_follows_length: bool = False) -> SagittalModel:
@@ -364,10 +340,13 @@ def build_model(params: BodyParameters, legs: tuple[str, ...] = SIDES,
     gravity
         m/s², along -Z.
     com_follows_length
-        Only with ``sliding``: the segment proximal to a sliding joint is modelled as two point
-        masses (:func:`_split_segment`) so its COM stays at its length fraction when the joint
-        slides — leg2d's (and Winter's marker-based) non-rigid segment.  Default ``False``: rigid
-        segments, the COM fixed relative to the proximal joint.
+        Marker-defined (non-rigid) segments as in leg2d: each segment's mass and inertia ride on
+        massless prismatic *COM sliders* branching from its joint (``{s}_thigh_com_tz``,
+        ``{s}_shank_com_tz`` along the segment axis, ``{s}_foot_com_tx`` / ``_tz`` in the foot frame),
+        so the COM can follow its measured position (a fixed fraction of the instantaneous thigh /
+        shank length, the heel–MT5 midpoint of the foot) while the inertia about the COM stays
+        constant.  The thigh / shank sliders need the segment's COM on its axis (``com = (0, z)``).
+        Default ``False``: rigid segments, the COM fixed in the segment frame.
 
     Returns
     -------
@@ -408,21 +387,37 @@ def build_model(params: BodyParameters, legs: tuple[str, ...] = SIDES,
     for side in legs:
         s = side[0]
         segs = {n: params.segment(side, n) for n in ("thigh", "shank", "foot")}
-        inert = {n: (_inertia(seg), None) for n, seg in segs.items()}
         if com_follows_length:
-            for joint, parent in (("knee", "thigh"), ("ankle", "shank")):
-                if joint in sliding:
-                    inert[parent] = _split_segment(segs[parent])
-        jid = add(pelvis, pin.JointModelRevoluteUnaligned(axis["hip"]), eye, f"{s}_hip",
-                  inert["thigh"][0], f"{s}_thigh")
+            for n in ("thigh", "shank"):
+                if abs(segs[n].com[0]) > 1e-12:
+                    raise InputError(None, f"{side} {n} COM {segs[n].com.tolist()} m: a length-following COM "
+                                     "needs the COM on the segment axis (0, z)", field="com")
+
+        def body(jid: int, name: str, s: str = s, segs: dict = segs) -> None:
+            """The segment's body: on the joint (rigid) or on COM sliders branching from it."""
+            seg = segs[name]
+            if not com_follows_length:
+                m.appendBodyToJoint(jid, _inertia(seg), eye)
+                m.addBodyFrame(f"{s}_{name}", jid, eye, m.getFrameId(m.names[jid]))
+                return
+            at_com = pin.SE3(np.eye(3), np.array([seg.com[0], 0.0, seg.com[1]]))
+            centred = Segment(mass=seg.mass, length=seg.length, com=np.zeros(2), inertia=seg.inertia)
+            if name == "foot":
+                j1 = add(jid, pin.JointModelPX(), at_com, f"{s}_foot_com_tx", None, "")
+                add(j1, pin.JointModelPZ(), eye, f"{s}_foot_com_tz", _inertia(centred), f"{s}_foot")
+            else:
+                add(jid, pin.JointModelPZ(), at_com, f"{s}_{name}_com_tz", _inertia(centred), f"{s}_{name}")
+
+        jid = add(pelvis, pin.JointModelRevoluteUnaligned(axis["hip"]), eye, f"{s}_hip", None, "")
+        body(jid, "thigh")
         for joint, parent, child in (("knee", "thigh", "shank"), ("ankle", "shank", "foot")):
             place = pin.SE3(np.eye(3), np.array([0.0, 0.0, -segs[parent].length]))
             if joint in sliding:
                 jid = add(jid, pin.JointModelPX(), place, f"{s}_{joint}_tx", None, "")
-                jid = add(jid, pin.JointModelPZ(), eye, f"{s}_{joint}_tz", inert[parent][1], f"{s}_{parent}_distal")
+                jid = add(jid, pin.JointModelPZ(), eye, f"{s}_{joint}_tz", None, "")
                 place = eye
-            jid = add(jid, pin.JointModelRevoluteUnaligned(axis[joint]), place, f"{s}_{joint}",
-                      inert[child][0], f"{s}_{child}")
+            jid = add(jid, pin.JointModelRevoluteUnaligned(axis[joint]), place, f"{s}_{joint}", None, "")
+            body(jid, child)
     if m.nq != len(names) or m.nv != len(names):
         raise RuntimeError(f"model has nq={m.nq}, nv={m.nv}; expected {len(names)}")
     return SagittalModel(params=params, legs=legs, sliding=tuple(sliding), pin_model=m,
@@ -524,8 +519,10 @@ def chain_coordinates(model: SagittalModel, pelvis: Kinematics, hat_axis: Kinema
     hat_axis
         A vector along the trunk pointing up (e.g. shoulder - hip).
     legs
-        Per side: ``"knee"`` and ``"ankle"`` joint centres, and ``"foot_axis"``: a vector along the
-        foot's long axis pointing forward (e.g. MT5 - heel), the X axis of the foot frame.
+        Per side: ``"knee"`` and ``"ankle"`` joint centres, ``"foot_axis"``: a vector along the
+        foot's long axis pointing forward (e.g. MT5 - heel), the X axis of the foot frame, and — for
+        models with ``com_follows_length`` — ``"foot_com"``, the measured foot COM (e.g. the heel–MT5
+        midpoint).
 
     Returns
     -------
@@ -561,9 +558,40 @@ def chain_coordinates(model: SagittalModel, pelvis: Kinematics, hat_axis: Kinema
             arr[:, model.index(f"{s}_knee")] = th_s[k] - th_t[k]
             arr[:, model.index(f"{s}_ankle")] = th_s[k] - th_f[k]
         for joint, vec, parent in (("knee", thigh_vec, "thigh"), ("ankle", shank_vec, "shank")):
+            L = _length(vec)
+            L0 = model.params.segment(side, parent).length
             if joint in model.sliding:
-                L = _length(vec)
-                L0 = model.params.segment(side, parent).length
                 for k, arr in enumerate((q, qd, qdd)):
                     arr[:, model.index(f"{s}_{joint}_tz")] = -(L[k] - (L0 if k == 0 else 0.0))
+            if f"{s}_{parent}_com_tz" in model.coordinate_names:  # COM at its fraction of the measured length
+                c = -model.params.segment(side, parent).com[1] / L0
+                for k, arr in enumerate((q, qd, qdd)):
+                    arr[:, model.index(f"{s}_{parent}_com_tz")] = -c * (L[k] - (L0 if k == 0 else 0.0))
+        if f"{s}_foot_com_tx" in model.coordinate_names:
+            if "foot_com" not in leg:
+                raise KeyError(f"model {s}_foot_com sliders need legs[{side!r}]['foot_com'] (measured foot COM)")
+            u = _in_frame(_diff(leg["foot_com"], leg["ankle"]), th_f)
+            nominal = model.params.segment(side, "foot").com
+            for k, arr in enumerate((q, qd, qdd)):
+                off = u[k] - (nominal if k == 0 else 0.0)
+                arr[:, model.index(f"{s}_foot_com_tx")] = off[:, 0]
+                arr[:, model.index(f"{s}_foot_com_tz")] = off[:, 1]
     return q, qd, qdd
+
+
+def _in_frame(w: Kinematics, theta: Kinematics) -> Kinematics:
+    """A lab vector ``w`` (with derivatives) expressed in a frame rotating by ``theta`` about +Y, with derivatives.
+
+    ``w = R(θ) u``; with ``J(x, z) = (z, -x)`` (``dR/dθ v = J(R v)``):
+    ``u̇ = Rᵀ (ẇ - θ̇ J(w))`` and ``ü = Rᵀ (ẅ - θ̈ J(w) + θ̇² w - 2 θ̇ J(R u̇))``.
+    """
+    p, v, a = (np.asarray(x, dtype=float) for x in w)
+    th, thd, thdd = (np.asarray(x, dtype=float) for x in theta)
+
+    def J(x: np.ndarray) -> np.ndarray:
+        return np.stack([x[:, 1], -x[:, 0]], axis=1)
+
+    u = rotate(-th, p)
+    ud = rotate(-th, v - thd[:, None] * J(p))
+    udd = rotate(-th, a - thdd[:, None] * J(p) + (thd ** 2)[:, None] * p - 2 * thd[:, None] * J(rotate(th, ud)))
+    return u, ud, udd

@@ -20,8 +20,9 @@ the foot nearest its COP; batched Pinocchio ID (:func:`gaitlab.dynamics.inverse_
 
 Presets reproducing leg2d (van den Bogert, csu-hmc/GaitAnalysisToolKit ``leg2d.m``):
 ``"leg2d"`` — its documented method: leg2d's filter-with-derivatives at 6 Hz on markers and
-plate channels, joint centres at the markers (sliding knee / ankle joints), COM at its fraction
-of the instantaneous marker-defined segment length; ``"leg2d-refresults"`` — the configuration
+plate channels, joint centres at the markers (sliding knee / ankle joints), COMs where the markers
+put them in every frame (fraction of the instantaneous thigh / shank length, heel–MT5 midpoint;
+COM sliders); ``"leg2d-refresults"`` — the configuration
 that reproduces the stored ``leg2d_refresults.mat`` (4 Hz, and the foot's mass fraction and radius
 of gyration on thigh and shank; see ``docs/methods/inverse_dynamics.md``).
 
@@ -250,7 +251,8 @@ def marker_model(t: np.ndarray, markers: dict[str, np.ndarray], preset: Preset, 
     com = []
     for s in legs:
         S = SIDE_LETTERS[s]
-        leg_kin[s] = {"knee": k[f"{S}LEK"], "ankle": k[f"{S}LM"], "foot_axis": diff(k[f"{S}MT5"], k[f"{S}HEE"])}
+        leg_kin[s] = {"knee": k[f"{S}LEK"], "ankle": k[f"{S}LM"], "foot_axis": diff(k[f"{S}MT5"], k[f"{S}HEE"]),
+                      "foot_com": tuple(0.5 * (a + b) for a, b in zip(k[f"{S}MT5"], k[f"{S}HEE"], strict=True))}
         L["thigh"].append(np.linalg.norm(k[f"{S}LEK"][0] - pelvis[0], axis=1).mean())
         L["shank"].append(np.linalg.norm(k[f"{S}LM"][0] - k[f"{S}LEK"][0], axis=1).mean())
         u = k[f"{S}MT5"][0] - k[f"{S}HEE"][0]
