@@ -34,6 +34,10 @@ or prescribed joint-centre motion — marker-defined segments whose length chang
 (leg2d), or OpenSim knees whose tibia translates with knee angle — and their generalised forces
 are the joint reaction force components along those axes.
 
+Optional *COM sliders* (``com_follows_length=True``): each segment's body rides on massless prismatic
+joints branching from its joint (``{s}_thigh_com_tz``, ``{s}_shank_com_tz``, ``{s}_foot_com_tx/_tz``), so
+its COM can follow the measured one (marker-defined segments, leg2d) at constant inertia.
+
 Pinocchio gotcha: ``model.addJoint`` creates no frames; joint frames are added (``addJointFrame``)
 before body frames (``addBodyFrame``) so frame ids are stable.
 """
