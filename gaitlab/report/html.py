@@ -59,6 +59,7 @@ td.src{color:#556;font-size:12px;max-width:420px}
 tr.failrow td{background:#fff5f5}
 .pass{color:#1a7f37;font-weight:600}.fail{color:#c62828;font-weight:600}.na{color:#777}
 .mono{font-family:ui-monospace,Menlo,Consolas,monospace;font-size:12px;word-break:break-all}
+td.sha{font-size:11px;white-space:nowrap;word-break:normal}
 figure{margin:14px 0 18px;max-width:100%}
 figure img{display:block;max-width:100%;height:auto;border:1px solid #e3e7ee}
 figcaption{font-size:13px;color:#444;margin-top:4px;max-width:900px}
@@ -344,7 +345,7 @@ def provenance_section(stage_dirs: dict[str, str | Path], provenance: dict[str, 
             f"<td class=mono title='{esc(key)}'>{esc(key[:16])}{'…' if len(key) > 16 else ''}</td>"
             f"<td>{esc(src.get('gaitlab', ''))}</td></tr>")
     in_rows = "".join(
-        f"<tr><td>{esc(k)}</td><td class=mono>{esc(v['path'])}</td><td class=mono>{esc(v['sha256'])}</td>"
+        f"<tr><td>{esc(k)}</td><td class=mono>{esc(v['path'])}</td><td class='mono sha'>{esc(v['sha256'])}</td>"
         f"<td>{esc(', '.join(v['used_by']))}</td></tr>" for k, v in sorted(inputs.items()))
     parts = ["<section id=provenance><h2>Provenance</h2>"]
     if in_rows:

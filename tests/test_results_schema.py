@@ -1,0 +1,249 @@
+"""OUT/results.json against docs/results.schema.json (issue 8 §2).
+
+The schema is JSON Schema draft 2020-12 restricted to the keywords a small validator in this
+file implements — ``type``, ``required``, ``properties``, ``additionalProperties``, ``items``,
+``enum``, ``anyOf`` and local ``$ref`` — so no new dependency is needed; the schema walk below
+fails on any other keyword, so nothing in the schema is silently ignored.
+
+* the validator itself on small schemas with known answers (and a missing key, a wrong
+  type, a bad enum value, a failing ``anyOf`` are each caught);
+* the demo pipeline (embedded synthetic walk, every stage) run into a temporary folder:
+  the whole results.json validates, and each stage against the ``$defs`` entry of its kind
+  (the kind read from the stage's ``.gaitlab-stage.json`` manifest);
+* negative cases on the real demo results: dropping a required key (a check's ``pass``, the
+  echo RMSE, an AVSPA mode metric) or the stage kind's own key is reported with its path;
+* the reference pipeline on the real datasets when GAITLAB_DATA is set (else skipped).
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import os
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+SCHEMA_PATH = ROOT / "docs" / "results.schema.json"
+
+#: Keywords the validator checks, and the annotation keywords it may skip.
+CHECKED = {"type", "required", "properties", "additionalProperties", "items", "enum", "anyOf", "$ref"}
+ANNOTATIONS = {"$schema", "$id", "$defs", "title", "description"}
+
+_TYPES = {
+    "object": lambda v: isinstance(v, dict),
+    "array": lambda v: isinstance(v, list),
+    "string": lambda v: isinstance(v, str),
+    "boolean": lambda v: isinstance(v, bool),
+    "integer": lambda v: isinstance(v, int) and not isinstance(v, bool),
+    "number": lambda v: isinstance(v, int | float) and not isinstance(v, bool),
+    "null": lambda v: v is None,
+}
+
+
+def _resolve(ref: str, root: dict[str, Any]) -> dict[str, Any]:
+    assert ref.startswith("#/"), f"only local $ref supported: {ref}"
+    node: Any = root
+    for part in ref[2:].split("/"):
+        node = node[part]
+    return node
+
+
+def validate(value: Any, schema: dict[str, Any], root: dict[str, Any] | None = None, path: str = "$") -> list[str]:
+    """Errors (``path: message``) of ``value`` against ``schema``; empty when valid."""
+    root = schema if root is None else root
+    if "$ref" in schema:
+        return validate(value, _resolve(schema["$ref"], root), root, path)
+    errors: list[str] = []
+    if "type" in schema:
+        types = schema["type"] if isinstance(schema["type"], list) else [schema["type"]]
+        if not any(_TYPES[t](value) for t in types):
+            return [f"{path}: expected {' or '.join(types)}, got {type(value).__name__} {value!r:.60}"]
+    if "enum" in schema and value not in schema["enum"]:
+        errors.append(f"{path}: {value!r:.60} not one of {schema['enum']}")
+    if "anyOf" in schema:
+        branches = [validate(value, s, root, path) for s in schema["anyOf"]]
+        if all(branches):
+            best = min(branches, key=len)
+            errors.append(f"{path}: matches none of {len(branches)} anyOf branches; closest: {'; '.join(best[:3])}")
+    if isinstance(value, dict):
+        for key in schema.get("required", []):
+            if key not in value:
+                errors.append(f"{path}: missing required key {key!r}")
+        props = schema.get("properties", {})
+        extra = schema.get("additionalProperties", True)
+        for key, v in value.items():
+            if key in props:
+                errors += validate(v, props[key], root, f"{path}.{key}")
+            elif extra is False:
+                errors.append(f"{path}: unexpected key {key!r}")
+            elif isinstance(extra, dict):
+                errors += validate(v, extra, root, f"{path}.{key}")
+    if isinstance(value, list) and "items" in schema:
+        for i, v in enumerate(value):
+            errors += validate(v, schema["items"], root, f"{path}[{i}]")
+    return errors
+
+
+def _walk_keywords(schema: Any, where: str = "$") -> list[str]:
+    """Keywords in a schema that the validator would not check (should be none)."""
+    bad = []
+    if isinstance(schema, dict):
+        for k, v in schema.items():
+            if k not in CHECKED | ANNOTATIONS:
+                bad.append(f"{where}.{k}")
+            if k in ("properties", "$defs"):
+                for name, sub in v.items():
+                    bad += _walk_keywords(sub, f"{where}.{k}.{name}")
+            elif k in ("items", "additionalProperties") and isinstance(v, dict):
+                bad += _walk_keywords(v, f"{where}.{k}")
+            elif k == "anyOf":
+                for i, sub in enumerate(v):
+                    bad += _walk_keywords(sub, f"{where}.anyOf[{i}]")
+    return bad
+
+
+@pytest.fixture(scope="module")
+def schema() -> dict[str, Any]:
+    return json.loads(SCHEMA_PATH.read_text(encoding="utf-8"))
+
+
+def _run(pipeline: Path, out: Path) -> dict[str, Any]:
+    from gaitlab import pipeline as pl
+
+    pl.run(pipeline, out)
+    return json.loads((out / "results.json").read_text(encoding="utf-8"))
+
+
+def _kinds(out: Path, results: dict[str, Any]) -> dict[str, str]:
+    """Stage name -> stage kind, from each stage folder's cache manifest."""
+    return {name: json.loads((out / name / ".gaitlab-stage.json").read_text())["stage"] for name in results["stages"]}
+
+
+@pytest.fixture(scope="module")
+def demo(tmp_path_factory) -> tuple[Path, dict[str, Any]]:
+    out = tmp_path_factory.mktemp("demo")
+    return out, _run(ROOT / "pipelines" / "demo.toml", out)
+
+
+# ----------------------------------------------------------------------------------- validator
+def test_schema_uses_only_checked_keywords(schema):
+    """Draft 2020-12, every $ref resolves, and no keyword the validator would skip."""
+    assert schema["$schema"] == "https://json-schema.org/draft/2020-12/schema"
+    assert _walk_keywords(schema) == []
+    refs: list[str] = []
+
+    def collect(node: Any) -> None:
+        if isinstance(node, dict):
+            if "$ref" in node:
+                refs.append(node["$ref"])
+            for v in node.values():
+                collect(v)
+        elif isinstance(node, list):
+            for v in node:
+                collect(v)
+
+    collect(schema)
+    assert refs
+    for r in refs:
+        assert isinstance(_resolve(r, schema), dict), r
+
+
+def test_schema_covers_every_stage_kind(schema):
+    from gaitlab.pipeline import STAGE_ORDER
+
+    assert set(STAGE_ORDER) <= set(schema["$defs"])
+    branches = {b["$ref"].rsplit("/", 1)[1] for b in schema["properties"]["stages"]["additionalProperties"]["anyOf"]}
+    assert branches == set(STAGE_ORDER)
+
+
+def test_validator_known_answers():
+    s = {"type": "object", "required": ["a", "b"],
+         "properties": {"a": {"type": "integer"}, "b": {"type": "array", "items": {"enum": ["x", "y"]}},
+                        "c": {"type": ["number", "null"]}, "d": {"$ref": "#/$defs/pos"}},
+         "additionalProperties": False, "$defs": {"pos": {"anyOf": [{"type": "string"}, {"type": "boolean"}]}}}
+    assert validate({"a": 1, "b": ["x", "y"], "c": None, "d": "s"}, s) == []
+    assert validate({"a": 1, "b": [], "c": 2.5, "d": True}, s) == []
+    assert validate({"b": []}, s) == ["$: missing required key 'a'"]
+    assert validate({"a": 1.5, "b": []}, s) == ["$.a: expected integer, got float 1.5"]
+    assert validate({"a": True, "b": []}, s)[0].startswith("$.a: expected integer")  # bool is not an integer
+    assert validate({"a": 1, "b": ["z"]}, s) == ["$.b[0]: 'z' not one of ['x', 'y']"]
+    assert validate({"a": 1, "b": [], "e": 0}, s) == ["$: unexpected key 'e'"]
+    assert validate({"a": 1, "b": [], "d": 3}, s)[0].startswith("$.d: matches none of 2 anyOf branches")
+    assert validate([], s) == ["$: expected object, got list []"]
+    # an object schema under additionalProperties applies to every other key
+    m = {"type": "object", "additionalProperties": {"type": "number"}}
+    assert validate({"x": 1, "y": 2.0}, m) == []
+    assert validate({"x": 1, "y": "2"}, m) == ["$.y: expected number, got str '2'"]
+
+
+# ----------------------------------------------------------------------------------- demo run
+def test_demo_results_validate(schema, demo):
+    """The whole demo results.json validates, and each stage against its own kind's definition."""
+    out, res = demo
+    assert validate(res, schema) == []
+    kinds = _kinds(out, res)
+    assert {"ingest", "id", "phases", "stiffness", "echo", "prosthesis", "stability", "report"} <= set(kinds.values())
+    for name, kind in kinds.items():
+        errs = validate(res["stages"][name], schema["$defs"][kind], schema, f"$.stages.{name}")
+        assert errs == [], errs
+    # the per-stage folder's results.json is the same document
+    for name in res["stages"]:
+        assert json.loads((out / name / "results.json").read_text()) == res["stages"][name]
+
+
+@pytest.mark.parametrize("where, key", [
+    (("stages", "echo"), "rmse_deg"),
+    (("stages", "stiffness", "left", "midstance"), "mean"),
+    (("stages", "prosthesis", "avspa", "modes", "passive"), "swing_delay_s"),
+    (("stages", "prosthesis", "sea", "drivetrain"), "meets_demand"),
+    (("stages", "mos", "mos", "left"), "l_m"),
+    (("stages", "ingest"), "sha256"),
+    ((), "gaitlab_version"),
+])
+def test_missing_key_is_caught(schema, demo, where, key):
+    """Dropping one required key from the real demo results is reported, naming the key."""
+    out, res = demo
+    bad = copy.deepcopy(res)
+    node = bad
+    for w in where:
+        node = node[w]
+    del node[key]
+    kinds = _kinds(out, res)
+    if len(where) >= 2:  # validate the stage against its own kind: the error names the full path
+        name = where[1]
+        errs = validate(bad["stages"][name], schema["$defs"][kinds[name]], schema, f"$.stages.{name}")
+        assert f"$.{'.'.join(where)}: missing required key {key!r}" in errs, errs
+    assert validate(bad, schema) != []  # and the whole document no longer validates
+
+
+def test_bad_check_entry_is_caught(schema, demo):
+    """A check without ``pass`` or with a string ``measured`` fails, in any stage."""
+    out, res = demo
+    bad = copy.deepcopy(res)
+    c = bad["stages"]["prosthesis"]["checks"][0]
+    del c["pass"]
+    c["measured"] = "1.0"
+    errs = validate(bad["stages"]["prosthesis"], schema["$defs"]["prosthesis"], schema, "$.stages.prosthesis")
+    assert "$.stages.prosthesis.checks[0]: missing required key 'pass'" in errs
+    assert any(e.startswith("$.stages.prosthesis.checks[0].measured: expected number or null") for e in errs)
+
+
+# ----------------------------------------------------------------------------------- reference run
+def test_reference_results_validate(schema, tmp_path):
+    """pipelines/reference.toml on the real datasets (needs GAITLAB_DATA): every stage validates
+    against its kind's definition."""
+    if not os.environ.get("GAITLAB_DATA"):
+        pytest.skip("GAITLAB_DATA not set: the reference pipeline needs the real datasets")
+    from gaitlab.errors import DatasetMissing
+
+    try:
+        res = _run(ROOT / "pipelines" / "reference.toml", tmp_path / "ref")
+    except DatasetMissing as exc:
+        pytest.skip(f"reference dataset missing: {exc}")
+    assert validate(res, schema) == []
+    for name, kind in _kinds(tmp_path / "ref", res).items():
+        errs = validate(res["stages"][name], schema["$defs"][kind], schema, f"$.stages.{name}")
+        assert errs == [], errs
