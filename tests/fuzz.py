@@ -92,6 +92,8 @@ class SeedFile:
     #: Symlinks made beside the mutated copy (name relative to it -> path relative to the repository), so
     #: relative paths inside a repository pipeline file still resolve.
     links: tuple[tuple[str, str], ...] = ()
+    #: The seed names registry datasets inside (a pipeline file): usable only when GAITLAB_DATA is set.
+    needs_data: bool = False
 
     @property
     def label(self) -> str:
@@ -894,9 +896,10 @@ READERS: dict[str, Reader] = {r.name: r for r in (
     Reader("dflow", "text", _s("gaitanalysistoolkit", "example_vertical_grf.csv"),
            _import("gaitlab.io.tables", "read_vertical_grf")),
     Reader("gaitkit", "json", _s("gaitkit", "example_healthy.json"), _import("gaitlab.io.tables", "read_gaitkit_json")),
-    Reader("pipeline", "toml", (SeedFile("derived", "pipeline_pig.toml"), SeedFile("derived", "pipeline_trc.toml"),
+    Reader("pipeline", "toml", (SeedFile("derived", "pipeline_pig.toml", needs_data=True),
+                                SeedFile("derived", "pipeline_trc.toml", needs_data=True),
                                 SeedFile("repo", "pipelines/demo.toml", links=(("../data", "data"),)),
-                                SeedFile("repo", "pipelines/reference.toml",
+                                SeedFile("repo", "pipelines/reference.toml", needs_data=True,
                                          links=(("xsens_opensense.map", "pipelines/xsens_opensense.map"),))),
            _import("gaitlab.pipeline", "load")),
 )}
@@ -927,8 +930,12 @@ def seed_bytes(seed: SeedFile) -> bytes:
 
 def available_seeds(reader: str) -> list[SeedFile]:
     """The reader's seeds whose files (and companions) are present."""
+    from gaitlab.datasets import data_dir
+
     out = []
     for s in READERS[reader].seeds:
+        if s.needs_data and data_dir() is None:
+            continue
         if seed_path(s) is not None and all(_registry_path(d, f) is not None for d, f in s.companions):
             out.append(s)
     return out

@@ -76,8 +76,11 @@ def _fmt(results: list[fuzz.CaseResult]) -> str:
 @pytest.mark.parametrize("reader", sorted(READERS))
 def test_reader_survives_battery(reader, tmp_path):
     """Every case of seed 0 (except the listed known failures) is a correct read or a clean GaitlabError,
-    within 2 s CPU and 1 GB peak RSS.  The battery must also provoke errors (else it tests nothing)."""
+    within 2 s CPU and 1 GB peak RSS.  The battery must also provoke errors (else it tests nothing).
+    Case keys pick among all of a reader's seeds, so the known failures only apply with every seed present."""
     _needs(reader)
+    if len(available_seeds(reader)) < len(READERS[reader].seeds):
+        pytest.skip(f"not every seed file of {reader} is available (GAITLAB_DATA); the cases would differ")
     results = [run_case(reader, c, SEED, tmp_path) for c in range(CASES_PER_READER)
                if (reader, c) not in KNOWN_FAILURES]
     bad = [r for r in results if r.outcome == "FAILURE"]
@@ -101,7 +104,8 @@ def _known():
 @pytest.mark.parametrize("reader,case", _known())
 def test_known_failure(reader, case, tmp_path):
     """A crash found by the battery (see KNOWN_FAILURES): passes -- and so XPASSes strictly -- once fixed."""
-    _needs(reader)
+    if len(available_seeds(reader)) < len(READERS[reader].seeds):  # the case key picks among all seeds
+        pytest.skip(f"not every seed file of {reader} is available here; the case would differ")
     r = run_case(reader, case, SEED, tmp_path)
     assert r.outcome != "FAILURE", f"{r.detail} at {r.where}"
 
