@@ -143,6 +143,13 @@ def _heel_strikes(kind: str, data: Any, events_file: Path | None, warnings: list
     else:
         evs = []
     out = {s: heel_strikes_from_events(evs, s) for s in ("left", "right")}
+    if evs and warnings is not None:  # heel strikes at the wrong instants give wrong margins: say so
+        from gaitlab.events import from_file_events, sequence_problems
+
+        try:
+            warnings += sequence_problems(from_file_events(evs, events_file))
+        except InputError as exc:
+            warnings.append(f"events: {exc.message}")
     if events_file is None and kind == "trial" and not any(v.size for v in out.values()):
         try:
             from gaitlab.events import zeni_events
@@ -332,7 +339,7 @@ def _divergence_figure(outdir: Path, curves: dict, S: int, o: dict, fit_slope: A
     from gaitlab.io.atomic import save_figure
 
     n = len(curves)
-    fig, axes = plt.subplots(1, n, figsize=(4.2 * n, 3.6), squeeze=False)
+    fig, axes = plt.subplots(1, n, figsize=(max(4.2 * n, 6.0), 4.0), squeeze=False)
     for ax, (name, (c, sd, r, unit)) in zip(axes[0], curves.items(), strict=True):
         k = np.arange(c.shape[0]) / S
         ax.plot(k, c, color="k", lw=1.2, label="mean ⟨ln d⟩")
@@ -344,7 +351,7 @@ def _divergence_figure(outdir: Path, curves: dict, S: int, o: dict, fit_slope: A
             ax.axvspan(a, b, color=col, alpha=0.08)
             ax.plot(k[sel], np.polyval(coef, k[sel]), color=col, lw=2,
                     label=f"{lab} = {np.mean(lam):.3f} ± {np.std(lam, ddof=1) if lam.size > 1 else 0:.3f}")
-        ax.set_title(name)
+        ax.set_title(f"{name}: Rosenstein divergence ({r.lambda_s.size} windows)", fontsize=10)
         ax.set_xlabel("time after pairing (strides)")
         ax.set_ylabel(f"⟨ln d⟩  (d in {unit})")
         ax.legend(fontsize=8, loc="lower right")
@@ -392,6 +399,8 @@ def _mos(kind: str, data: Any, source: Path, outdir: Path, o: dict, res: dict) -
             raise InputError(source, exc.message, field=f"{side}.{exc.field}" if exc.field else side) from None
         out[side] = {"ml": summarise(steps.ml), "ap": summarise(steps.ap), "l_m": l,
                      "markers": names}
+        if out[side]["ml"]["n"] == 1:
+            res["warnings"].append(f"{side}: a single step: no step-to-step SD (null)")
         per_side[side] = steps
         for k in range(steps.ml.size):
             rows.append({"side": side, "step": k, "t_start_s": steps.start[k] / trial.point_rate,

@@ -207,6 +207,11 @@ def loop_figure(kin: Kinetics, side: str, table: pd.DataFrame, frames: dict, res
         ax.plot(np.degrees(xs), r.moment + r.k * (xs - r.angle), "-", color="purple", lw=1.5,
                 label=(f"mid-stance tangent (mean {np.nanmean(ok['k']):.3g} {unit}/rad)" if i == 0 else None))
         ax.plot(np.degrees(r.angle), r.moment, "o", color="purple", ms=5)
+    finite = m[np.isfinite(m)]
+    if finite.size:  # scale to the measured loop: a fit line's extrapolated end must not set the axis
+        lo, hi = float(finite.min()), float(finite.max())
+        pad = 0.08 * max(hi - lo, 1e-9)
+        ax.set_ylim(lo - pad, hi + pad)
     ax.set_xlabel("ankle angle (deg, dorsiflexion +)")
     ax.set_ylabel(f"ankle moment ({unit}, plantarflexion +)")
     n_ok = int((table['side'].eq(side) & table['status'].eq('ok')).sum())
