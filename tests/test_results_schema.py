@@ -12,6 +12,8 @@ fails on any other keyword, so nothing in the schema is silently ignored.
   (the kind read from the stage's ``.gaitlab-stage.json`` manifest);
 * negative cases on the real demo results: dropping a required key (a check's ``pass``, the
   echo RMSE, an AVSPA mode metric) or the stage kind's own key is reported with its path;
+* the demo report's summary agrees with results.json (pass count, one "outside tolerance"
+  row per failed check);
 * the reference pipeline on the real datasets when GAITLAB_DATA is set (else skipped).
 """
 
@@ -229,6 +231,32 @@ def test_bad_check_entry_is_caught(schema, demo):
     errs = validate(bad["stages"]["prosthesis"], schema["$defs"]["prosthesis"], schema, "$.stages.prosthesis")
     assert "$.stages.prosthesis.checks[0]: missing required key 'pass'" in errs
     assert any(e.startswith("$.stages.prosthesis.checks[0].measured: expected number or null") for e in errs)
+
+
+def test_report_summary_matches_results(demo):
+    """The demo report's summary is computed from results.json: its pass count equals the
+    checks with ``pass: true`` over those with a verdict, and its "outside tolerance" table has
+    one row per ``pass: false`` check, each naming the stage and the quantity."""
+    import html as html_mod
+    import re
+
+    out, res = demo
+    text = (out / "report" / "report.html").read_text(encoding="utf-8")
+    checks = [(name, c) for name, st in res["stages"].items() for c in st.get("checks", [])]
+    n_pass = sum(c["pass"] is True for _, c in checks)
+    n_fail = sum(c["pass"] is False for _, c in checks)
+    assert n_pass and n_fail  # the demo has both (see the report): the test can fail either way
+    assert f"{n_pass} / {n_pass + n_fail}</b>published values within tolerance" in text
+    summary = text[text.index("<section id=summary>"):text.index("</section>", text.index("<section id=summary>"))]
+    assert f"Outside tolerance ({n_fail})" in summary
+    rows = re.findall(r"<tr class=failrow>(.*?)</tr>", summary)
+    assert len(rows) == n_fail
+    cells = [[html_mod.unescape(re.sub(r"<[^>]+>", "", c)) for c in re.findall(r"<td[^>]*>(.*?)</td>", r)]
+             for r in rows]
+    assert sorted((c[0], c[1]) for c in cells) == sorted((s, c["name"]) for s, c in checks if c["pass"] is False)
+    # each stage's section shows all its checks, one result cell each
+    assert text.count("<td class=pass>pass</td>") == n_pass
+    assert text.count("<td class=fail>FAIL</td>") == 2 * n_fail  # the summary row and the stage's own row
 
 
 # ----------------------------------------------------------------------------------- reference run
