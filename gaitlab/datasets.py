@@ -59,6 +59,8 @@ def data_dir() -> Path | None:
 
 
 def get(name: str) -> Dataset:
+    if not isinstance(name, str):
+        raise InputError(None, f"dataset name must be a string; got {name!r}")
     try:
         return registry()[name]
     except KeyError:
@@ -76,7 +78,7 @@ def path(name: str, file: str | None = None) -> Path:
     """
     ds = get(name)
     base = data_dir()
-    if file is not None and file not in {f.path for f in ds.files}:
+    if file is not None and (not isinstance(file, str) or file not in {f.path for f in ds.files}):
         raise InputError(None, f"dataset '{name}' has no file '{file}'")
     if base is None:
         raise DatasetMissing(

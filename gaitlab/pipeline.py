@@ -91,11 +91,17 @@ def _resolve_input(pfile: Path, key: str, spec: Any) -> Path:
     from gaitlab import datasets
 
     if isinstance(spec, str):
+        if "\x00" in spec or not spec.strip():
+            raise InputError(pfile, f"input '{key}' path {spec!r} is empty or holds a NUL character",
+                             field=f"inputs.{key}")
         p = (pfile.parent / spec).resolve() if not Path(spec).is_absolute() else Path(spec)
         if not p.exists():
             raise InputError(pfile, f"input '{key}' -> {p} does not exist", field=f"inputs.{key}")
         return p
     if isinstance(spec, dict) and "dataset" in spec:
+        if not isinstance(spec["dataset"], str) or not isinstance(spec.get("file", ""), str):
+            raise InputError(pfile, f"input '{key}': dataset and file must be strings; got {spec!r}",
+                             field=f"inputs.{key}")
         try:
             return datasets.path(str(spec["dataset"]), spec.get("file"))
         except DatasetMissing as exc:
@@ -123,6 +129,9 @@ def load(path: str | os.PathLike, overrides: dict[str, Any] | None = None) -> Pi
         raise InputError(pfile, f"not valid TOML ({exc})") from None
     if not isinstance(raw.get("stages"), dict) or not raw["stages"]:
         raise InputError(pfile, "no [stages.*] sections; expected at least one stage", field="stages")
+    for section in ("pipeline", "inputs", "subject"):
+        if not isinstance(raw.get(section, {}), dict):
+            raise InputError(pfile, f"[{section}] must be a table; got {type(raw[section]).__name__}", field=section)
     name = str(raw.get("pipeline", {}).get("name", pfile.stem))
     specs = dict(raw.get("inputs", {}))
     specs.update(overrides or {})
@@ -142,6 +151,9 @@ def load(path: str | os.PathLike, overrides: dict[str, Any] | None = None) -> Pi
             raise InputError(pfile, f"unknown stage kind '{kind}'; expected one of {list(STAGE_ORDER)}",
                              field=f"stages.{sname}.stage")
         inp = opts.pop("input", None)
+        if inp is not None and not isinstance(inp, str):
+            raise InputError(pfile, f"input must be the name of an input or an earlier stage; got {inp!r}",
+                             field=f"stages.{sname}.input")
         if inp is not None and inp not in known:
             raise InputError(pfile, f"input '{inp}' is neither an input nor an earlier stage",
                              field=f"stages.{sname}.input")

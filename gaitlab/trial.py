@@ -72,6 +72,10 @@ class ForcePlate:
         """This plate resampled to ``n`` samples at ``rate`` (block average when downsampling)."""
         from gaitlab.signal import resample
 
+        if abs(rate - self.rate) < 1e-9 * rate and n == self.force.shape[0]:
+            # same rate and length: an exact copy (interpolation would spread the COP mask)
+            return replace(self, force=self.force.copy(), cop=self.cop.copy(),
+                           free_moment=self.free_moment.copy(), rate=rate)
         t_old = np.arange(self.force.shape[0]) / self.rate
         t_new = np.arange(n) / rate
         if self.rate > rate and abs(self.rate / rate - round(self.rate / rate)) < 1e-9:

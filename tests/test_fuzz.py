@@ -52,14 +52,6 @@ KNOWN_FAILURES: dict[tuple[str, int], str] = {
     ("xsens", 7892): "xsens.read_mtmanager:125: header columns swapped so 'PacketCounter' is missing -> KeyError; "
                      "expected an InputError naming the column",
     # gaitlab/pipeline.py (pipeline owner) and gaitlab/datasets.py (foundation)
-    ("pipeline", 599): "pipeline.load:145: a stage 'input' that is an array / table raises TypeError (unhashable) "
-                       "in 'inp not in known'; expected an InputError naming stages.<name>.input",
-    ("pipeline", 7299): "pipeline.load:130: 'subject = [1]' -> dict() TypeError; [subject] / [inputs] / [pipeline] "
-                        "that are not tables are not checked",
-    ("pipeline", 7839): "pipeline._resolve_input:94: an input path with a NUL character -> ValueError from "
-                        "Path.exists(); expected an InputError",
-    ("pipeline", 31): "datasets.path:79: { dataset = ..., file = [..] } -> TypeError unhashable list "
-                      "(file not checked to be a string by pipeline._resolve_input or datasets.path)",
 }
 
 
