@@ -129,13 +129,16 @@ def _avspa_hmi(g, outdir: Path, echo_input, sensor_map, echo_model) -> tuple[dic
     ax[1].legend(fontsize=8, loc="upper left")
     ax[2].plot(sim.time, sim.roller * 1000, "C2", label="roller")
     ax[2].plot(sim.time, sim.roller_cmd * 1000, color="0.5", ls="--", lw=0.8, label="roller command")
-    ax[2].set_ylabel("roller travel (mm)")
+    ax[2].set_ylabel("roller travel (mm)\naxis inverted: up = stiffer")
     ax[2].set_xlabel("time (s)")
     ax[2].invert_yaxis()
     ax[2].legend(fontsize=8, loc="lower left")
     for a in ax:
         for hs, to, _ in sim.strides:
             a.axvspan(hs, to, color="0.92", zorder=0)
+        a.grid(alpha=0.3)
+    fig.suptitle("AVSPA echo control: prosthesis stiffness commanded from the intact ankle's angle "
+                 "(prosthesis stance shaded)", fontsize=11)
     fig.tight_layout()
     save_figure(fig, outdir / "avspa_hmi.png")
     plt.close(fig)
