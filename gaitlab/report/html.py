@@ -320,6 +320,26 @@ def _input_paths(provenance: dict[str, Any]) -> dict[str, str]:
         return {}
 
 
+def _verified_path(path: str | None, digest: Any) -> str:
+    """The input's path when its file still hashes to the recorded sha256.
+
+    Paths re-read from the pipeline file can differ from what the stage used (``gaitlab batch``
+    replaces an input per trial): a file that does not match is not shown, a directory (hashed
+    file by file by the pipeline) is marked unverified.
+    """
+    if not path:
+        return ""
+    p = Path(path)
+    try:
+        if p.is_file():
+            from gaitlab.datasets import sha256_file
+
+            return path if sha256_file(p) == digest else "— (the pipeline file's path no longer matches this sha256)"
+    except OSError:
+        return ""
+    return f"{path} (directory; path from the pipeline file)" if p.is_dir() else ""
+
+
 def provenance_section(stage_dirs: dict[str, str | Path], provenance: dict[str, Any]) -> str:
     """Inputs with sha256, stage configuration and cache keys, software versions, raw provenance."""
     names = set(stage_dirs)
@@ -334,8 +354,9 @@ def provenance_section(stage_dirs: dict[str, str | Path], provenance: dict[str, 
         for dep, digest in deps.items():
             if dep in names:
                 continue
-            e = inputs.setdefault(dep, {"sha256": digest, "used_by": [], "path": paths.get(dep, "")})
-            e["used_by"].append(name)
+            if dep not in inputs:
+                inputs[dep] = {"sha256": digest, "used_by": [], "path": _verified_path(paths.get(dep), digest)}
+            inputs[dep]["used_by"].append(name)
         opts = src.get("options") if isinstance(src.get("options"), dict) else {}
         key = str(man.get("key", ""))
         stage_rows.append(
