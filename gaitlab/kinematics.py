@@ -130,6 +130,8 @@ MARKER_SETS: dict[str, dict[str, tuple[str, ...]]] = {
 _MIDPOINT_ROLES = {("isb", "knee"), ("isb", "ankle"), ("isb", "toe")}
 _PREFIX = {"winter": {"left": "L", "right": "R"}, "leg2d": {"left": "L", "right": "R"},
            "pig": {"left": "L", "right": "R"}, "isb": {"left": "L_", "right": "R_"}}
+#: Leg points every marker set provides (the hip comes from the hip marker or a pelvis regression).
+_LEG_ROLES = ("knee", "ankle", "heel", "toe")
 #: Neutral world angle φ0 of each model segment: θ = φ - φ0.
 _PHI_NEUTRAL = {"thigh": np.pi / 2, "shank": np.pi / 2, "foot": 0.0, "hat": -np.pi / 2, "pelvis": 0.0}
 
@@ -644,13 +646,28 @@ def sagittal_kinematics(markers: Mapping[str, np.ndarray], rate: float, *, marke
         if a.ndim != 2 or a.shape[1] != 3:
             raise InputError(path, f"marker {k} has shape {a.shape}; expected (n, 3) m", field=k)
     n = next(iter(markers.values())).shape[0]
+    notes: list[str] = []
+    empty = [k for k, v in markers.items() if not np.isfinite(np.asarray(v, dtype=float)).all(axis=1).any()]
+    if empty:  # a marker never seen is absent (e.g. medial *_2 markers labelled but not captured)
+        markers = {k: v for k, v in markers.items() if k not in empty}
+        notes.append(f"markers without a single valid frame ignored: {', '.join(empty)}")
+        if not markers:
+            raise InputError(path, f"no marker has a valid frame ({', '.join(empty[:20])}); expected trajectories",
+                             field="markers")
+        if marker_set == "auto":
+            try:
+                ms = detect_marker_set(list(markers))
+            except InputError:
+                raise InputError(path, f"no marker set is complete once the markers without a valid frame "
+                                 f"({', '.join(empty[:20])}) are left out; expected every marker of one leg "
+                                 "captured", field="markers") from None
     lut = _lookup(markers)
     present = _legs_present(markers, ms)
+    legs_requested = legs is not None
     legs = tuple(s for s in SIDES if s in (legs if legs is not None else present))
     if not legs or any(s not in present for s in legs):
         raise InputError(path, f"legs {legs or '()'} requested but marker set '{ms}' is complete for {present}",
                          field="legs")
-    notes: list[str] = []
 
     # pelvis and hips ---------------------------------------------------------------
     raw: dict[str, np.ndarray] = {}
@@ -741,6 +758,18 @@ def sagittal_kinematics(markers: Mapping[str, np.ndarray], rate: float, *, marke
             raw[f"{s}_ankle"] = chord_joint_centre(raw[f"{s}_knee"], tib, raw[f"{s}_ankle"],
                                                    aw / 2 + marker_diameter / 2)
         notes.append("knee and ankle centres by the Plug-in Gait chord function (THI / TIB wands, joint widths)")
+    seen = {side: np.all([np.all(np.isfinite(raw[f"{side[0]}_{r}"]), axis=1) for r in ("hip", *_LEG_ROLES)], axis=0)
+            for side in legs}
+    blind = [side for side in legs if not seen[side].any()]
+    if blind:  # every marker present somewhere, but never all of one leg in the same frame
+        names = {side: sorted({m for r in _LEG_ROLES for m in _side_names(ms, side, r) if m.upper() in rl})
+                 for side in blind}
+        what = "; ".join(f"{side}: {', '.join(names[side])}" for side in blind)
+        if legs_requested or len(blind) == len(legs):
+            raise InputError(path, f"no frame in which all markers of the leg are seen ({what}); expected each "
+                             "leg's markers captured together in some frames", field="markers")
+        legs = tuple(s_ for s_ in legs if s_ not in blind)
+        notes.append(f"leg dropped, its markers are never all seen in one frame ({what})")
     trunk = None
     for side in (legs + tuple(x for x in SIDES if x not in legs)):
         trunk = _get(rot, rl, ms, side, "trunk", path, required=False)

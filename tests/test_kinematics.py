@@ -415,3 +415,51 @@ def test_used_markers_and_valid_window():
     assert valid_window(m, names, max_gap=2) == (4, 26)
     with pytest.raises(InputError):
         valid_window({"a": np.full((3, 3), np.nan)}, ["a"])
+
+
+def test_markers_never_seen_are_ignored_and_blind_legs_dropped():
+    """Issue 3 follow-up: a labelled marker with no valid frame (type-2a.c3d's KNE_2 / ANK_2) is ignored with a
+    note instead of turning the knee centre into NaN; a leg whose markers are never all seen in one frame is
+    dropped with a note naming them, or refused when no leg is left."""
+    import warnings
+
+    ang = {k: np.full(20, 0.1) for k in ("l_hip", "l_knee", "l_ankle", "r_hip", "r_knee", "r_ankle")}
+    m = pig_markers(np.zeros(20), ang)
+    ref = sagittal_kinematics(m, 100.0)
+    m_med = m | {"LKNE_2": np.full((20, 3), np.nan)}
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no All-NaN RuntimeWarning
+        k = sagittal_kinematics(m_med, 100.0)
+    assert k.segment_lengths == ref.segment_lengths
+    assert any("LKNE_2" in n for n in k.notes)
+    blind = dict(m)
+    blind["LHEE"] = m["LHEE"].copy()
+    blind["LHEE"][10:] = np.nan
+    blind["LTOE"] = m["LTOE"].copy()
+    blind["LTOE"][:10] = np.nan
+    k = sagittal_kinematics(blind, 100.0)
+    assert k.legs == ("right",)
+    assert any("LHEE" in n and "LTOE" in n for n in k.notes)
+    with pytest.raises(InputError, match="LHEE"):
+        sagittal_kinematics(blind, 100.0, legs=("left", "right"))
+    both = dict(blind)
+    both["RHEE"] = blind["LHEE"][:, [0, 1, 2]] * np.array([1, -1, 1])
+    both["RTOE"] = blind["LTOE"] * np.array([1, -1, 1])
+    with pytest.raises(InputError, match="never|no frame"):
+        sagittal_kinematics(both, 100.0)
+
+
+def test_type_2a_medial_markers_without_data(shared):
+    """btkdata c3d.org sample10 type-2a.c3d labels RKNE_2 / RANK_2 / LKNE_2 / LANK_2 but never captures them:
+    the lateral markers give the centres (finite lengths 0.3-0.5 m) and the note names the ignored markers."""
+    import warnings
+
+    from gaitlab.io.read import read_trial
+
+    h = read_trial(shared("btkdata", "c3d.org/sample10/type-2a.c3d"))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        k = sagittal_kinematics(h.markers, h.point_rate)
+    assert k.legs == ("left", "right")
+    assert all(0.3 < k.segment_lengths[f"{s}_{g}"] < 0.5 for s in "lr" for g in ("thigh", "shank"))
+    assert any("RKNE_2" in n for n in k.notes)
