@@ -33,6 +33,13 @@ class InputError(GaitlabError):
         self.message = message
         super().__init__(self.one_line())
 
+    def with_path(self, path: str | os.PathLike | None) -> InputError:
+        """This error naming ``path`` when it names no file yet (pure computations raise with ``None``;
+        the stage that called them knows the file)."""
+        if self.path is not None or path is None:
+            return self
+        return InputError(path, self.message, field=self.field)
+
     def one_line(self) -> str:
         msg = f"{self.field}: {self.message}" if self.field else self.message
         msg = " ".join(str(msg).split())  # always a single line

@@ -69,7 +69,50 @@ PELVIS_MARKERS = ("LASI", "RASI", "LPSI", "RPSI", "SACR", "L_ASIS", "R_ASIS", "L
                   "LIPS", "RIPS")
 
 
+#: Stance of one foot in walking, % of its stride (HS -> TO -> next HS).  Walking has double
+#: support, so each foot's stance exceeds half the stride (≈ 60 % at self-selected speed; Perry &
+#: Burnfield, *Gait Analysis*, 2nd ed. 2010, ch. 1).  The bounds leave room for event timing
+#: error: below 45 % the HS / TO labels are swapped (or the subject runs), above 85 % a TO is wrong.
+WALKING_STANCE_PCT = (45.0, 85.0)
+
+
 # ================================================================================ tables
+def sequence_problems(table: pd.DataFrame) -> list[str]:
+    """What is wrong with the order of an HS / TO event table, one message per side and kind.
+
+    Parameters
+    ----------
+    table
+        Event table (:func:`event_table`): ``time`` (s), ``side``, ``label`` (``HS`` / ``TO``).
+
+    Returns
+    -------
+    list of str
+        Empty when, per side, HS and TO alternate and every stance (HS -> TO, before the next HS)
+        lies within :data:`WALKING_STANCE_PCT` of its stride.
+    """
+    out: list[str] = []
+    for side in SIDES:
+        ev = table[(table["side"] == side) & table["label"].isin(["HS", "TO"])].sort_values("time", kind="stable")
+        labels, times = ev["label"].tolist(), ev["time"].to_numpy(dtype=float)
+        repeats = [f"{labels[i]} at {times[i]:.3f} and {times[i + 1]:.3f} s" for i in range(len(labels) - 1)
+                   if labels[i] == labels[i + 1]]
+        if repeats:
+            out.append(f"{side} events out of order: two in a row ({'; '.join(repeats[:3])}"
+                       f"{' ...' if len(repeats) > 3 else ''}); expected HS and TO to alternate")
+        bad = []
+        for i in range(len(labels) - 2):
+            if labels[i:i + 3] == ["HS", "TO", "HS"]:
+                pct = 100.0 * (times[i + 1] - times[i]) / (times[i + 2] - times[i])
+                if not WALKING_STANCE_PCT[0] <= pct <= WALKING_STANCE_PCT[1]:
+                    bad.append(pct)
+        if bad:
+            lo, hi = WALKING_STANCE_PCT
+            out.append(f"{side} events implausible: stance {np.median(bad):.0f} % of the stride in {len(bad)} "
+                       f"stride(s); expected {lo:g}-{hi:g} % in walking (Foot Strike / Foot Off labels swapped?)")
+    return out
+
+
 def event_table(rows: Iterable[dict] | None = None) -> pd.DataFrame:
     """An event table from dicts with keys ``time, side, label, method`` (sorted by time, side)."""
     df = pd.DataFrame(list(rows or []), columns=list(EVENT_COLUMNS))

@@ -12,7 +12,8 @@ Fig. 7 / 11 / 12):
 
 FF and MDF are taken at the sample of the extremum (resolution one sample).  A stride whose
 events are missing, repeated or out of order (``HS < FF < MDF < TO < next HS`` violated), longer
-than ``max_stride`` or not covered by the angle record is **kept in the table with
+than ``max_stride``, with a stance outside :data:`gaitlab.events.WALKING_STANCE_PCT` of the stride
+(HS / TO labels swapped) or not covered by the angle record is **kept in the table with
 ``status = "dropped"`` and the reason**, never silently removed.
 
 Arrays: ``time`` (n,) s; ``angle`` (n,) rad, ankle dorsiflexion positive (gaitlab convention).
@@ -22,6 +23,8 @@ from __future__ import annotations
 
 import numpy as np
 import pandas as pd
+
+from gaitlab.events import WALKING_STANCE_PCT
 
 PHASES = ("CP", "CD", "PP", "SW")
 STRIDE_EVENTS = ("HS", "FF", "MDF", "TO")
@@ -85,6 +88,11 @@ def strides(events: pd.DataFrame, time: np.ndarray, angle: np.ndarray, side: str
             rows.append(_dropped(row, f"{tos.size} TO between HS and the next HS; expected one"))
             continue
         row["TO"] = t_to = float(tos[0])
+        stance = 100.0 * (t_to - t0) / (t1 - t0)
+        if not WALKING_STANCE_PCT[0] <= stance <= WALKING_STANCE_PCT[1]:
+            rows.append(_dropped(row, f"stance {stance:.0f} % of the stride; expected {WALKING_STANCE_PCT[0]:g}-"
+                                      f"{WALKING_STANCE_PCT[1]:g} % in walking (HS / TO labels swapped?)"))
+            continue
         if t0 < t[0] - TIME_TOL or t_to > t[-1] + TIME_TOL:
             rows.append(_dropped(row, f"stance {t0:.3f}-{t_to:.3f} s outside the angle record "
                                       f"{t[0]:.3f}-{t[-1]:.3f} s"))

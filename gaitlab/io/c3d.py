@@ -859,6 +859,8 @@ def _subject(params: dict, notes: list[str]) -> Subject:
     if "Bodymass" in proc:
         v = float(np.asarray(proc["Bodymass"]).ravel()[0])
         mass = v if math.isfinite(v) and v > 0 else None
+        if mass is None:
+            notes.append(f"PROCESSING:Bodymass {v:g} kg ignored; expected > 0 kg (0 means not set)")
     if "Height" in proc:
         v = float(np.asarray(proc["Height"]).ravel()[0])
         if math.isfinite(v) and v > 0:

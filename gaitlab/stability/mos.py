@@ -38,6 +38,12 @@ from gaitlab.signal import butter_lowpass, derivative
 G = 9.81
 #: Stability paper (seed 003) §II.E.2: mean heel–CoM distance at heel strike, m (l = 0.91 ± 0.01 m).
 PAPER_L_M = 0.91
+#: Plausible heel–CoM distance at heel strike, m: from a small child to a tall adult (the CoM
+#: sits at ≈ 55 % of stature; statures 0.8-2.2 m).  Outside it the stage warns.
+PLAUSIBLE_L_M = (0.3, 1.6)
+#: Pendulum lengths a factor > 3 outside :data:`PLAUSIBLE_L_M`, m: the marker units are wrong
+#: (mm read as m gives ~1000 m, m read as mm ~0.001 m); the stage refuses them.
+UNIT_ERROR_L_M = (0.1, 5.0)
 #: Same section: filter order and cutoff (Hz) of the kinematic low-pass.
 PAPER_FILTER_ORDER = 4
 PAPER_FILTER_CUTOFF_HZ = 5.0
@@ -183,9 +189,9 @@ def margins_of_stability(com: np.ndarray, heel: np.ndarray, toe: np.ndarray, mt5
 
 
 def summarise(values: np.ndarray) -> dict:
-    """``{"mean", "sd", "n"}`` over finite values (SD with ddof 1, 0 for a single value), m."""
+    """``{"mean", "sd", "n"}`` over finite values (SD with ddof 1, None for a single value), m."""
     v = np.asarray(values, dtype=float)
     v = v[np.isfinite(v)]
     if v.size == 0:
         return {"mean": None, "sd": None, "n": 0}
-    return {"mean": float(np.mean(v)), "sd": float(np.std(v, ddof=1)) if v.size > 1 else 0.0, "n": int(v.size)}
+    return {"mean": float(np.mean(v)), "sd": float(np.std(v, ddof=1)) if v.size > 1 else None, "n": int(v.size)}

@@ -22,9 +22,17 @@ from gaitlab.errors import InputError
 
 #: Markers with a gap longer than this (s) get a warning.
 LONG_GAP_S = 0.1
-#: Plausible subject ranges for --mass / --height (kg, m).
+#: Plausible subject ranges for --mass / --height and the file's values (kg, m).
 MASS_RANGE_KG = (1.0, 500.0)
 HEIGHT_RANGE_M = (0.3, 2.8)
+#: A plate is loaded where the vertical force exceeds this (N); the COP threshold of the readers.
+LOADED_FZ_N = 20.0
+#: Smallest plausible peak of the summed vertical plate force in walking, in body weights: a full
+#: foot contact loads the plate to about 1.0-1.2 body weights (Perry & Burnfield, *Gait Analysis*,
+#: 2nd ed. 2010, ch. 20: vertical force peaks ≈ 110 % of body weight).  Below half, no foot landed
+#: fully on a plate (or the plate scale / units are wrong).
+MIN_PEAK_BODY_WEIGHTS = 0.5
+G = 9.81
 
 
 def _check_override(value: float | None, rng: tuple[float, float], name: str, unit: str) -> float | None:
@@ -37,6 +45,55 @@ def _check_override(value: float | None, rng: tuple[float, float], name: str, un
     if not (math.isfinite(v) and rng[0] <= v <= rng[1]):
         raise InputError(None, f"{v:g} {unit}; expected {rng[0]:g}-{rng[1]:g} {unit}", field=name)
     return v
+
+
+def plate_load_warnings(trial: Any) -> list[str]:
+    """Warnings for force plates that carry no usable ground reaction (never or barely loaded).
+
+    Every plate whose vertical force never exceeds :data:`LOADED_FZ_N` is named; when no plate
+    is loaded, or the subject's mass is known and the peak of the summed vertical force is
+    below :data:`MIN_PEAK_BODY_WEIGHTS` body weights, the ground reaction is unusable for
+    kinetics.
+    """
+    import numpy as np
+
+    if not trial.force_plates:
+        return []
+    out = []
+    peaks = []
+    for fp in trial.force_plates:
+        fz = np.asarray(fp.force[:, 2], dtype=float)
+        peak = float(np.nanmax(fz)) if np.isfinite(fz).any() else float("nan")
+        peaks.append(peak)
+        if not peak > LOADED_FZ_N:
+            out.append(f"force plate {fp.name or '?'} never loaded: peak vertical force {peak:.3g} N "
+                       f"<= {LOADED_FZ_N:g} N")
+    if all(not p > LOADED_FZ_N for p in peaks):
+        out.append("no force plate is ever loaded: no ground reaction, kinetics (joint moments) are not valid")
+        return out
+    mass = trial.subject.mass
+    lengths = {fp.force.shape[0] for fp in trial.force_plates}
+    if mass and len(lengths) == 1:
+        total = np.nansum([fp.force[:, 2] for fp in trial.force_plates], axis=0)
+        bw = float(np.max(total)) / (mass * G)
+        if bw < MIN_PEAK_BODY_WEIGHTS:
+            out.append(f"force plates carry at most {bw:.2f} body weights ({mass:g} kg); expected about 1 in "
+                       f"walking (>= {MIN_PEAK_BODY_WEIGHTS:g}): no full foot contact, or wrong force units")
+    return out
+
+
+def event_warnings(trial: Any) -> list[str]:
+    """Problems with the order of the file's Foot Strike / Foot Off events.
+
+    See :func:`gaitlab.events.sequence_problems`.
+    """
+    from gaitlab import events as ev
+
+    try:
+        tab = ev.from_file_events(trial.events, trial.provenance.get("source"))
+    except InputError as exc:
+        return [f"events: {exc.message}"]
+    return ev.sequence_problems(tab)
 
 
 def plate_checks(trial: Any) -> list[dict[str, Any]]:
@@ -180,10 +237,16 @@ def run(input: Path | str, outdir: Path | str, *, mass: float | None = None, hei
     subject = subj.__class__(mass=m if m is not None else subj.mass, height=h if h is not None else subj.height,
                              prosthesis_side=subj.prosthesis_side, name=subj.name)
     trial = trial.with_(subject=subject)
+    warnings += [n for n in trial.provenance.get("notes", []) if "Bodymass" in n]
     if subject.mass is None:
         warnings.append("subject mass unknown (not in the file, no --mass); kinetics cannot be normalised")
+    elif m is None and not MASS_RANGE_KG[0] <= subject.mass <= MASS_RANGE_KG[1]:
+        warnings.append(f"subject mass {subject.mass:g} kg in the file; expected {MASS_RANGE_KG[0]:g}-"
+                        f"{MASS_RANGE_KG[1]:g} kg (kinetics stages refuse it; pass --mass KG)")
     if not trial.events:
         warnings.append("no gait events in the file")
+    warnings += event_warnings(trial)
+    warnings += plate_load_warnings(trial)
     gaps = trial.gaps()
     long_gap = int(round(LONG_GAP_S * trial.point_rate))
     for name, g in gaps.items():

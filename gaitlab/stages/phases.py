@@ -31,6 +31,8 @@ from gaitlab.errors import InputError
 from gaitlab.trial import Event, Trial
 
 SIDE_LETTER = {"left": "l", "right": "r"}
+#: Plausible body mass of a walking subject, kg (for the mass option and the input's own mass).
+MASS_RANGE_KG = (10.0, 300.0)
 EVENTS_FROM = ("auto", "file", "forceplates", "markers", "imu")
 
 
@@ -169,11 +171,14 @@ def load_input(input: Path, mass: float | None = None) -> Kinetics:
     if not p.exists():
         raise InputError(p, "no such file or directory; expected a recording, a trial directory or a "
                          "gaitlab id output directory")
-    if mass is not None and not (np.isfinite(mass) and 10.0 <= mass <= 300.0):
-        raise InputError(p, f"mass {mass} kg; expected 10-300 kg", field="mass")
-    if p.is_dir() and (p / "joints.csv").is_file():
-        return _read_id_output(p, mass)
-    return _read_trial_input(p, mass)
+    if mass is not None and not (np.isfinite(mass) and MASS_RANGE_KG[0] <= mass <= MASS_RANGE_KG[1]):
+        raise InputError(p, f"mass {mass} kg; expected {MASS_RANGE_KG[0]:g}-{MASS_RANGE_KG[1]:g} kg", field="mass")
+    kin = _read_id_output(p, mass) if p.is_dir() and (p / "joints.csv").is_file() else _read_trial_input(p, mass)
+    if mass is None and kin.mass is not None and not MASS_RANGE_KG[0] <= kin.mass <= MASS_RANGE_KG[1]:
+        # the file's own mass normalises the moments: as implausible as a bad option
+        raise InputError(p, f"body mass {kin.mass:g} kg in the input; expected {MASS_RANGE_KG[0]:g}-"
+                         f"{MASS_RANGE_KG[1]:g} kg (pass mass=KG / --mass KG)", field="mass")
+    return kin
 
 
 def imu_file_events(path: Path) -> pd.DataFrame:
@@ -292,11 +297,16 @@ def compute(input: Path, side: str | None = None, events_from: str = "auto", imu
     kin = load_input(Path(input), mass)
     sides = select_sides(kin, side)
     ev_tab, method, warnings, agreement = resolve_events(kin, events_from, imu)
+    from gaitlab.events import sequence_problems
+
+    warnings = warnings + sequence_problems(ev_tab)  # such strides are dropped below, with the reason
     table = ph.all_strides(ev_tab, kin.time, {s: kin.angle[s] for s in sides}, max_stride)
     for s in sides:
         n_ok = int(((table["side"] == s) & (table["status"] == "ok")).sum()) if len(table) else 0
         if n_ok == 0:
             warnings.append(f"{s}: no complete stride (HS, FF, MDF, TO, next HS) found")
+        elif n_ok == 1:
+            warnings.append(f"{s}: a single complete stride: no stride-to-stride SD (null in the summary)")
     return kin, sides, ev_tab, table, method, warnings, agreement
 
 

@@ -486,13 +486,16 @@ def run(input: Path | str | None, outdir: Path | str, *, model: str = "all", mod
                  "figures": [], "tables": []}
     todo = MODELS if model == "all" else (model,)
     for name in todo:
-        if name == "avspa":
-            part, c, f, t, w = _avspa(rec, outdir, [mode] if mode else list(avspa.MODES), echo_input, sensor_map,
-                                      echo_model)
-        elif name == "sea":
-            part, c, f, t, w = _sea(rec, outdir)
-        else:
-            part, c, f, t, w = _admittance(rec, outdir)
+        try:
+            if name == "avspa":
+                part, c, f, t, w = _avspa(rec, outdir, [mode] if mode else list(avspa.MODES), echo_input,
+                                          sensor_map, echo_model)
+            elif name == "sea":
+                part, c, f, t, w = _sea(rec, outdir)
+            else:
+                part, c, f, t, w = _admittance(rec, outdir)
+        except InputError as exc:  # the models raise without a file: name the gait they were given
+            raise exc.with_path(rec.source) from None
         res[name] = part
         res["checks"] += c
         res["figures"] += f

@@ -366,7 +366,14 @@ def _mos(kind: str, data: Any, source: Path, outdir: Path, o: dict, res: dict) -
     import pandas as pd
 
     from gaitlab.io.atomic import write_csv
-    from gaitlab.stability.mos import PAPER_L_M, G, margins_of_stability, summarise
+    from gaitlab.stability.mos import (
+        PAPER_L_M,
+        PLAUSIBLE_L_M,
+        UNIT_ERROR_L_M,
+        G,
+        margins_of_stability,
+        summarise,
+    )
     from gaitlab.stability.signals import FOOT_MARKERS, TOE_FALLBACK, com_from_pelvis, find_marker
 
     if kind != "trial":
@@ -397,6 +404,12 @@ def _mos(kind: str, data: Any, source: Path, outdir: Path, o: dict, res: dict) -
                                             cutoff=o["cutoff"], order=o["filter_order"])
         except InputError as exc:
             raise InputError(source, exc.message, field=f"{side}.{exc.field}" if exc.field else side) from None
+        if not UNIT_ERROR_L_M[0] <= l <= UNIT_ERROR_L_M[1]:  # no human: the marker units are wrong
+            raise InputError(source, f"pendulum length l = {l:.4g} m; expected {PLAUSIBLE_L_M[0]:g}-"
+                             f"{PLAUSIBLE_L_M[1]:g} m (markers in mm read as m, or m as mm?)", field=f"{side}.l")
+        if not PLAUSIBLE_L_M[0] <= l <= PLAUSIBLE_L_M[1]:
+            res["warnings"].append(f"{side}: pendulum length l = {l:.3g} m outside the human range "
+                                   f"{PLAUSIBLE_L_M[0]:g}-{PLAUSIBLE_L_M[1]:g} m")
         out[side] = {"ml": summarise(steps.ml), "ap": summarise(steps.ap), "l_m": l,
                      "markers": names}
         if out[side]["ml"]["n"] == 1:
