@@ -354,8 +354,13 @@ def provenance_section(stage_dirs: dict[str, str | Path], provenance: dict[str, 
         for dep, digest in deps.items():
             if dep in names:
                 continue
-            if dep not in inputs:
-                inputs[dep] = {"sha256": digest, "used_by": [], "path": _verified_path(paths.get(dep), digest)}
+            if dep not in inputs or inputs[dep]["path"].startswith("—"):
+                # the pipeline file's path, else the file the stage says it read, whichever matches the sha256
+                cands = [paths.get(dep)] + [str(res[k]) for k in ("input", "source")
+                                            if isinstance(res.get(k), str) and Path(res[k]).is_absolute()]
+                found = [v for v in (_verified_path(c, digest) for c in cands if c) if v and not v.startswith("—")]
+                path = found[0] if found else _verified_path(paths.get(dep), digest)
+                inputs.setdefault(dep, {"sha256": digest, "used_by": []})["path"] = path
             inputs[dep]["used_by"].append(name)
         opts = src.get("options") if isinstance(src.get("options"), dict) else {}
         key = str(man.get("key", ""))
