@@ -99,14 +99,37 @@ class ForcePlate:
                        free_moment=resample(t_old, self.free_moment, t_new), rate=rate)
 
 
+#: Keys of :attr:`Subject.measurements` and their SI units (``{side}`` = ``left`` / ``right``).  Readers fill
+#: what the file records (C3D: Plug-in Gait ``PROCESSING`` parameters, see :mod:`gaitlab.io.c3d`).
+SUBJECT_MEASUREMENTS = {
+    "leg_length_{side}": "m",           # ASIS to medial malleolus (Plug-in Gait LegLength)
+    "asis_trochanter_{side}": "m",      # ASIS to greater trochanter, perpendicular (Davis 1991)
+    "knee_width_{side}": "m",           # medio-lateral knee width (femoral epicondyles)
+    "ankle_width_{side}": "m",          # medio-lateral ankle width (malleoli)
+    "inter_asis": "m",                  # distance between the ASIS
+    "marker_diameter": "m",
+    "static_plantar_flexion_{side}": "rad",  # foot offset from a static trial (Plug-in Gait StaticPlantFlex)
+}
+
+
 @dataclass
 class Subject:
-    """Subject data: mass (kg), height (m), prosthesis side (``"left"``/``"right"``/None)."""
+    """Subject data: mass (kg), height (m), prosthesis side (``"left"``/``"right"``/None).
+
+    ``measurements``: anthropometric measurements recorded with the trial, SI units, keys of
+    :data:`SUBJECT_MEASUREMENTS` (e.g. ``{"knee_width_left": 0.102, "leg_length_right": 0.92}``);
+    absent keys were not recorded.
+    """
 
     mass: float | None = None
     height: float | None = None
     prosthesis_side: str | None = None
     name: str = ""
+    measurements: dict[str, float] = field(default_factory=dict)
+
+    def measurement(self, key: str, side: str | None = None) -> float | None:
+        """One measurement (SI) or None: ``measurement("knee_width", "left")``, ``measurement("inter_asis")``."""
+        return self.measurements.get(f"{key}_{side}" if side else key)
 
 
 @dataclass
@@ -235,7 +258,7 @@ class Trial:
             "model_units": self.model_units,
             "force_plates": [{"rate": fp.rate, "name": fp.name} for fp in self.force_plates],
             "events": [e.__dict__ for e in self.events],
-            "subject": self.subject.__dict__,
+            "subject": {**self.subject.__dict__, "measurements": dict(self.subject.measurements)},
             "lab_rotation": np.asarray(self.lab_rotation).tolist(),
             "provenance": self.provenance,
             "start_time": self.start_time,

@@ -120,6 +120,55 @@ def test_pig_subject_events_model_outputs(shared):
     assert not any(k in t.markers for k in ("PELO", "LFEO", "*1", "LAnkleAnglesV"))
 
 
+def test_pig_processing_measurements_and_virtual_points(shared):
+    """PiG_Motion3_FF PROCESSING (mm, read with ezc3d): leg length 920, knee width 102, ankle width 70, ASIS-trochanter
+    69.936, inter-ASIS 245.236 mm, StaticPlantFlex 0.1624 / 0.1353 rad -> Subject.measurements in m / rad (exact up to
+    the division by 1000).  The 36 PiG virtual points (PELO, LFEO, LTIO, ...) are kept in model_outputs in m in the
+    gaitlab lab frame: equal to R @ (ezc3d raw / 1000), NaN where Nexus wrote (0, 0, 0).  Trial.save / load keeps
+    both exactly."""
+    import ezc3d
+
+    path = shared("btkdata", "PiG/PiG_Motion3_FF.c3d")
+    t = _read(str(path))
+    m = t.subject.measurements
+    assert m["leg_length_left"] == m["leg_length_right"] == 0.92
+    assert (m["knee_width_left"], m["ankle_width_right"]) == (0.102, 0.07)
+    assert m["asis_trochanter_left"] == pytest.approx(0.069936, abs=1e-6)
+    assert m["inter_asis"] == pytest.approx(0.245236, abs=1e-6)
+    assert m["static_plantar_flexion_left"] == pytest.approx(0.16237, abs=1e-5)
+    assert t.subject.measurement("knee_width", "left") == 0.102 and t.subject.measurement("marker_diameter") is None
+    virtual = [k for k, u in t.model_units.items() if u == "m"]
+    assert len(virtual) == 36 and {"PELO", "LFEO", "LFEP", "RTIO"} <= set(virtual)
+    c = ezc3d.c3d(str(path))
+    labels = c["parameters"]["POINT"]["LABELS"]["value"]
+    raw = c["data"]["points"][:3, labels.index("LTIO"), :].T / 1000.0
+    undefined = np.all(raw == 0.0, axis=1)
+    ours = t.model_outputs["LTIO"]
+    assert np.isnan(ours[undefined]).all() and np.isfinite(ours[~undefined]).all()
+    np.testing.assert_allclose(ours[~undefined], raw[~undefined] @ np.asarray(t.lab_rotation).T, atol=1e-12)
+    assert not _read(str(shared("btkdata", "c3d.org/sample09/PlugInC3D.c3d"))).subject.measurements
+
+
+def test_subject_measurements_save_load_lossless(tmp_path):
+    """Trial.save / load keeps Subject.measurements bit for bit (JSON with full precision)."""
+    meas = {"knee_width_left": 0.1 + 1e-17, "leg_length_right": 0.9123456789012345}
+    a = _synthetic().with_(subject=Subject(mass=70.0, height=1.8, measurements=meas))
+    b = Trial.load(a.save(tmp_path / "trial"))
+    assert b.subject.measurements == a.subject.measurements
+    assert Trial.load(_synthetic().save(tmp_path / "t2")).subject.measurements == {}
+
+
+def test_processing_implausible_values_ignored(tmp_path):
+    """A PROCESSING knee width of 5000 mm is not used (note names the parameter); 0 means 'not measured'."""
+    a = _synthetic().with_(subject=Subject(mass=70.0, measurements={"knee_width_left": 0.1, "leg_length_left": 0.9}))
+    b = read_c3d(write_c3d(a, tmp_path / "m.c3d"))
+    assert b.subject.measurements == pytest.approx({"knee_width_left": 0.1, "leg_length_left": 0.9}, rel=1e-7)
+    notes: list[str] = []
+    s = gc3d._subject({"PROCESSING": {"LKneeWidth": [5000.0], "RKneeWidth": [0.0], "LAnkleWidth": [70.0]}}, notes)
+    assert s.measurements == {"ankle_width_left": 0.07}
+    assert any("LKneeWidth" in n for n in notes) and not any("RKneeWidth" in n for n in notes)
+
+
 def test_pig_coordinates_and_rotation_match_ezc3d(shared):
     """Cross-tool: gaitlab's LASI = R @ (ezc3d raw / 1000) with R the recorded lab rotation; the file
     progresses along +Y (MANIFEST: 'some Y forward'), so R maps +Y to +X (exact to float precision)."""
@@ -231,6 +280,9 @@ def test_write_read_round_trip(shared, tmp_path, fact):
     np.testing.assert_allclose([e.time for e in b.events], [e.time for e in a.events], atol=1e-6)
     assert b.start_time == pytest.approx(a.start_time)
     assert (b.subject.mass, b.subject.height) == (a.subject.mass, a.subject.height)
+    assert b.subject.measurements.keys() == a.subject.measurements.keys()
+    for k, v in a.subject.measurements.items():
+        assert b.subject.measurements[k] == pytest.approx(v, rel=1e-7)  # float32 parameters
     assert b.model_units == a.model_units
     for k in a.model_outputs:
         assert np.nanmax(np.abs(a.model_outputs[k] - b.model_outputs[k]), initial=0.0) < 1e-5
@@ -385,6 +437,19 @@ def test_bad_options(shared):
         read_c3d(p, fz_threshold=-1)
     with pytest.raises(InputError, match="subtract_baseline"):
         read_c3d(p, subtract_baseline="yes")
+
+
+def test_write_refuses_more_analog_channels_than_ezc3d_reads(tmp_path):
+    """43 force plates (258 channels): ezc3d 1.7.2 would write a file it cannot read (measured) -> InputError, no
+    file; 42 plates (252 channels) round-trip."""
+    a = _synthetic()
+    fp = a.force_plates[0]
+    many = a.with_(force_plates=[fp] * 43, analogs={}, analog_units={})
+    with pytest.raises(InputError, match="258 analog channels"):
+        write_c3d(many, tmp_path / "many.c3d")
+    assert not (tmp_path / "many.c3d").exists()
+    ok = read_c3d(write_c3d(a.with_(force_plates=[fp] * 42, analogs={}, analog_units={}), tmp_path / "ok.c3d"))
+    assert len(ok.force_plates) == 42
 
 
 def test_write_refuses_non_integer_analog_ratio(tmp_path):

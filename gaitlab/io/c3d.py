@@ -638,17 +638,20 @@ def trial_from_raw(p: Path, raw: dict[str, Any], *, fz_threshold: float = 20.0,
     xyz[invalid] = np.nan
     markers_raw: dict[str, np.ndarray] = {}
     model_raw: dict[str, tuple[str, np.ndarray]] = {}
-    dropped_virtual, dropped_unlabelled = [], []
+    virtual_raw: dict[str, np.ndarray] = {}
+    dropped_unlabelled = []
     label_set = set(labels)
     for i, name in enumerate(labels):
         virtual = is_virtual_point(name, label_set)
         grp = pig.get(name) or pig.get(name.rstrip("V") if name.endswith("V") else name)
         if grp is None and _PIG_SUFFIX.search(name) and not virtual:
             grp = _suffix_group(name)
-        if grp is not None:
+        if virtual and grp in (None, "SCALARS"):  # a position (segment origin / axis point), like a marker
+            v = xyz[i] * to_m
+            v[np.all(v == 0.0, axis=1)] = np.nan  # Nexus writes (0, 0, 0) where the segment is undefined
+            virtual_raw[name] = v
+        elif grp is not None:
             model_raw[name] = (grp, xyz[i])
-        elif virtual:
-            dropped_virtual.append(name)
         elif _UNLABELLED.match(name):
             dropped_unlabelled.append(name)
         else:
@@ -658,9 +661,10 @@ def trial_from_raw(p: Path, raw: dict[str, Any], *, fz_threshold: float = 20.0,
                 m[zero] = np.nan
                 notes.append(f"marker {name}: {int(zero.sum())} frames at exactly (0, 0, 0) treated as missing")
             markers_raw[name] = m
-    if dropped_virtual:
-        notes.append(f"{len(dropped_virtual)} Plug-in Gait virtual segment points dropped "
-                     f"({', '.join(dropped_virtual[:8])}{', ...' if len(dropped_virtual) > 8 else ''})")
+    if virtual_raw:
+        vn = list(virtual_raw)
+        notes.append(f"{len(vn)} Plug-in Gait virtual segment points kept in model_outputs (m, lab frame: "
+                     f"{', '.join(vn[:8])}{', ...' if len(vn) > 8 else ''})")
     if dropped_unlabelled:
         notes.append(f"{len(dropped_unlabelled)} unlabelled trajectories dropped ({', '.join(dropped_unlabelled)})")
     for name, m in markers_raw.items():
@@ -733,6 +737,9 @@ def trial_from_raw(p: Path, raw: dict[str, Any], *, fz_threshold: float = 20.0,
         val, unit_out = _pig_units(name, grp, arr, params, to_m)
         model_outputs[name] = val
         model_units[name] = unit_out
+    for name, v in virtual_raw.items():
+        model_outputs[name] = v @ rot.T
+        model_units[name] = "m"
     if any(g == "MOMENTS" for g, _ in model_raw.values()):
         mu = str(_first(params, "POINT", "MOMENT_UNITS", "Nmm"))
         notes.append(f"Plug-in Gait moments labelled '{mu}' are body-mass normalised by Nexus: converted "
@@ -853,6 +860,22 @@ def _events(params: dict, start_time: float, notes: list[str]) -> list[Event]:
     return sorted(out, key=lambda e: e.time)
 
 
+#: Plug-in Gait ``PROCESSING`` subject parameters read into :attr:`gaitlab.trial.Subject.measurements`:
+#: parameter -> (measurement key, file units per SI unit, plausible SI range).  Vicon Plug-in Gait Reference
+#: Guide: lengths in mm, StaticPlantFlex in rad.
+PIG_PROCESSING = {
+    "LLegLength": ("leg_length_left", 1000.0, 0.3, 1.5), "RLegLength": ("leg_length_right", 1000.0, 0.3, 1.5),
+    "LAsisTrocanterDistance": ("asis_trochanter_left", 1000.0, 0.01, 0.3),
+    "RAsisTrocanterDistance": ("asis_trochanter_right", 1000.0, 0.01, 0.3),
+    "LKneeWidth": ("knee_width_left", 1000.0, 0.02, 0.3), "RKneeWidth": ("knee_width_right", 1000.0, 0.02, 0.3),
+    "LAnkleWidth": ("ankle_width_left", 1000.0, 0.02, 0.3), "RAnkleWidth": ("ankle_width_right", 1000.0, 0.02, 0.3),
+    "InterAsisDistance": ("inter_asis", 1000.0, 0.1, 0.5),
+    "MarkerDiameter": ("marker_diameter", 1000.0, 0.002, 0.05),
+    "LStaticPlantFlex": ("static_plantar_flexion_left", 1.0, -1.0, 1.0),
+    "RStaticPlantFlex": ("static_plantar_flexion_right", 1.0, -1.0, 1.0),
+}
+
+
 def _subject(params: dict, notes: list[str]) -> Subject:
     proc = params.get("PROCESSING", {})
     mass = height = None
@@ -867,17 +890,36 @@ def _subject(params: dict, notes: list[str]) -> Subject:
             height = v / 1000.0 if v > 3.0 else v
             if v > 3.0:
                 notes.append("PROCESSING:Height in mm converted to m")
+    measurements: dict[str, float] = {}
+    for key, (field_name, per_si, lo, hi) in PIG_PROCESSING.items():
+        if key not in proc:
+            continue
+        try:
+            v = float(np.asarray(proc[key], dtype=float).ravel()[0])
+        except (TypeError, ValueError, IndexError):
+            notes.append(f"PROCESSING:{key} is not a number; ignored")
+            continue
+        if v == 0.0 and lo > 0:
+            continue  # Nexus: 0 = not measured
+        si = v / per_si
+        if math.isfinite(si) and lo <= si <= hi:
+            measurements[field_name] = si
+        else:
+            notes.append(f"PROCESSING:{key} = {v:g} ignored; expected {lo * per_si:g} to {hi * per_si:g}")
     name = ""
     subj = params.get("SUBJECTS", {})
     if subj.get("NAMES"):
         names = subj["NAMES"]
         name = str(names[0] if isinstance(names, list) else names).strip()
-    return Subject(mass=mass, height=height, name=name)
+    return Subject(mass=mass, height=height, name=name, measurements=measurements)
 
 
 # ============================================================================ write
 #: Most frames write_c3d accepts: ezc3d 1.7.2 writes a 70000-frame trial as 65535 frames (measured).
 MAX_WRITE_FRAMES = 65535
+#: Most analog channels write_c3d accepts when it writes force plates: with 256 or more (e.g. 43 plates x 6
+#: channels) ezc3d 1.7.2 writes a file it refuses to read ("The format is not standard"); measured 2026-12.
+MAX_WRITE_ANALOG_CHANNELS_WITH_PLATES = 255
 #: Plug-in Gait output groups written back with the units Nexus uses (inverse of the reader).
 _PIG_WRITE = {"rad": ("ANGLES", 180.0 / np.pi), "N.m/kg": ("MOMENTS", 1000.0), "W/kg": ("POWERS", 1.0),
               "N/kg": ("FORCES", 1.0), "%BW": ("FORCES", 1.0)}
@@ -960,7 +1002,10 @@ def write_c3d(trial: Trial, path: str | os.PathLike) -> Path:
         i = len(trial.markers) + j
         unit = trial.model_units.get(name, "")
         grp, factor = _PIG_WRITE.get(unit, ("SCALARS", 1000.0 if unit == "m" else 1.0))
-        groups.setdefault(grp, []).append(name)
+        if unit == "m" and is_virtual_point(name, set(trial.model_outputs)):
+            grp = None  # a virtual segment point: a plain point in mm, recognised by its name on reading
+        else:
+            groups.setdefault(grp, []).append(name)
         pts[:3, i] = (np.asarray(trial.model_outputs[name], dtype=float) * factor).T
     missing = ~np.all(np.isfinite(pts[:3]), axis=0)
     pts[:3][:, missing] = 0.0
@@ -1037,6 +1082,14 @@ def write_c3d(trial: Trial, path: str | os.PathLike) -> Path:
             channel_idx.append(idx)
             corners_all.append(corners.T)
             origins.append([0.0, 0.0, 0.0])
+        if plates and len(labels) > MAX_WRITE_ANALOG_CHANNELS_WITH_PLATES:
+            raise InputError(src, f"{len(labels)} analog channels ({len(plates)} force plates x 6 + "
+                             f"{len(labels) - 6 * len(plates)} others); expected at most "
+                             f"{MAX_WRITE_ANALOG_CHANNELS_WITH_PLATES} with force plates (ezc3d 1.7.2 cannot read "
+                             "the file back)", field="analogs")
+        if len(labels) * int(round(ratio)) > 65535:
+            raise InputError(src, f"{len(labels)} analog channels x {int(round(ratio))} samples per frame; expected at "
+                             "most 65535 analog samples per frame (16-bit C3D header word)", field="analogs")
         c["parameters"]["ANALOG"]["RATE"]["value"] = [float(a_rate)]
         c["parameters"]["ANALOG"]["LABELS"]["value"] = tuple(labels)
         c["parameters"]["ANALOG"]["UNITS"]["value"] = tuple(units)
@@ -1062,6 +1115,10 @@ def write_c3d(trial: Trial, path: str | os.PathLike) -> Path:
         c.add_parameter("PROCESSING", "Bodymass", [float(trial.subject.mass)])
     if trial.subject.height is not None:
         c.add_parameter("PROCESSING", "Height", [float(trial.subject.height) * 1000.0])
+    for key, (field_name, per_si, _, _) in PIG_PROCESSING.items():
+        v = trial.subject.measurements.get(field_name)
+        if v is not None:
+            c.add_parameter("PROCESSING", key, [float(v) * per_si])
 
     p.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".c3d", dir=p.parent)
