@@ -132,13 +132,24 @@ def test_storage_round_trip_exact(shared, tmp_path, file):
 
 
 def test_storage_round_trip_synthetic(tmp_path):
-    """Random floats incl. NaN and extreme magnitudes survive exactly."""
+    """Random floats incl. NaN, subnormal-range and the largest accepted magnitudes survive exactly."""
+    from gaitlab.io.tables import MAX_ABS_VALUE
+
     rng = np.random.default_rng(0)
     df = pd.DataFrame({"time": np.arange(50) / 7.0, "a": rng.normal(size=50) * 1e-300,
-                       "b": rng.normal(size=50) * 1e300, "c": rng.normal(size=50)})
+                       "b": rng.uniform(-1, 1, size=50) * MAX_ABS_VALUE, "c": rng.normal(size=50)})
     df.loc[3, "c"] = np.nan
     back, _ = read_storage(write_storage(df, tmp_path / "x.mot", {"inDegrees": "no"}))
     pd.testing.assert_frame_equal(back, df, check_exact=True)
+
+
+def test_storage_refuses_values_beyond_range(tmp_path):
+    """A finite cell of 1e300 (beyond MAX_ABS_VALUE = 1e15) is refused naming line and column: such values
+    overflow to inf in downstream arithmetic (the fuzz battery's dflow 1e308 case)."""
+    p = tmp_path / "big.mot"
+    p.write_text("name\nendheader\ntime\ta\n0\t1\n0.1\t1e300\n")
+    with pytest.raises(InputError, match="a: line 5: value 1e[+]300 is beyond"):
+        read_storage(p)
 
 
 # ----------------------------------------------------------------------------- ExternalLoads + GRF

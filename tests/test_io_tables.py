@@ -333,7 +333,7 @@ def test_gaitmap_and_biomec_bad_input(tmp_path):
         tables.read_gaitmap_mocap(_write(tmp_path, "m2.csv", ",A,A,A\n,x,y,z\n0,1,2,3\n2,1,2,3\n"))
     with pytest.raises(InputError, match="foot: line 2: foot 'middle'"):
         tables.read_gaitmap_events(_write(tmp_path, "e.csv", "s_id,foot,start,end\n0,middle,1,2\n"))
-    with pytest.raises(InputError, match="start: expected non-negative whole sample numbers"):
+    with pytest.raises(InputError, match="start: line 2: 1.5; expected whole numbers"):
         tables.read_gaitmap_events(_write(tmp_path, "e2.csv", "s_id,foot,start,end\n0,left,1.5,2\n"))
     with pytest.raises(InputError, match="header"):
         tables.read_biomec(_write(tmp_path, "b.txt", "Time\tFHx\n0\t1\n"))

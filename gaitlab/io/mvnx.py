@@ -41,6 +41,7 @@ from pathlib import Path
 import numpy as np
 
 from gaitlab.errors import InputError
+from gaitlab.io.xml import parse_xml
 
 NS = "http://www.xsens.com/mvn/mvnx"
 #: Default size limit of an MVNX file (bytes).  Larger files are refused before parsing.
@@ -129,30 +130,6 @@ def _is_float(s: str) -> bool:
     return True
 
 
-def _parse(p: Path, max_bytes: int) -> ET.Element:
-    import defusedxml
-    import defusedxml.ElementTree as DET
-
-    if not p.is_file():
-        raise InputError(p, "no such file; expected an Xsens .mvnx export")
-    size = p.stat().st_size
-    if size > max_bytes:
-        raise InputError(p, f"file is {size} bytes; the limit is {max_bytes} (pass max_bytes= to raise it)",
-                         field="size")
-    if size == 0:
-        raise InputError(p, "empty file; expected MVN XML")
-    try:
-        return DET.parse(str(p), forbid_dtd=True, forbid_entities=True, forbid_external=True).getroot()
-    except defusedxml.DTDForbidden:
-        raise InputError(p, "the file declares a DTD (entity definitions are refused: possible entity-"
-                         "expansion attack); expected plain MVN XML", field="DOCTYPE") from None
-    except (defusedxml.EntitiesForbidden, defusedxml.ExternalReferenceForbidden):
-        raise InputError(p, "entity declarations / external references are refused; expected plain MVN XML",
-                         field="ENTITY") from None
-    except ET.ParseError as exc:
-        raise InputError(p, f"malformed XML ({exc}); expected an MVNX document") from None
-
-
 def read_mvnx_recording(path: str | os.PathLike, max_bytes: int = MAX_BYTES) -> MvnxRecording:
     """Read an MVNX file into an :class:`MvnxRecording` (see the module docstring for units and frames).
 
@@ -164,7 +141,7 @@ def read_mvnx_recording(path: str | os.PathLike, max_bytes: int = MAX_BYTES) -> 
         values, or no normal frames.
     """
     p = Path(path)
-    root = _parse(p, max_bytes)
+    root = parse_xml(p, max_bytes=max_bytes, expected="an Xsens MVN XML (.mvnx) export")
     if _tag(root) != "mvnx":
         raise InputError(p, f"root element <{_tag(root)}>; expected <mvnx>", field="mvnx")
     subject = _child(root, "subject")

@@ -11,7 +11,8 @@ asks for radians); ``header`` holds the key=value lines in file order plus ``nam
 free line, e.g. ``Coordinates``) and ``comments`` (other free lines).  :func:`write_storage`
 writes floats with ``repr`` (shortest round-trip form) so write -> read is float-exact.
 
-XML is parsed with defusedxml (no entity expansion, no external entities) and a size limit.
+XML is parsed through :func:`gaitlab.io.xml.parse_xml` (defusedxml: no DTD, no entity expansion, no
+external entities; a size limit; every parser error an InputError).
 """
 
 from __future__ import annotations
@@ -32,16 +33,21 @@ from gaitlab.io.tables import (
     COP_THRESHOLD_N,
     R_YUP_XFWD,
     check_rate,
+    parse_number,
     parse_numeric,
     rate_from_time,
     read_text,
     require_finite_columns,
     split_row,
 )
+from gaitlab.io.xml import parse_xml
 from gaitlab.trial import ForcePlate, Trial, make_provenance
 
 #: Rotation from OpenSim's frame (X forward, Y up, Z right) into gaitlab's (X forward, Y left, Z up).
 R_OPENSIM = R_YUP_XFWD
+#: Largest NumMarkers / NumFrames a TRC header may declare (the real files: 41 markers, 1,000 frames).
+TRC_MAX_MARKERS = 10_000
+TRC_MAX_FRAMES = 10_000_000
 #: Length units accepted in a TRC header -> metres per unit.
 TRC_UNITS = {"mm": 1e-3, "cm": 1e-2, "m": 1.0, "dm": 0.1, "in": 0.0254}
 #: Largest XML file accepted (bytes); the ExternalLoads files used here are < 3 kB.
@@ -133,20 +139,12 @@ def read_trc(path: str | Path, fix_handedness: bool = True) -> Trial:
     for k in ("DataRate", "NumFrames", "NumMarkers", "Units"):
         if k not in meta:
             raise InputError(p, f"header keys {keys}; expected DataRate, NumFrames, NumMarkers, Units", field=k)
-    try:
-        rate = float(meta["DataRate"])
-        n_frames = int(float(meta["NumFrames"]))
-        n_markers = int(float(meta["NumMarkers"]))
-    except ValueError:
-        raise InputError(p, f"DataRate {meta['DataRate']!r}, NumFrames {meta['NumFrames']!r}, NumMarkers "
-                         f"{meta['NumMarkers']!r}; expected numbers", field="header") from None
-    rate = check_rate(p, rate, field="DataRate")
+    rate = check_rate(p, parse_number(p, meta["DataRate"], "DataRate"), field="DataRate")
+    n_frames = int(parse_number(p, meta["NumFrames"], "NumFrames", integer=True, lo=1, hi=TRC_MAX_FRAMES))
+    n_markers = int(parse_number(p, meta["NumMarkers"], "NumMarkers", integer=True, lo=1, hi=TRC_MAX_MARKERS))
     units = meta["Units"].strip()
     if units not in TRC_UNITS:
         raise InputError(p, f"Units {units!r}; expected one of {sorted(TRC_UNITS)}", field="Units")
-    if not (1 <= n_markers <= 10_000) or not (1 <= n_frames <= 10_000_000):
-        raise InputError(p, f"NumMarkers {n_markers}, NumFrames {n_frames}; expected 1-10000 markers and "
-                         "1-1e7 frames", field="header")
     name_cells = split_row(lines[3], "\t")
     if len(name_cells) < 2 or name_cells[0] != "Frame#" or name_cells[1].lower() != "time":
         raise InputError(p, f"line 4 starts {name_cells[:2]}; expected 'Frame#', 'Time'", field="header")
@@ -364,10 +362,7 @@ def _split_components(p: Path, lineno: int, cells: list[str], labels: list[str],
 
 def _check_count(p: Path, header: dict, key: str, actual: int) -> None:
     if key in header:
-        try:
-            declared = int(header[key])
-        except ValueError:
-            raise InputError(p, f"{header[key]!r}; expected an integer", field=key) from None
+        declared = int(parse_number(p, header[key], key, integer=True, lo=0))
         if declared != actual:
             raise InputError(p, f"header says {declared}, file has {actual}", field=key)
 
@@ -464,18 +459,8 @@ def read_external_loads(xml_path: str | Path) -> list[ExternalForce]:
         a missing torque / point identifier to ``""`` (OpenSim's defaults); a missing
         ``applied_to_body`` or ``force_identifier`` is an error.
     """
-    from defusedxml import ElementTree as DET
-    from defusedxml.common import DefusedXmlException
-
     p = Path(xml_path)
-    text = read_text(p, max_bytes=MAX_XML_BYTES)
-    try:
-        root = DET.fromstring(text.encode("utf-8"))
-    except DefusedXmlException as exc:
-        raise InputError(p, f"forbidden XML construct ({type(exc).__name__}); expected plain ExternalLoads XML") \
-            from None
-    except Exception as exc:  # xml.etree.ElementTree.ParseError
-        raise InputError(p, f"not well-formed XML ({exc})") from None
+    root = parse_xml(p, max_bytes=MAX_XML_BYTES, expected="an OpenSim ExternalLoads XML")
     loads = root if root.tag == "ExternalLoads" else root.find(".//ExternalLoads")
     if loads is None:
         raise InputError(p, f"root <{root.tag}> holds no <ExternalLoads>", field="ExternalLoads")
@@ -504,13 +489,8 @@ def read_external_loads(xml_path: str | Path) -> list[ExternalForce]:
 
 def external_loads_datafile(xml_path: str | Path) -> str | None:
     """The ``<datafile>`` named by an ExternalLoads XML (stripped), or None."""
-    from defusedxml import ElementTree as DET
-
     p = Path(xml_path)
-    try:
-        root = DET.fromstring(read_text(p, max_bytes=MAX_XML_BYTES).encode("utf-8"))
-    except Exception as exc:
-        raise InputError(p, f"unreadable ExternalLoads XML ({type(exc).__name__})") from None
+    root = parse_xml(p, max_bytes=MAX_XML_BYTES, expected="an OpenSim ExternalLoads XML")
     el = root.find(".//datafile")
     return (el.text or "").strip() or None if el is not None else None
 
@@ -577,27 +557,14 @@ def osim_body_masses(osim_path: str | Path) -> dict[str, float]:
 
     Used to check GRF trials against the model's weight; ``ground`` (no mass) is skipped.
     """
-    from defusedxml import ElementTree as DET
-
     p = Path(osim_path)
-    try:
-        root = DET.fromstring(read_text(p, max_bytes=MAX_XML_BYTES).encode("utf-8"))
-    except InputError:
-        raise
-    except Exception as exc:
-        raise InputError(p, f"unreadable .osim XML ({type(exc).__name__}: {exc})") from None
+    root = parse_xml(p, max_bytes=MAX_XML_BYTES, expected="an OpenSim .osim model")
     out = {}
     for body in root.iter("Body"):
         el = body.find("mass")
         if el is None or el.text is None:
             continue
-        try:
-            m = float(el.text)
-        except ValueError:
-            raise InputError(p, f"body {body.get('name')!r}: mass {el.text.strip()!r}; expected a number",
-                             field="mass") from None
-        if not math.isfinite(m) or m < 0:
-            raise InputError(p, f"body {body.get('name')!r}: mass {m}; expected >= 0 kg", field="mass")
+        m = parse_number(p, el.text, "mass", lo=0.0, where=f"body {body.get('name')!r}: mass ")
         out[body.get("name", "")] = m
     if not out:
         raise InputError(p, "no <Body> with <mass>", field="BodySet")

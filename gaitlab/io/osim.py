@@ -46,10 +46,10 @@ from pathlib import Path
 from typing import Protocol
 
 import numpy as np
-from defusedxml import ElementTree
-from defusedxml.common import DefusedXmlException
 
 from gaitlab.errors import InputError
+from gaitlab.io.tables import MAX_ABS_VALUE
+from gaitlab.io.xml import parse_xml
 
 #: Largest .osim accepted (bytes); the bundled models are 0.2–0.5 MB.
 MAX_OSIM_BYTES = 50_000_000
@@ -453,8 +453,9 @@ class _Parser:
             raise self.fail(f"<{tag}> is {child.text.strip()!r}; expected numbers", field=f"{where}/{tag}") from None
         if n is not None and vals.size != n:
             raise self.fail(f"<{tag}> has {vals.size} numbers; expected {n}", field=f"{where}/{tag}")
-        if not np.all(np.isfinite(vals)):
-            raise self.fail(f"<{tag}> has non-finite values; expected finite numbers", field=f"{where}/{tag}")
+        if not np.all(np.isfinite(vals)) or np.any(np.abs(vals) > MAX_ABS_VALUE):
+            raise self.fail(f"<{tag}> has non-finite values or values beyond +-{MAX_ABS_VALUE:g}; expected finite "
+                            "numbers", field=f"{where}/{tag}")
         return vals
 
     def text(self, el, tag: str, default: str | None = None) -> str | None:
@@ -529,18 +530,8 @@ def read_osim(path: str | os.PathLike) -> OsimModel:
         joint types other than Custom, Pin, Weld, Slider, Planar.
     """
     p = Path(path)
-    if not p.is_file():
-        raise InputError(p, "no such file; expected an OpenSim .osim model")
-    size = p.stat().st_size
-    if size == 0 or size > MAX_OSIM_BYTES:
-        raise InputError(p, f"file size {size} B; expected a .osim of 1 B .. {MAX_OSIM_BYTES} B")
     P = _Parser(p)
-    try:
-        root = ElementTree.parse(str(p)).getroot()
-    except DefusedXmlException as exc:
-        raise P.fail(f"forbidden XML construct ({type(exc).__name__}); expected plain OpenSim XML") from None
-    except ElementTree.ParseError as exc:
-        raise P.fail(f"not well-formed XML ({exc}); expected an OpenSim .osim document") from None
+    root = parse_xml(p, max_bytes=MAX_OSIM_BYTES, expected="an OpenSim .osim model")
     if root.tag != "OpenSimDocument":
         raise P.fail(f"root element <{root.tag}>; expected <OpenSimDocument>")
     try:
@@ -741,10 +732,7 @@ def read_id_setup(path: str | os.PathLike) -> IDSetup:
     """
     p = Path(path)
     P = _Parser(p)
-    try:
-        root = ElementTree.parse(str(p)).getroot()
-    except (DefusedXmlException, ElementTree.ParseError, OSError) as exc:
-        raise P.fail(f"unreadable XML ({type(exc).__name__}); expected an InverseDynamicsTool setup") from None
+    root = parse_xml(p, max_bytes=MAX_OSIM_BYTES, expected="an OpenSim InverseDynamicsTool setup XML")
     tool = root if root.tag == "InverseDynamicsTool" else root.find(".//InverseDynamicsTool")
     if tool is None:
         raise P.fail(f"root <{root.tag}> holds no <InverseDynamicsTool>", field="InverseDynamicsTool")

@@ -34,6 +34,12 @@ MIN_RATE_HZ = 0.1
 MAX_RATE_HZ = 100_000.0
 #: Default |vertical force| threshold (N) below which the centre of pressure is undefined (NaN).
 COP_THRESHOLD_N = 20.0
+#: Largest magnitude accepted for any number read from a text or XML file.  It is a range-safety limit,
+#: not a physical one: no quantity of a supported format comes near it (positions in mm, forces in N,
+#: moments in N·mm, sample counters and indices all stay below 1e10), every integer up to it is exact in
+#: float64 (2**53 is about 9.0e15), and a larger finite value such as 1e308 overflows to inf in ordinary
+#: downstream arithmetic (differences, interpolation, squares, integer casts).
+MAX_ABS_VALUE = 1e15
 
 #: Body mass of the leg2d test subject, kg.  Source: csu-hmc/GaitAnalysisToolKit,
 #: gaitanalysis/octave/2d_inverse_dynamics/tests/test_leg2d.m (``bodymass = 67.2``, "subject 7
@@ -95,9 +101,116 @@ def split_row(line: str, sep: str | None) -> list[str]:
     return [c.strip() for c in line.rstrip("\r\n").split(sep)]
 
 
+def _to_float(cell: str) -> float:
+    """``float(cell)`` without Python's digit separators (``1_0``), which no data file uses; ValueError if bad."""
+    if "_" in cell:
+        raise ValueError(cell)
+    return float(cell)
+
+
+def _range_problem(v: float, lo: float, hi: float) -> str | None:
+    """Why ``v`` is not a usable finite number in ``[lo, hi]`` (None if it is); NaN is the caller's business."""
+    if math.isinf(v):
+        return "infinite value; expected a finite number"
+    if abs(v) > MAX_ABS_VALUE:
+        return f"value {v:g} is beyond +-{MAX_ABS_VALUE:g}; expected a finite number of plausible size"
+    if not lo <= v <= hi:
+        return f"value {v:g} outside {lo:g} .. {hi:g}"
+    return None
+
+
+def parse_number(path: str | Path, text: str, field: str, *, integer: bool = False, lo: float = -MAX_ABS_VALUE,
+                 hi: float = MAX_ABS_VALUE, where: str = "") -> float:
+    """One number from a header value, attribute or cell, strictly: finite, of plausible size, in ``[lo, hi]``.
+
+    Parameters
+    ----------
+    path
+        File the text comes from (for error messages).
+    text
+        The string (surrounding white space ignored).
+    field
+        Name of the header key / attribute / column, reported in the error.
+    integer
+        Require a whole number (``"300"`` or ``"300.0"``); the result is then an ``int``.
+    lo, hi
+        Inclusive range, in the file's units.
+    where
+        Optional location prefix for the message, e.g. ``"line 3: "``.
+
+    Returns
+    -------
+    float, or int when ``integer`` is set.
+
+    Raises
+    ------
+    InputError
+        Not a decimal number, NaN, ±inf, beyond :data:`MAX_ABS_VALUE`, outside ``[lo, hi]``, or not whole
+        when ``integer`` is set.
+    """
+    s = str(text).strip()
+    try:
+        v = _to_float(s)
+    except ValueError:
+        raise InputError(path, f"{where}{s[:30]!r} is not a number; expected a decimal number"
+                         + (" (an integer)" if integer else ""), field=field) from None
+    problem = "NaN; expected a number" if math.isnan(v) else _range_problem(v, lo, hi)
+    if problem is None and integer and v != math.floor(v):
+        problem = f"{s[:30]!r} is not a whole number; expected an integer"
+    if problem is not None:
+        raise InputError(path, f"{where}{problem}", field=field)
+    return int(v) if integer else v
+
+
+def check_plausible(path: str | Path, values: np.ndarray, field: str, first_line: int | None = None) -> None:
+    """Refuse ±inf or magnitudes beyond :data:`MAX_ABS_VALUE` in already parsed values (NaN = missing is allowed).
+
+    Parameters
+    ----------
+    values
+        (n,) or (n, k) float, in the file's units; row ``i`` is file line ``first_line + i`` when given.
+    """
+    v = np.asarray(values, dtype=float)
+    bad = np.isinf(v) | (np.abs(np.nan_to_num(v)) > MAX_ABS_VALUE)
+    if bad.any():
+        k = tuple(np.argwhere(bad)[0])
+        where = f"line {first_line + int(k[0])}: " if first_line is not None else f"row {int(k[0])}: "
+        raise InputError(path, where + str(_range_problem(float(v[k]), -math.inf, math.inf)), field=field)
+
+
+def whole_numbers(path: str | Path, values: np.ndarray, field: str, lo: int = 0, hi: int = int(MAX_ABS_VALUE),
+                  lines: Sequence[int] | None = None) -> np.ndarray:
+    """Float values that must be integers in ``[lo, hi]`` (sample indices, counters), as int64.
+
+    Refuses NaN, fractions and values out of range, so the cast can neither wrap around nor turn NaN
+    into the int64 minimum.
+
+    Parameters
+    ----------
+    values
+        (n,) float, e.g. a parsed index column.
+    lines
+        Optional file line number of each value, for the error message.
+
+    Returns
+    -------
+    (n,) int64, the same values.
+    """
+    v = np.asarray(values, dtype=float)
+    bad = ~np.isfinite(v) | (v != np.round(v)) | (v < lo) | (v > hi)
+    if bad.any():
+        k = int(np.flatnonzero(bad)[0])
+        where = f"line {lines[k]}" if lines is not None else f"row {k}"
+        raise InputError(path, f"{where}: {float(v[k]):g}; expected whole numbers {lo} .. {hi}", field=field)
+    return v.astype(np.int64)
+
+
 def parse_numeric(path: str | Path, rows: Sequence[tuple[int, Sequence[str]]], columns: Sequence[str],
                   empty_is_nan: bool = False, min_rows: int = 1) -> np.ndarray:
     """Parse already split rows into a float array, with an exact error for the first bad cell.
+
+    Cells follow :func:`parse_number`'s rules (decimal numbers, finite, ``|v| <=`` :data:`MAX_ABS_VALUE`),
+    except that ``nan`` cells are kept as NaN (missing values; readers that need complete data check).
 
     Parameters
     ----------
@@ -134,24 +247,24 @@ def parse_numeric(path: str | Path, rows: Sequence[tuple[int, Sequence[str]]], c
                 out[i, j] = np.nan
                 continue
             try:
-                if "_" in c:  # Python's float() accepts digit separators; data files never use them
-                    raise ValueError(c)
-                v = float(c)
+                v = _to_float(c)
             except ValueError:
                 raise InputError(path, f"line {lineno}: cell {c[:30]!r} is not a number; expected a decimal "
                                  "number", field=str(columns[j])) from None
-            if math.isinf(v):
-                raise InputError(path, f"line {lineno}: infinite value; expected a finite number",
+            if not math.isnan(v) and (math.isinf(v) or abs(v) > MAX_ABS_VALUE):
+                raise InputError(path, f"line {lineno}: {_range_problem(v, -math.inf, math.inf)}",
                                  field=str(columns[j]))
             out[i, j] = v
     return out
 
 
 def require_finite_columns(path: str | Path, data: np.ndarray, columns: Sequence[str]) -> None:
-    """Refuse columns that hold no finite value at all."""
+    """Refuse columns that hold no finite value at all, and any ±inf or out-of-range value (:func:`check_plausible`)."""
     ok = np.isfinite(data).any(axis=0)
     for j in np.flatnonzero(~ok):
         raise InputError(path, "column holds no finite value (all NaN/empty); expected data", field=str(columns[j]))
+    for j, c in enumerate(columns):
+        check_plausible(path, data[:, j], str(c))
 
 
 def check_rate(path: str | Path, rate: float, field: str = "rate") -> float:
@@ -578,7 +691,7 @@ def read_gaitmap_imu(path: str | Path, rate: float | None = None) -> dict[str, p
         stem = p.stem.lower()
         name = "left_sensor" if stem.endswith("left") else "right_sensor" if stem.endswith("right") else "sensor"
         out[name] = _imu_frame(p, {a: data[:, 2 + k] for k, a in enumerate(_IMU_COLUMNS)}, rate,
-                               sample=data[:, 1].astype(np.int64))
+                               sample=whole_numbers(p, data[:, 1], "index"))
     return out
 
 
@@ -637,10 +750,7 @@ def read_gaitmap_events(path: str | Path, rate: float = GAITMAP_IMU_RATE_HZ) -> 
     require_finite_columns(p, data, num_cols)
     df = pd.DataFrame({"foot": feet})
     for j, c in enumerate(num_cols):
-        col = data[:, j]
-        if np.any(np.isnan(col)) or np.any(col != np.round(col)) or np.any(col < 0):
-            raise InputError(p, "expected non-negative whole sample numbers", field=c)
-        df[c] = col.astype(np.int64)
+        df[c] = whole_numbers(p, data[:, j], c, lines=[ln for ln, _ in numeric_rows])
     for c in num_cols:
         if c not in ("s_id", "gsd_id"):
             df[f"{c}_s"] = df[c] / rate
@@ -902,6 +1012,6 @@ def read_gaitkit_json(path: str | Path, max_bytes: int = 64 * 1024 * 1024) -> Tr
 
 
 def _num(path: Path, v: object, field: str) -> float:
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-        raise InputError(path, f"{v!r}; expected a finite number", field=field)
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or abs(v) > MAX_ABS_VALUE:
+        raise InputError(path, f"{v!r}; expected a finite number (|v| <= {MAX_ABS_VALUE:g})", field=field)
     return float(v)
