@@ -41,6 +41,7 @@ from pathlib import Path
 import numpy as np
 
 from gaitlab.errors import InputError
+from gaitlab.io.tables import MAX_ABS_VALUE, check_rate, parse_number
 from gaitlab.io.xml import parse_xml
 
 NS = "http://www.xsens.com/mvn/mvnx"
@@ -117,8 +118,9 @@ def _floats(p: Path, text: str | None, expected: int, what: str, frame: int) -> 
     except ValueError:
         bad = next(s for s in parts if not _is_float(s))
         raise InputError(p, f"frame {frame}: non-numeric value {bad!r}; expected numbers", field=what) from None
-    if not np.all(np.isfinite(v)):
-        raise InputError(p, f"frame {frame}: non-finite value; expected finite numbers", field=what)
+    if not np.all(np.isfinite(v)) or np.any(np.abs(v) > MAX_ABS_VALUE):
+        raise InputError(p, f"frame {frame}: non-finite value or beyond +-{MAX_ABS_VALUE:g}; expected finite "
+                         "numbers", field=what)
     return v
 
 
@@ -147,13 +149,7 @@ def read_mvnx_recording(path: str | os.PathLike, max_bytes: int = MAX_BYTES) -> 
     subject = _child(root, "subject")
     if subject is None:
         raise InputError(p, "no <subject> element; expected <mvnx><subject frameRate=...>", field="subject")
-    try:
-        rate = float(subject.get("frameRate", ""))
-    except ValueError:
-        rate = float("nan")
-    if not np.isfinite(rate) or rate <= 0:
-        raise InputError(p, f"frameRate {subject.get('frameRate')!r}; expected a positive number (Hz)",
-                         field="frameRate")
+    rate = check_rate(p, parse_number(p, subject.get("frameRate", ""), "frameRate"), field="frameRate")
     segments = [s.get("label", "") for s in _children(_child(subject, "segments"), "segment")]
     if not segments or any(not s for s in segments):
         raise InputError(p, "no labelled <segment> elements; expected <segments><segment label=...>", field="segments")
@@ -168,7 +164,12 @@ def read_mvnx_recording(path: str | os.PathLike, max_bytes: int = MAX_BYTES) -> 
             connectors[j.get("label")] = ((c1.text or "").strip(), (c2.text or "").strip())
     cdefs = _children(_child(subject, "footContactDefinition"), "contactDefinition")
     if cdefs:
-        order = sorted(cdefs, key=lambda c: int(c.get("index", "0")))
+        index = [parse_number(p, c.get("index", "0"), "contactDefinition/@index", integer=True, lo=0)
+                 for c in cdefs]
+        if len(set(index)) != len(index):
+            raise InputError(p, f"contactDefinition indices {index}; expected unique indices",
+                             field="contactDefinition/@index")
+        order = [c for _, c in sorted(zip(index, cdefs, strict=True), key=lambda ic: ic[0])]
         contacts = [c.get("label", f"contact{i}") for i, c in enumerate(order)]
     else:
         contacts = list(DEFAULT_CONTACTS)
@@ -184,12 +185,9 @@ def read_mvnx_recording(path: str | os.PathLike, max_bytes: int = MAX_BYTES) -> 
     for k, fr in enumerate(_children(frames_el, "frame")):
         if fr.get("type", "normal") != "normal":
             continue
-        try:
-            t.append(float(fr.get("time", "")) / 1000.0)
-            idx.append(int(fr.get("index", "")))
-        except ValueError:
-            raise InputError(p, f"frame {k}: time {fr.get('time')!r} / index {fr.get('index')!r}; expected "
-                             "numbers (time in ms)", field="frame") from None
+        t.append(parse_number(p, fr.get("time", ""), "frame/@time", where=f"frame {k}: time (ms) ") / 1000.0)
+        idx.append(int(parse_number(p, fr.get("index", ""), "frame/@index", integer=True, lo=0,
+                                    where=f"frame {k}: index ")))
         o = _child(fr, "orientation")
         q = _child(fr, "position")
         if o is None or q is None:

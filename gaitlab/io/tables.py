@@ -156,9 +156,9 @@ def parse_number(path: str | Path, text: str, field: str, *, integer: bool = Fal
                          + (" (an integer)" if integer else ""), field=field) from None
     problem = "NaN; expected a number" if math.isnan(v) else _range_problem(v, lo, hi)
     if problem is None and integer and v != math.floor(v):
-        problem = f"{s[:30]!r} is not a whole number; expected an integer"
+        problem = "not a whole number; expected an integer"
     if problem is not None:
-        raise InputError(path, f"{where}{problem}", field=field)
+        raise InputError(path, f"{where}{s[:30]!r}: {problem}", field=field)
     return int(v) if integer else v
 
 

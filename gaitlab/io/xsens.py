@@ -43,6 +43,7 @@ import numpy as np
 import pandas as pd
 
 from gaitlab.errors import InputError
+from gaitlab.io.tables import check_plausible, whole_numbers
 
 #: Packet counters of Xsens MTw / Awinda are 16-bit and wrap at this value.
 COUNTER_MODULO = 65536
@@ -121,15 +122,18 @@ def read_mtmanager(path: str | os.PathLike) -> pd.DataFrame:
             raise InputError(p, f"non-numeric value {s.iloc[r]!r} at line {first_data_line + r}; expected a number",
                              field=col)
         data[col] = num.to_numpy(dtype=float)
+        check_plausible(p, data[col], col, first_line=first_data_line)
+    if "PacketCounter" not in data:
+        raise InputError(p, "the PacketCounter column holds no values; expected one packet counter per row",
+                         field="PacketCounter")
     df = pd.DataFrame(data)
     if df["PacketCounter"].isna().any():
         r = int(np.flatnonzero(df["PacketCounter"].isna().to_numpy())[0])
         raise InputError(p, f"empty packet counter at line {first_data_line + r}; expected an integer",
                          field="PacketCounter")
     pc = df["PacketCounter"].to_numpy()
-    if np.any(pc != np.round(pc)) or np.any(pc < 0) or np.any(pc >= COUNTER_MODULO):
-        raise InputError(p, f"values outside the integers 0..{COUNTER_MODULO - 1}", field="PacketCounter")
-    df["PacketCounter"] = pc.astype(np.int64)
+    df["PacketCounter"] = whole_numbers(p, pc, "PacketCounter", lo=0, hi=COUNTER_MODULO - 1,
+                                        lines=range(first_data_line, first_data_line + len(pc)))
     present = [c for c in MAT_COLUMNS if c in df]
     if present and len(present) != 9:
         missing = [c for c in MAT_COLUMNS if c not in df]
