@@ -313,7 +313,8 @@ def run(pipeline: Pipeline | str | os.PathLike, out: str | os.PathLike, *, only:
                 if st.kind == "report":
                     opts = dict(opts, stage_dirs={s.name: str(paths[s.name]) for s in stages
                                                   if s.name != st.name and s.name in paths},
-                                pipeline_name=pl.name, pipeline_file=str(pl.path))
+                                pipeline_name=pl.name, pipeline_file=str(pl.path),
+                                inputs={k: str(v) for k, v in pl.inputs.items()})
                 log.info("%s: running %s on %s with %s", st.name, st.kind, inp, opts)
                 try:
                     from gaitlab.io.atomic import paths_relative_to

@@ -481,7 +481,8 @@ def run(input: Path | str | None, outdir: Path | str, *, model: str = "all", mod
     rec = load_gait(input, side)
     if not rec.strides:
         raise InputError(rec.source, "no complete stride found; expected HS, TO and the next HS", field="events")
-    res: dict = {"input": rec.source, "side": rec.side, "mass_kg": rec.mass, "n_strides": len(rec.strides),
+    side_name = {"l": "left", "r": "right"}.get(rec.side, rec.side)
+    res: dict = {"input": rec.source, "side": side_name, "mass_kg": rec.mass, "n_strides": len(rec.strides),
                  "strides": [s.as_dict() for s in rec.strides], "checks": [], "warnings": list(rec.notes),
                  "figures": [], "tables": []}
     todo = MODELS if model == "all" else (model,)

@@ -11,7 +11,8 @@ from gaitlab.report import build_report
 
 
 def run(input: Path | None, outdir: Path, *, stage_dirs: dict[str, str] | None = None,
-        pipeline_name: str = "gaitlab", pipeline_file: str | None = None, title: str | None = None) -> dict:
+        pipeline_name: str = "gaitlab", pipeline_file: str | None = None, title: str | None = None,
+        inputs: dict[str, str] | None = None) -> dict:
     """Write ``outdir/report.html`` and ``outdir/results.json``.
 
     Parameters
@@ -20,10 +21,14 @@ def run(input: Path | None, outdir: Path, *, stage_dirs: dict[str, str] | None =
         Unused (the report reads every earlier stage); kept for the stage signature.
     stage_dirs
         Stage name -> output folder, in pipeline order.
+    inputs
+        Pipeline input name -> the path the run resolved (for the provenance section).
     """
     outdir = Path(outdir)
     stage_dirs = dict(stage_dirs or {})
     prov: dict[str, Any] = {"pipeline": pipeline_name, "pipeline_file": pipeline_file, "stages": {}}
+    if inputs:
+        prov["inputs"] = {k: {"path": str(v)} for k, v in inputs.items()}
     for name, folder in stage_dirs.items():
         man = Path(folder) / ".gaitlab-stage.json"
         if man.is_file():
