@@ -140,11 +140,18 @@ def _where(out: Path) -> str:
     return "finishing" if (out / "report").is_dir() else "startup/between stages"
 
 
-def _kill_cycle(pipe: Path, out: Path, ref: Path, delay: float, force: bool) -> dict:
-    """Start ``gaitlab run``, SIGKILL it after ``delay`` s, check, rerun to completion, compare."""
+def _kill_cycle(pipe: Path, out: Path, ref: Path, delay: float, force: bool, target: str | None) -> dict:
+    """Start ``gaitlab run``, SIGKILL it, check, rerun to completion, compare.
+
+    The kill comes ``delay`` s after the start (``target`` None) or ``delay`` s after the folder of
+    stage ``target`` starts being built (``.<target>.tmp-<pid>`` appears).
+    """
     args = ["run", str(pipe), "-o", str(out)] + (["--force"] if force else [])
     proc = subprocess.Popen(gaitlab_cmd(*args), env=_env(), stdout=subprocess.DEVNULL,
                             stderr=subprocess.PIPE, start_new_session=True)
+    if target is not None:
+        while proc.poll() is None and not any(p.is_dir() for p in out.glob(f".{target}.tmp-{proc.pid}")):
+            time.sleep(0.005)
     time.sleep(delay)
     alive = proc.poll() is None
     where = _where(out) if alive else "after exit"
@@ -165,7 +172,7 @@ def _kill_cycle(pipe: Path, out: Path, ref: Path, delay: float, force: bool) -> 
 
 
 def test_kill9_run_rerun_identical(tmp_path):
-    """20 seeded kills of ``gaitlab run`` (half on an empty OUT, half during ``--force`` over a complete OUT).
+    """20 seeded kills of ``gaitlab run``: 5 on an empty OUT, 15 during ``--force`` over a complete OUT.
 
     Expected after each: every visible file complete and byte-equal to the uninterrupted run,
     each stage folder with its manifest; the rerun exits 0 and leaves OUT byte-identical to
@@ -179,17 +186,24 @@ def test_kill9_run_rerun_identical(tmp_path):
     t_ref = time.perf_counter() - t0
     assert done.returncode == 0, done.stderr
     rng = random.Random(SEED)
-    plan = [(rng.uniform(0.05, 0.95) * t_ref, i % 2 == 1) for i in range(N_KILLS)]
+    # a quarter of the kills on an empty OUT (a first run resumed), the others during --force over a
+    # complete OUT; half at a random time of the run, half at a random moment inside a chosen stage
+    targets = [None, "ingest", None, "id", None, "phases", None, "report"]
+    plan = [(rng.uniform(0.05, 0.95) * t_ref if targets[i % 8] is None else rng.uniform(0.0, 0.25),
+             i % 8 not in (0, 5), targets[i % 8]) for i in range(N_KILLS + 10)]
     lanes = [plan[0::2], plan[1::2]]
     lock = threading.Lock()
     log: list[dict] = []
 
     def lane(k: int) -> None:
         out = tmp_path / f"out{k}"
-        for delay, force in lanes[k]:
+        for delay, force, target in lanes[k]:
+            with lock:
+                if sum(r["killed"] for r in log) >= N_KILLS:
+                    return
             if not force:
                 shutil.rmtree(out, ignore_errors=True)
-            rec = _kill_cycle(pipe, out, ref, delay, force)
+            rec = _kill_cycle(pipe, out, ref, delay, force, target)
             with lock:
                 log.append(rec)
 
@@ -197,7 +211,9 @@ def test_kill9_run_rerun_identical(tmp_path):
         list(ex.map(lane, range(2)))
     kills = [r for r in log if r["killed"]]
     where = sorted({r["where"] for r in kills})
-    print(f"uninterrupted run {t_ref:.2f} s; {len(kills)} kills of {len(log)} attempts; landed in {where}")
+    counts = {w: sum(r["where"] == w for r in kills) for w in where}
+    print(f"uninterrupted run {t_ref:.2f} s; {len(kills)} kills of {len(log)} attempts "
+          f"({sum(r['force'] for r in kills)} during --force); landed in {counts}")
     assert len(kills) >= 20
     # the kills span the run: at least three different stages were being built when killed
     assert len([w for w in where if w in ("ingest", "id", "phases", "report")]) >= 3, where
