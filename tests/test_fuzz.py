@@ -5,9 +5,9 @@ The battery itself is :mod:`tests.fuzz` (``make fuzz`` runs 10,000 cases).  Here
 peak RSS, SIGALRM hang guard, capped address space), plus a small sample through the real
 ``gaitlab info`` command in subprocesses to check the one-line ``gaitlab: error:`` / exit 3 contract.
 
-Cases the battery found crashing in readers owned by other engineers are listed in
-:data:`KNOWN_FAILURES` and run as strict expected failures: the suite stays green and turns red
-(XPASS) as soon as the owner fixes the reader, so the entry is removed.
+Cases the battery finds crashing are listed in :data:`KNOWN_FAILURES` while open and run as strict
+expected failures (XPASS turns the suite red once the reader is fixed, so the entry is removed).
+Cases that crashed once and were fixed are kept in :data:`FIXED_CASES` as regression tests.
 """
 
 from __future__ import annotations
@@ -30,28 +30,27 @@ SEED = 0
 
 #: (reader, case) of seed 0 -> what crashes, found by this battery, reported to the owner.
 KNOWN_FAILURES: dict[tuple[str, int], str] = {
-    # gaitlab/io/tables.py (owner B)
-    ("dflow", 6): "tables.read_vertical_grf: a finite Fz of 1e308 passes require_finite_columns, np.interp "
-                  "overflows and the returned table holds +-inf; expected a plausibility limit on |Fz|",
-    ("gaitmap_events", 2894): "tables.read_gaitmap_events: a whole-number index of 1e23 passes the checks and "
-                              "astype(int64) overflows to -9223372036854775808 (silent garbage)",
-    # gaitlab/io/opensim.py (owner B)
-    ("trc", 7321): "opensim.read_trc:139: NumFrames '-inf' -> int(float(...)) raises OverflowError, only ValueError "
-                   "is caught",
-    # gaitlab/io/osim.py (owner C2)
-    ("id_setup", 14): "osim.read_id_setup:745: an unknown encoding in the XML declaration (encoding='UTFinf') "
-                      "raises LookupError from the parser, not caught",
-    ("osim", 4045): "osim.read_osim:539: unknown encoding in the XML declaration -> uncaught LookupError",
-    # gaitlab/io/mvnx.py (owner E)
-    ("mvnx", 8): "mvnx._parse:145: unknown encoding in the XML declaration -> uncaught LookupError",
-    ("mvnx", 8247): "mvnx.read_mvnx_recording:194: contactDefinition/@index '1e400' -> int() ValueError in the "
-                    "sort key, uncaught",
-    # gaitlab/io/xsens.py (owner E)
-    ("xsens", 1368): "xsens.read_mtmanager: a cell 'Infinity' / '1e400' is parsed as +-inf and returned; expected "
-                     "an InputError for non-finite samples",
-    ("xsens", 7892): "xsens.read_mtmanager:125: header columns swapped so 'PacketCounter' is missing -> KeyError; "
-                     "expected an InputError naming the column",
-    # gaitlab/pipeline.py (pipeline owner) and gaitlab/datasets.py (foundation)
+    # empty: the 13 crash signatures of the first 10k run (docs/hardening.md section 3) are fixed and each has
+    # a regression test in its reader's test file; add a (reader, case) here only while a new one is open.
+}
+
+
+#: (reader, case) of seed 0 that crashed a reader in the first 10k run (docs/hardening.md section 3, signatures
+#: 1-13) -> where it crashed.  All are fixed; each must stay a correct read or a clean GaitlabError.
+FIXED_CASES: dict[tuple[str, int], str] = {
+    ("mvnx", 8): "mvnx: unknown encoding in the XML declaration -> LookupError (now gaitlab.io.xml.parse_xml)",
+    ("mvnx", 8247): "mvnx: contactDefinition/@index '1e400' -> int() ValueError",
+    ("osim", 4045): "osim.read_osim: unknown XML encoding -> LookupError",
+    ("id_setup", 14): "osim.read_id_setup: unknown XML encoding -> LookupError",
+    ("xsens", 1368): "xsens.read_mtmanager: 'Infinity' / '1e400' cells returned as +-inf",
+    ("xsens", 7892): "xsens.read_mtmanager: swapped header leaves PacketCounter empty -> KeyError",
+    ("gaitmap_events", 2894): "tables.read_gaitmap_events: index 1e23 -> int64 overflow",
+    ("dflow", 6): "tables.read_vertical_grf: Fz 1e308 -> np.interp gives +-inf",
+    ("trc", 7321): "opensim.read_trc: NumFrames/NumMarkers -inf -> OverflowError",
+    ("pipeline", 599): "pipeline.load: stage input that is an array / table -> TypeError",
+    ("pipeline", 7299): "pipeline.load: subject = [1] -> TypeError from dict()",
+    ("pipeline", 7839): "pipeline._resolve_input: NUL in an input path -> ValueError",
+    ("pipeline", 31): "datasets.path: file = [...] -> TypeError",
 }
 
 
@@ -100,6 +99,15 @@ def test_known_failure(reader, case, tmp_path):
         pytest.skip(f"not every seed file of {reader} is available here; the case would differ")
     r = run_case(reader, case, SEED, tmp_path)
     assert r.outcome != "FAILURE", f"{r.detail} at {r.where}"
+
+
+@pytest.mark.parametrize("reader,case", sorted(FIXED_CASES), ids=[f"{r}-{c}" for r, c in sorted(FIXED_CASES)])
+def test_fixed_case_stays_fixed(reader, case, tmp_path):
+    """Regression: a case that once crashed its reader (FIXED_CASES) is now a correct read or a clean error."""
+    if len(available_seeds(reader)) < len(READERS[reader].seeds):  # the case key picks among all seeds
+        pytest.skip(f"not every seed file of {reader} is available here; the case would differ")
+    r = run_case(reader, case, SEED, tmp_path)
+    assert r.outcome != "FAILURE", f"{FIXED_CASES[(reader, case)]}: {r.detail} at {r.where}\n{r.traceback}"
 
 
 @pytest.mark.parametrize("reader", sorted(READERS))
