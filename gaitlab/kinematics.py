@@ -540,6 +540,11 @@ def _legs_present(markers: Mapping[str, np.ndarray], marker_set: str) -> tuple[s
     return tuple(legs)
 
 
+def legs_with_markers(markers: Mapping[str, np.ndarray], marker_set: str) -> tuple[str, ...]:
+    """Legs whose markers of ``marker_set`` are all present by name (subset of ("left", "right"))."""
+    return _legs_present(markers, marker_set)
+
+
 def used_markers(markers: Mapping[str, Any], marker_set: str = "auto", *, chord: bool = False) -> list[str]:
     """Names of the markers :func:`sagittal_kinematics` reads for this trial (as spelled in ``markers``).
 
@@ -1006,3 +1011,77 @@ def from_ik_mot(df: Any, *, in_degrees: bool = True, hip_in_pelvis: tuple[float,
                               joint_centres={"pelvis": np.column_stack([x, z])}, foot_points={}, foot_markers={},
                               segment_lengths={}, foot_offset={s: 0.0 for s in legs}, rotation=np.eye(3),
                               pitch_from="pelvis", notes=tuple(notes))
+
+
+def plug_in_gait_options(markers: Mapping[str, np.ndarray], measurements: Mapping[str, float],
+                         virtual: Mapping[str, np.ndarray] | None = None, legs: tuple[str, ...] = SIDES
+                         ) -> tuple[dict[str, Any], list[str]]:
+    """Options of :func:`sagittal_kinematics` that reproduce Plug-in Gait's joint centres from what a trial records.
+
+    Parameters
+    ----------
+    markers
+        name -> (n, 3) m (Plug-in Gait marker set).
+    measurements
+        :attr:`gaitlab.trial.Subject.measurements` (SI): ``leg_length_{side}``, ``asis_trochanter_{side}``,
+        ``inter_asis``, ``knee_width_{side}``, ``ankle_width_{side}``, ``marker_diameter``.
+    virtual
+        Plug-in Gait virtual points, name -> (n, 3) m in the same frame as ``markers`` (``LFEO``: knee centre,
+        ``LTIO``: ankle centre), used only when the widths were not recorded.
+    legs
+        Legs to configure.
+
+    Returns
+    -------
+    options, notes
+        ``hjc="davis"`` with ``hjc_params`` (Plug-in Gait's θ, β) when both leg lengths are recorded;
+        ``joint_widths`` when knee and ankle widths are recorded for every leg, else recovered from the
+        virtual points (width = 2 (median |KNE - FEO| - marker radius), the subject measurement Nexus used);
+        ``marker_diameter``.  Empty options: markers-only centres (Harrington hip, KNE / ANK).
+    """
+    lut = _lookup(markers)
+    d = float(measurements.get("marker_diameter", PIG_MARKER_DIAMETER_MM * 1e-3))
+    opts: dict[str, Any] = {"marker_diameter": d}
+    notes: list[str] = []
+    m = measurements
+    if all(f"leg_length_{s}" in m for s in legs):
+        hp: dict[str, Any] = {"leg_length": {s: m[f"leg_length_{s}"] for s in legs},
+                              "theta": PIG_DAVIS_THETA_RAD, "beta": PIG_DAVIS_BETA_RAD}
+        if all(f"asis_trochanter_{s}" in m for s in legs):
+            hp["asis_trochanter"] = {s: m[f"asis_trochanter_{s}"] for s in legs}
+        if "inter_asis" in m:
+            hp["inter_asis"] = m["inter_asis"]
+        opts |= {"hjc": "davis", "hjc_params": hp}
+        notes.append("Plug-in Gait hip centres: Davis regression with the recorded leg length"
+                     + (", ASIS-trochanter distance" if "asis_trochanter" in hp else "")
+                     + (", inter-ASIS distance" if "inter_asis" in hp else ""))
+    wands = all(any(n.upper() in lut for n in _side_names("pig", s, r)) for s in legs
+                for r in ("thigh_wand", "shank_wand"))
+    widths: dict[str, dict[str, float]] = {}
+    source = ""
+    if all(f"{j}_width_{s}" in m for j in ("knee", "ankle") for s in legs):
+        widths = {j: {s: m[f"{j}_width_{s}"] for s in legs} for j in ("knee", "ankle")}
+        source = "recorded knee / ankle widths"
+    elif virtual:
+        vlut = {k.upper(): k for k in virtual}
+        rec: dict[str, dict[str, float]] = {"knee": {}, "ankle": {}}
+        for s in legs:
+            S = _PREFIX["pig"][s]
+            for j, marker, centre in (("knee", "KNE", "FEO"), ("ankle", "ANK", "TIO")):
+                if f"{S}{marker}" in lut and f"{S}{centre}" in vlut:
+                    dist = np.linalg.norm(np.asarray(markers[lut[f"{S}{marker}"]], dtype=float)
+                                          - np.asarray(virtual[vlut[f"{S}{centre}"]], dtype=float), axis=1)
+                    if np.isfinite(dist).sum() >= 3:
+                        w = 2.0 * (float(np.nanmedian(dist)) - d / 2)
+                        if 0.02 < w < 0.3:
+                            rec[j][s] = w
+        if all(s in rec[j] for j in rec for s in legs):
+            widths = rec
+            source = "knee / ankle widths recovered from the Plug-in Gait virtual points (KNE-FEO, ANK-TIO)"
+    if widths and wands:
+        opts["joint_widths"] = widths
+        notes.append(f"Plug-in Gait knee / ankle centres by the chord function: {source}, marker diameter "
+                     f"{d * 1e3:.1f} mm")
+    elif widths:
+        notes.append(f"{source} not used: the thigh / shank wand markers (THI, TIB) are missing")
+    return opts, notes

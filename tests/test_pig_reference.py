@@ -1,204 +1,138 @@
-"""Plug-in Gait validation (issue 3 §6c): gaitlab's sagittal moments vs the PiG moments in the files.
+"""Plug-in Gait validation (issue 3 §6c) through what users run: ``gaitlab id FILE.c3d`` (the ``id`` stage).
 
-Pipeline under test: ``gaitlab.io.read.read_trial`` (markers, force plates at the point rate) ->
-markers gap-filled (≤ 10 frames) and low-passed at 6 Hz (2nd-order Butterworth, zero lag) ->
-``gaitlab.kinematics.sagittal_kinematics`` (Plug-in Gait marker set, pelvis pitch, knee and ankle
-centres by the PiG chord function) -> Winter segment table scaled to the trial
-(``gaitlab.model.anthropometry``) -> 7-link model with sliding knee / ankle joints
-(``gaitlab.model.sagittal``) -> ``gaitlab.dynamics.inverse_dynamics`` with each plate contact
-assigned to the foot whose markers are nearest its COP (``gaitlab.dynamics.assign_loads``).
+Path under test: :func:`gaitlab.io.c3d.read_c3d` (markers, plates, the file's ``PROCESSING`` subject
+measurements into ``Subject.measurements``, PiG virtual points and moments into ``model_outputs``) ->
+:func:`gaitlab.stages.id.run`: markers gap-filled and low-passed at the residual-analysis cutoff ->
+:func:`gaitlab.kinematics.plug_in_gait_options` (Davis hip centres from the recorded leg length / ASIS-trochanter /
+inter-ASIS distances, chord-function knee / ankle centres from the recorded knee / ankle widths — or, without
+``PROCESSING``, from the widths the PiG virtual points imply) -> 7-link model with sliding knee / ankle joints
+-> Pinocchio ID with each plate contact assigned to the nearest foot -> ``results.json`` ``validation.plug_in_gait``
+and ``checks`` (r and RMS per joint against the file's PiG moments, stance with measured GRF).
 
-PiG's sign convention, checked on the data (correlation of each component of ``*Moment`` with
-gaitlab's internal extensor-positive moments, both files, all joints): component 0 (X, the
-flexion / extension axis) with sign +1 — PiG's X moment is internal, hip / knee extension and
-ankle plantarflexion positive, already divided by body mass (N·m/kg after gaitlab's reader).
-
-Comparison window: frames where the side's foot is loaded on a plate (|Fz| > 20 N) — stance with
-measured GRF; elsewhere PiG has no force to work with either.
+PiG's sign convention, checked on the data in an earlier version of this test (correlation of each component
+of ``*Moment`` with gaitlab's internal extensor-positive moments, both files, all joints): component 0 with sign
++1, already divided by body mass.  A sign error would give r < 0 here.
 """
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
-from gaitlab.kinematics import (
-    PIG_DAVIS_BETA_RAD,
-    PIG_DAVIS_THETA_RAD,
-    apply_rotation,
-    sagittal_kinematics,
-    used_markers,
-    valid_window,
-)
-
-#: Acceptance at the ankle in stance (issue 3 §6c).
-ANKLE_R_MIN = 0.95
-ANKLE_RMS_MAX = 0.15  # N·m/kg
-#: Winter (2009) Fig. 4.1 / Table 4.1: greater trochanter to glenohumeral joint = 0.818 H - 0.530 H.
-HAT_LENGTH_PER_HEIGHT = 0.818 - 0.530
-#: Plug-in Gait default marker diameter, m.
-MARKER_DIAMETER = 0.014
+from gaitlab.stages.id import PIG_ANKLE_R_MIN, PIG_ANKLE_RMS_MAX_NM_KG
 
 
-def _virtual(c3d, trial, name):
-    labels = c3d["parameters"]["POINT"]["LABELS"]["value"]
-    v = (c3d["data"]["points"][:3, labels.index(name), :].T * 1e-3) @ np.asarray(trial.lab_rotation).T
-    v[np.all(v == 0, axis=1)] = np.nan
-    return v
+def _stage(path, outdir):
+    from gaitlab.stages.id import run
+
+    return run(path, outdir, figures=False)
 
 
-def pig_id(path, *, centres: str) -> dict:
-    """Run the pipeline on one PiG file; return per-side/joint metrics and a few facts.
-
-    ``centres``: 'processing' (Davis HJC + chord with the file's PROCESSING widths),
-    'recovered' (Harrington HJC + chord offsets recovered from the file's PiG virtual points
-    KNE->?FEO, ANK->?TIO: width / 2 + marker radius), 'markers' (Harrington HJC, KNE / ANK).
-    """
-    import ezc3d
-
-    from gaitlab.dynamics import assign_loads, inverse_dynamics
-    from gaitlab.io.read import read_trial
-    from gaitlab.model.anthropometry import segment_parameters
-    from gaitlab.model.sagittal import build_model
-    from gaitlab.signal import butter_lowpass, derivative, fill_gaps
-
-    trial = read_trial(path)
-    c3d = ezc3d.c3d(str(path))
-    rate = trial.point_rate
-    need = used_markers(trial.markers, "pig", chord=centres != "markers")
-    a, b = valid_window(trial.markers, need, max_gap=10)  # the window where every marker used is seen
-    markers = {n: butter_lowpass(fill_gaps(trial.markers[n][a:b], 10, n)[0], rate, 6.0) for n in need}
-
-    options: dict = {"pitch_from": "pelvis"}
-    if centres == "processing":
-        P = {k: float(np.ravel(v["value"])[0]) for k, v in c3d["parameters"]["PROCESSING"].items()
-             if not k.startswith("__")}
-        options |= {"hjc": "davis",
-                    "hjc_params": {"leg_length": {"left": P["LLegLength"] / 1e3, "right": P["RLegLength"] / 1e3},
-                                   "asis_trochanter": {"left": P["LAsisTrocanterDistance"] / 1e3,
-                                                       "right": P["RAsisTrocanterDistance"] / 1e3},
-                                   "inter_asis": P["InterAsisDistance"] / 1e3,
-                                   "theta": PIG_DAVIS_THETA_RAD, "beta": PIG_DAVIS_BETA_RAD},
-                    "joint_widths": {"knee": {"left": P["LKneeWidth"] / 1e3, "right": P["RKneeWidth"] / 1e3},
-                                     "ankle": {"left": P["LAnkleWidth"] / 1e3, "right": P["RAnkleWidth"] / 1e3}}}
-    elif centres == "recovered":
-        def width(S, marker, virtual):
-            d = np.linalg.norm(trial.markers[S + marker] - _virtual(c3d, trial, S + virtual), axis=1)
-            return 2.0 * (float(np.nanmedian(d)) - MARKER_DIAMETER / 2)
-
-        options["joint_widths"] = {"knee": {"left": width("L", "KNE", "FEO"), "right": width("R", "KNE", "FEO")},
-                                   "ankle": {"left": width("L", "ANK", "TIO"), "right": width("R", "ANK", "TIO")}}
-    kin = sagittal_kinematics(markers, rate, marker_diameter=MARKER_DIAMETER, path=path, **options)
-
-    plates = [tuple(apply_rotation(x, kin.rotation)[a:b] for x in (fp.force, fp.cop, fp.free_moment))
-              for fp in trial.plates_at_point_rate()]
-    mass = trial.subject.mass
-    mass_source = "PROCESSING:Bodymass"
-    if mass is None:
-        # the mass Nexus normalised by: |plate force| / |PiG GroundReactionForce (N/kg)| while loaded
-        ratios = []
-        for S in "LR":
-            g = np.linalg.norm(trial.model_outputs[S + "GroundReactionForce"][a:b], axis=1)
-            for force, _, _ in plates:
-                f = np.linalg.norm(force, axis=1)
-                on = (g > 5.0) & (f > 300.0)
-                if on.sum() > 5:
-                    ratios.append(float(np.median(f[on] / g[on])))
-        mass = float(np.median(ratios))
-        mass_source = "plate force / PiG GroundReactionForce"
-    loads, log = assign_loads(plates, kin.foot_markers)
-    if "hat" in kin.segment_lengths:  # C7 present: hip centre to C7
-        hat = kin.segment_lengths["hat"]
-    else:  # lower-body set: Winter's proportion of the recorded height (leg moments do not depend on it)
-        hat = HAT_LENGTH_PER_HEIGHT * trial.subject.height
-    params = segment_parameters(mass, kin.model_lengths(hat_length=hat), foot_com=kin.foot_com())
-    model = build_model(params, legs=kin.legs, sliding=("knee", "ankle"))
-    q = kin.to_q(model)
-    res = inverse_dynamics(model, q, derivative(q, rate), derivative(q, rate, 2), loads, time=kin.time)
-    out = {"mass": mass, "mass_source": mass_source, "window": (a, b), "contacts": log, "metrics": {}}
-    for side in kin.legs:
-        S = side[0].upper()
-        stance = np.abs(loads[side].force[:, 1]) > 20.0
-        for joint in ("hip", "knee", "ankle"):
-            key = next(k for k in trial.model_outputs if k.startswith(f"{S}{joint.capitalize()}Moment"))
-            pig3 = trial.model_outputs[key][a:b]
-            pig = pig3[:, 0]
-            ours = res.moment[f"{side[0]}_{joint}"] / mass
-            sel = stance & np.isfinite(pig) & np.isfinite(ours)
-            rs = [float(np.corrcoef(ours[sel], pig3[sel, c])[0, 1]) for c in range(3)]
-            best = int(np.argmax(np.abs(rs)))
-            d = ours[sel] - pig[sel]
-            # PiG's output low-passed like our markers (6 Hz): separates its frame-to-frame noise
-            fin = np.isfinite(pig)
-            pig_f = np.full_like(pig, np.nan)
-            pig_f[fin] = butter_lowpass(pig[fin], rate, 6.0)
-            df = ours[sel] - pig_f[sel]
-            out["metrics"][f"{side[0]}_{joint}"] = {
-                "r": float(np.corrcoef(ours[sel], pig[sel])[0, 1]), "rms": float(np.sqrt(np.mean(d * d))),
-                "r_pig_6hz": float(np.corrcoef(ours[sel], pig_f[sel])[0, 1]),
-                "rms_pig_6hz": float(np.sqrt(np.mean(df * df))),
-                "frames": int(sel.sum()), "pig_peak": float(np.max(np.abs(pig[sel]))),
-                "best_component": best, "best_sign": int(np.sign(rs[best]))}
-    return out
+def _report(record_property, name, res):
+    v = res["validation"]["plug_in_gait"]
+    for k, m in v.items():
+        record_property(f"{name}:{k}", f"r={m['r']:.3f} rms={m['rms_Nm_kg']:.3f} N.m/kg (vs PiG at 6 Hz: "
+                        f"r={m['r_pig_6hz']:.3f} rms={m['rms_pig_6hz_Nm_kg']:.3f}) n={m['frames']}")
+    print(name, res["cutoff_hz"], {k: (round(m["r"], 3), round(m["rms_Nm_kg"], 3)) for k, m in v.items()})
 
 
-def _report(record_property, name, out):
-    for k, m in out["metrics"].items():
-        record_property(f"{name}:{k}", f"r={m['r']:.3f} rms={m['rms']:.3f} N.m/kg (vs PiG at 6 Hz: "
-                        f"r={m['r_pig_6hz']:.3f} rms={m['rms_pig_6hz']:.3f}) n={m['frames']}")
-    print(name, {k: (round(m["r"], 3), round(m["rms"], 3), round(m["r_pig_6hz"], 3), round(m["rms_pig_6hz"], 3))
-                 for k, m in out["metrics"].items()})
+def test_pig_motion3_cli(shared, tmp_path, record_property):
+    """``gaitlab id PiG_Motion3_FF.c3d`` (Nexus, 74 kg, 3 plates, PROCESSING widths).  Tolerance: ankle in stance
+    r ≥ 0.95 and RMS ≤ 0.15 N·m/kg (issue 3 §6c) on both sides, as results.json checks that pass; reference: the
+    file's own ``LAnkleMoment`` / ``RAnkleMoment``.  Measured (residual cutoff 13.0 Hz): ankle r 0.999 / 0.999,
+    RMS 0.034 / 0.033 N·m/kg (l / r); knee r 0.97 / 0.97, RMS 0.14 / 0.10; hip r 0.98 / 0.97, RMS 0.10 / 0.12
+    (3-D PiG moments about the segment axes vs a sagittal model; the other joints must only correlate r > 0.9)."""
+    from click.testing import CliRunner
 
+    from gaitlab.cli import cli
 
-def test_pig_motion3_ankle(shared, record_property):
-    """PiG_Motion3_FF.c3d (Nexus, 74 kg, 3 plates).  Tolerance: ankle in stance r ≥ 0.95 and RMS ≤ 0.15
-    N·m/kg (issue 3 §6c) on both sides; reference: the file's own ``LAnkleMoment`` / ``RAnkleMoment``.
-    Measured: ankle r 0.999 / 0.999, RMS 0.036 / 0.034 N·m/kg (l / r); knee r 0.97 / 0.98, RMS 0.14 /
-    0.10; hip r 0.98 / 0.97, RMS 0.10 / 0.11 (3-D PiG moments about the segment axes vs a sagittal
-    model)."""
-    out = pig_id(shared("btkdata", "PiG/PiG_Motion3_FF.c3d"), centres="processing")
-    _report(record_property, "PiG_Motion3_FF", out)
-    assert out["mass"] == 74.0
-    assert [c["side"] for c in out["contacts"]] == ["left", "right", "left"]
+    path = shared("btkdata", "PiG/PiG_Motion3_FF.c3d")
+    out = tmp_path / "pig"
+    r = CliRunner().invoke(cli, ["id", str(path), "-o", str(out), "--no-figures"])
+    assert r.exit_code == 0, r.output
+    res = json.loads((out / "results.json").read_text())
+    _report(record_property, "PiG_Motion3_FF", res)
+    assert res["mass"] == 74.0 and res["mass_source"] == "recording"
+    assert [c["side"] for c in res["contacts"]] == ["left", "right", "left"]
+    assert any("Davis" in w for w in res["warnings"]) and any("recorded knee / ankle widths" in w
+                                                                for w in res["warnings"])
+    v = res["validation"]["plug_in_gait"]
     for side in "lr":
-        m = out["metrics"][f"{side}_ankle"]
+        m = v[f"{side}_ankle"]
         assert m["frames"] > 50
-        assert m["r"] >= ANKLE_R_MIN and m["rms"] <= ANKLE_RMS_MAX, m
-    for k, m in out["metrics"].items():  # the other joints are reported; a gross error still fails
+        assert m["r"] >= PIG_ANKLE_R_MIN and m["rms_Nm_kg"] <= PIG_ANKLE_RMS_MAX_NM_KG, m
+    for k, m in v.items():
         assert m["r"] > 0.9, (k, m)
-        # PiG's sign convention read off the data: X component, same sign as gaitlab's extensor +
-        assert (m["best_component"], m["best_sign"]) == (0, 1), (k, m)
+    ankle_checks = [c for c in res["checks"] if "Plug-in Gait" in c["name"] and "ankle" in c["name"]]
+    assert len(ankle_checks) == 4 and all(c["pass"] is True for c in ankle_checks)
+    assert len([c for c in res["checks"] if "Plug-in Gait" in c["name"]]) == 12
 
 
-def test_pluginc3d_ankle(shared, record_property):
-    """c3d.org sample09 PlugInC3D.c3d (2 plates, no PROCESSING section: no body mass, no joint widths).
-    Body mass from the file: plate force / PiG GroundReactionForce (N/kg) = 66.4 kg.  Knee / ankle
-    offsets (width / 2 + marker radius) recovered from the file's PiG virtual points (KNE->FEO,
-    ANK->TIO distances, constant to 0.04 mm): the subject measurements PiG used, not its results.
-    Tolerance: ankle in stance r ≥ 0.95 and RMS ≤ 0.15 N·m/kg (issue 3 §6c).  Measured: ankle r
-    0.997 / 0.997, RMS 0.070 / 0.086 (l / r); right knee r 0.995 RMS 0.07, right hip r 0.98 RMS 0.13;
-    left knee / hip r 0.50 / 0.65, RMS 0.20 / 0.50: the file's PiG left hip / knee moments carry
-    frame-to-frame spikes (0.51 / 0.18 N·m/kg RMS above 6 Hz in stance); against PiG low-passed at
-    6 Hz they agree at r 0.93 / 0.99, RMS 0.09 / 0.07 (asserted r > 0.9)."""
-    out = pig_id(shared("btkdata", "c3d.org/sample09/PlugInC3D.c3d"), centres="recovered")
-    _report(record_property, "PlugInC3D", out)
-    assert out["mass"] == pytest.approx(66.4, abs=0.5)
+def test_pluginc3d_stage(shared, tmp_path, record_property):
+    """c3d.org sample09 PlugInC3D.c3d (2 plates, no PROCESSING section: no body mass, no joint widths).  The stage
+    takes the body mass from the file (plate force / PiG GroundReactionForce in N/kg = 66.4 kg) and the knee /
+    ankle widths from the PiG virtual points (KNE->FEO, ANK->TIO: width / 2 + marker radius) — the subject
+    measurements PiG used, not its results.  Tolerance: ankle in stance r ≥ 0.95 and RMS ≤ 0.15 N·m/kg (issue 3
+    §6c).  Measured (cutoff 6.7 Hz): ankle r 0.995 / 0.997, RMS 0.068 / 0.085 (l / r); right knee r 0.99 RMS 0.08,
+    right hip r 0.96 RMS 0.15; left knee / hip r 0.47 / 0.62, RMS 0.21 / 0.52: the file's PiG left hip / knee
+    moments carry frame-to-frame spikes; against PiG low-passed at 6 Hz they agree at r 0.94 / 0.99, RMS
+    0.09 / 0.07 (asserted r > 0.9)."""
+    res = _stage(shared("btkdata", "c3d.org/sample09/PlugInC3D.c3d"), tmp_path / "p")
+    _report(record_property, "PlugInC3D", res)
+    assert res["mass"] == pytest.approx(66.4, abs=0.5)
+    assert res["mass_source"].startswith("plate force")
+    assert any("recovered from the Plug-in Gait virtual points" in w for w in res["warnings"])
+    v = res["validation"]["plug_in_gait"]
     for side in "lr":
-        m = out["metrics"][f"{side}_ankle"]
+        m = v[f"{side}_ankle"]
         assert m["frames"] > 30
-        assert m["r"] >= ANKLE_R_MIN and m["rms"] <= ANKLE_RMS_MAX, m
+        assert m["r"] >= PIG_ANKLE_R_MIN and m["rms_Nm_kg"] <= PIG_ANKLE_RMS_MAX_NM_KG, m
     for k in ("l_hip", "l_knee"):
-        assert out["metrics"][k]["r_pig_6hz"] > 0.9, out["metrics"][k]
+        assert v[k]["r_pig_6hz"] > 0.9, v[k]
+    assert all(c["pass"] is not False for c in res["checks"])
 
 
 @pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
-    "Markers-only joint centres (KNE / ANK markers, Harrington HJC) on PlugInC3D.c3d: the file has no "
-    "knee / ankle widths, and the ANK marker lies 19-22 mm posterior of PiG's ankle centre (TIO) in the "
-    "sagittal plane, i.e. ~0.15 N·m/kg of GRF lever at the ankle.  Measured: ankle stance r 0.966 / 0.988, "
-    "RMS 0.190 / 0.169 N·m/kg (l / r).  With the chord-function centres it passes (test_pluginc3d_ankle)."))
-def test_pluginc3d_ankle_markers_only(shared, record_property):
-    out = pig_id(shared("btkdata", "c3d.org/sample09/PlugInC3D.c3d"), centres="markers")
-    _report(record_property, "PlugInC3D markers-only", out)
+    "Markers-only joint centres (KNE / ANK markers, Harrington HJC) on PlugInC3D.c3d, i.e. the stage's fallback "
+    "when the trial carries neither widths nor PiG virtual points: the ANK marker lies 19-22 mm posterior of "
+    "PiG's ankle centre (TIO) in the sagittal plane, ~0.15 N·m/kg of GRF lever at the ankle.  With the recovered "
+    "widths it passes (test_pluginc3d_stage)."))
+def test_pluginc3d_markers_only(shared, tmp_path, record_property):
+    from gaitlab.io.read import read_trial
+
+    trial = read_trial(shared("btkdata", "c3d.org/sample09/PlugInC3D.c3d"))
+    keep = {k: v for k, v in trial.model_outputs.items() if trial.model_units[k] != "m"}  # drop the virtual points
+    d = trial.with_(model_outputs=keep, model_units={k: trial.model_units[k] for k in keep}).save(tmp_path / "t")
+    res = _stage(d, tmp_path / "p")
+    _report(record_property, "PlugInC3D markers-only", res)
+    assert not any("chord" in w for w in res["warnings"])
+    v = res["validation"]["plug_in_gait"]
     for side in "lr":
-        m = out["metrics"][f"{side}_ankle"]
-        assert m["r"] >= ANKLE_R_MIN and m["rms"] <= ANKLE_RMS_MAX, m
+        m = v[f"{side}_ankle"]
+        assert m["r"] >= PIG_ANKLE_R_MIN and m["rms_Nm_kg"] <= PIG_ANKLE_RMS_MAX_NM_KG, m
+
+
+def test_plug_in_gait_options_known_answers():
+    """plug_in_gait_options: recorded widths win over the virtual points; widths recovered from virtual points at a
+    known distance (KNE 65 mm from FEO, 14 mm markers -> 2 (65 - 7) = 116 mm); no widths without the wands."""
+    from gaitlab.kinematics import plug_in_gait_options
+
+    n = 20
+    z = np.zeros((n, 3))
+    markers = {f"{S}{m}": z + i for S in "LR" for i, m in enumerate(("KNE", "ANK", "THI", "TIB"))}
+    virtual = {f"{S}FEO": markers[f"{S}KNE"] + [0.0, 0.065, 0.0] for S in "LR"}
+    virtual |= {f"{S}TIO": markers[f"{S}ANK"] + [0.0, 0.045, 0.0] for S in "LR"}
+    meas = {f"{j}_width_{s}": w for s in ("left", "right") for j, w in (("knee", 0.1), ("ankle", 0.07))}
+    meas |= {"leg_length_left": 0.9, "leg_length_right": 0.91}
+    opts, _ = plug_in_gait_options(markers, meas, virtual)
+    assert opts["joint_widths"]["knee"]["left"] == 0.1 and opts["hjc"] == "davis"
+    assert opts["hjc_params"]["leg_length"] == {"left": 0.9, "right": 0.91}
+    opts, notes = plug_in_gait_options(markers, {}, virtual)
+    assert opts["joint_widths"]["knee"]["right"] == pytest.approx(0.116, abs=1e-12)
+    assert opts["joint_widths"]["ankle"]["left"] == pytest.approx(0.076, abs=1e-12)
+    assert "hjc" not in opts and any("virtual points" in x for x in notes)
+    no_wands = {k: v for k, v in markers.items() if not k.endswith(("THI", "TIB"))}
+    opts, notes = plug_in_gait_options(no_wands, meas, virtual)
+    assert "joint_widths" not in opts and any("wand" in x for x in notes)

@@ -67,6 +67,15 @@ LEG2D_REFRESULTS_TABLE = {
 #: Tolerance of the synthetic-truth check, N·m RMS per joint (filtering and finite differences of a
 #: 100 Hz C3D; measured 0.5-2.1 N·m on data/demo).
 SYNTH_RMS_TOLERANCE_NM = 3.0
+#: Joints of the Plug-in Gait route that follow the measured joint centres: PiG's moment arms are its own joint
+#: centres in every frame; a rigid chain moves them by the segment-length changes (measured on PlugInC3D.c3d:
+#: right ankle stance RMS vs PiG 0.21 N·m/kg rigid, 0.09 sliding).
+PIG_SLIDING = ("knee", "ankle")
+#: Issue 3 §6c: gaitlab's sagittal ankle moment vs the Plug-in Gait moment stored in the file, stance.
+PIG_ANKLE_R_MIN = 0.95
+PIG_ANKLE_RMS_MAX_NM_KG = 0.15
+#: |Fz| above which a foot counts as loaded (stance with measured GRF) in the Plug-in Gait comparison, N.
+PIG_STANCE_FZ_N = 20.0
 #: Longest marker gap filled by spline (s); longer gaps are refused.
 MAX_GAP_S = 0.1
 SIDE_LETTERS = {"left": "L", "right": "R"}
@@ -281,7 +290,7 @@ def generic_kinematics(trial: Any, preset: Preset, cutoff: float | None, body_ma
     -------
     model, q, qd, qdd, frames (slice), cutoff (Hz), cutoff source, feet (side -> (n, k, 3) m), rotation, notes
     """
-    from gaitlab.kinematics import sagittal_kinematics
+    from gaitlab.kinematics import detect_marker_set, legs_with_markers, plug_in_gait_options, sagittal_kinematics
     from gaitlab.model.anthropometry import segment_parameters
     from gaitlab.model.sagittal import build_model
     from gaitlab.signal import butter_lowpass, derivative, fill_gaps, find_gaps
@@ -323,7 +332,19 @@ def generic_kinematics(trial: Any, preset: Preset, cutoff: float | None, body_ma
             if b - a >= 16:
                 out[a:b] = butter_lowpass(f[a:b], rate, fc)
         smooth[k] = out
-    kin = sagittal_kinematics(smooth, rate, path=path)
+    options: dict[str, Any] = {}
+    sliding: tuple[str, ...] = preset.sliding
+    seen = [k for k, v in smooth.items() if np.isfinite(v).all(axis=1).any()]
+    if seen and detect_marker_set(seen) == "pig":
+        virtual = {k: v for k, v in trial.model_outputs.items() if trial.model_units.get(k) == "m"}
+        legs = legs_with_markers({k: smooth[k] for k in seen}, "pig")
+        options, pig_notes = plug_in_gait_options({k: smooth[k] for k in seen}, trial.subject.measurements,
+                                                  virtual, legs)
+        notes += pig_notes
+        sliding = PIG_SLIDING
+        notes.append("Plug-in Gait route: knee and ankle joints follow the measured joint centres (sliding), as "
+                     "Plug-in Gait's segments do")
+    kin = sagittal_kinematics(smooth, rate, path=path, **options)
     lengths = kin.model_lengths()
     if "hat" not in lengths:
         # Winter's height fractions: HAT (hip -> shoulder) from the subject height, or from the measured hip height
@@ -334,7 +355,7 @@ def generic_kinematics(trial: Any, preset: Preset, cutoff: float | None, body_ma
         notes.append(f"no trunk marker: HAT length {lengths['hat']:.3f} m from Winter's height fractions "
                      f"({'subject height' if h else 'hip height'}; only the base residual depends on it)")
     params = segment_parameters(body_mass, lengths, foot_com=kin.foot_com(), table=preset.table, path=path)
-    model = build_model(params, legs=kin.legs)
+    model = build_model(params, legs=kin.legs, sliding=sliding)
     q = kin.to_q(model)
     ok = np.all(np.isfinite(q), axis=1)
     runs = [(a, b) for a, b in find_gaps(~ok)]
@@ -516,6 +537,94 @@ def leg2d_validation(res: Any, reference: Path) -> dict[str, Any]:
         out[j] = {"moment_rms_Nm_kg": float(np.sqrt(np.mean(d * d))), "moment_max_Nm_kg": float(np.max(np.abs(d))),
                   "angle_max_rad": float(np.max(np.abs(da))), "velocity_max_rad_s": float(np.max(np.abs(vel - rv)))}
     return out
+
+
+def pig_body_mass(trial: Any) -> float | None:
+    """The body mass Nexus normalised the Plug-in Gait outputs by, kg (None without them).
+
+    Median over loaded frames (plate |F| > 300 N, PiG |GRF| > 5 N/kg) of |plate force| (N) / |PiG
+    ``{S}GroundReactionForce``| (N/kg), pooled over side x plate pairs (median of the pair medians).
+    """
+    grf = {k: v for k, v in trial.model_outputs.items()
+           if k[:1] in "LR" and "GroundReactionForce" in k and trial.model_units.get(k) == "N/kg"}
+    if not grf or not trial.force_plates:
+        return None
+    ratios = []
+    for g3 in grf.values():
+        g = np.linalg.norm(np.asarray(g3, dtype=float), axis=1)
+        for fp in trial.plates_at_point_rate():
+            f = np.linalg.norm(fp.force, axis=1)
+            with np.errstate(invalid="ignore"):
+                on = (g > 5.0) & (f > 300.0)
+            if on.sum() > 5:
+                ratios.append(float(np.median(f[on] / g[on])))
+    if not ratios:
+        return None
+    m = float(np.median(ratios))
+    return m if 20.0 < m < 300.0 else None
+
+
+def pig_validation(res: Any, trial: Any, frames: slice, loads: dict[str, Any], body_mass: float
+                   ) -> dict[str, Any] | None:
+    """gaitlab's sagittal moments vs the Plug-in Gait moments stored in the trial (issue 3 §6c).
+
+    Compared in stance with measured GRF (the side's assigned load |Fz| > :data:`PIG_STANCE_FZ_N`), per-kg:
+    gaitlab ``moment / body_mass`` against component 0 of ``{S}{Joint}Moment`` (N·m/kg; X is the flexion /
+    extension axis, internal, extensor + — the sign read off the data in tests/test_pig_reference.py).
+
+    Returns
+    -------
+    ``{"l_ankle": {"r", "rms_Nm_kg", "frames", "pig_peak_Nm_kg", "r_pig_6hz", "rms_pig_6hz_Nm_kg"}, ...}``
+    (``*_pig_6hz``: against the PiG moment low-passed at 6 Hz, 2nd-order zero-lag Butterworth — separates its
+    frame-to-frame noise), or None when the trial holds no PiG moments.
+    """
+    from gaitlab.signal import butter_lowpass
+
+    out: dict[str, Any] = {}
+    rate = float(trial.point_rate)
+    for side in res.legs:
+        S = SIDE_LETTERS[side]
+        stance = np.abs(loads[side].force[:, 1]) > PIG_STANCE_FZ_N
+        for j in JOINTS:
+            key = next((k for k in trial.model_outputs if k.startswith(f"{S}{j.capitalize()}Moment")
+                        and trial.model_units.get(k) == "N.m/kg"), None)
+            if key is None:
+                continue
+            pig = np.asarray(trial.model_outputs[key], dtype=float)[frames, 0]
+            ours = res.moment[f"{side[0]}_{j}"] / body_mass
+            sel = stance & np.isfinite(pig) & np.isfinite(ours)
+            if sel.sum() < 10:
+                continue
+            d = ours[sel] - pig[sel]
+            fin = np.isfinite(pig)
+            pig_f = np.full_like(pig, np.nan)
+            if fin.sum() > 16:
+                pig_f[fin] = butter_lowpass(pig[fin], rate, 6.0)
+            sel_f = sel & np.isfinite(pig_f)
+            df = ours[sel_f] - pig_f[sel_f]
+            out[f"{side[0]}_{j}"] = {
+                "pig_output": key, "frames": int(sel.sum()),
+                "r": float(np.corrcoef(ours[sel], pig[sel])[0, 1]), "rms_Nm_kg": float(np.sqrt(np.mean(d * d))),
+                "pig_peak_Nm_kg": float(np.max(np.abs(pig[sel]))),
+                "r_pig_6hz": float(np.corrcoef(ours[sel_f], pig_f[sel_f])[0, 1]) if sel_f.sum() > 2 else None,
+                "rms_pig_6hz_Nm_kg": float(np.sqrt(np.mean(df * df))) if sel_f.sum() > 2 else None}
+    return out or None
+
+
+def pig_checks(v: dict[str, Any]) -> list[dict[str, Any]]:
+    """checks entries of :func:`pig_validation`: the ankle against issue 3 §6c, hip and knee for information."""
+    checks = []
+    src = "Plug-in Gait moments stored in the file (Vicon Nexus); tolerance issue 3 §6c (ankle, stance)"
+    for k, m in v.items():
+        side, joint = {"l": "left", "r": "right"}[k[0]], k[2:]
+        ankle = joint == "ankle"
+        checks.append({"name": f"Plug-in Gait {side} {joint} moment r (stance)", "measured": m["r"], "published": 1.0,
+                       "unit": "", "tolerance": f">= {PIG_ANKLE_R_MIN}" if ankle else None,
+                       "pass": bool(m["r"] >= PIG_ANKLE_R_MIN) if ankle else None, "source": src})
+        checks.append({"name": f"Plug-in Gait {side} {joint} moment RMS (stance)", "measured": m["rms_Nm_kg"],
+                       "published": 0.0, "unit": "N.m/kg", "tolerance": PIG_ANKLE_RMS_MAX_NM_KG if ankle else None,
+                       "pass": bool(m["rms_Nm_kg"] <= PIG_ANKLE_RMS_MAX_NM_KG) if ankle else None, "source": src})
+    return checks
 
 
 def truth_validation(res: Any, truth_csv: Path) -> dict[str, Any]:
@@ -706,13 +815,20 @@ def run(input: str | Path | None, outdir: str | Path, *, mass: float | None = No
         raise InputError(None, f"prosthesis inertia {prosthesis_inertia!r}; expected two values 0 to 5 kg·m²",
                          field="--prosthesis-inertia")
     body_mass = mass if mass is not None else trial.subject.mass
+    warnings: list[str] = []
+    mass_source = "given" if mass is not None else "recording"
+    if body_mass is None:
+        body_mass = pig_body_mass(trial)
+        mass_source = "plate force / Plug-in Gait GroundReactionForce (N/kg)"
+        if body_mass is not None:
+            warnings.append(f"no body mass recorded: {body_mass:.1f} kg from the plate force over the Plug-in Gait "
+                            "GroundReactionForce (N/kg) Nexus stored; pass --mass KG to override")
     if body_mass is None:
         raise InputError(path, "no body mass in the recording; pass --mass KG", field="mass")
     n = trial.n_frames
     if n < 16:
         raise InputError(path, f"{n} frames; expected at least 16 for filtering and differentiation", field="frames")
     t_all = trial.time
-    warnings: list[str] = []
     legs = tuple(legs_present(trial.markers))
     names = {k.upper() for k in trial.markers}
     leg2d_set = bool(legs) and bool({"LSHO", "RSHO"} & names)
@@ -829,6 +945,11 @@ def run(input: str | Path | None, outdir: str | Path, *, mass: float | None = No
                                "tolerance": LEG2D_RMS_TOLERANCE,
                                "pass": bool(v[j]["moment_rms_Nm_kg"] <= LEG2D_RMS_TOLERANCE),
                                "source": "csu-hmc/GaitAnalysisToolKit leg2d refresults.mat; tolerance issue 3 §6a"})
+    if ref is None and marker_set == "pig":
+        pv = pig_validation(res, trial, frames, loads, float(body_mass))
+        if pv:
+            validation["plug_in_gait"] = pv
+            checks += pig_checks(pv)
     pros = None
     effect = None
     if prosthesis_side:
@@ -858,6 +979,7 @@ def run(input: str | Path | None, outdir: str | Path, *, mass: float | None = No
         "marker_set": marker_set,
         "input": src,
         "mass": float(body_mass),
+        "mass_source": mass_source,
         "frames": int(n),
         "rate_hz": float(trial.point_rate),
         "legs": list(legs_used),
