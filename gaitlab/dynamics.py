@@ -139,6 +139,11 @@ class IDResult:
     legs: tuple[str, ...]
     body_mass: float
     meta: dict = field(default_factory=dict)
+    #: Translations prescribed by a joint angle (OpenSim knees whose tibia translations follow splines of
+    #: knee_angle): joint key -> {translation coordinate: (n,) d translation / d joint coordinate, m/rad}.
+    #: :attr:`moment` and :attr:`power` then use the projected generalized force of the joint coordinate,
+    #: ``τ_θ + Σ τ_t dt/dθ`` (virtual work), which is what OpenSim reports for such a coordinate.
+    prescribed: dict = field(default_factory=dict)
 
     def keys(self) -> list[str]:
         """Joint keys present, e.g. ``["l_hip", "l_knee", ..., "r_ankle"]``."""
@@ -146,6 +151,14 @@ class IDResult:
 
     def _col(self, key: str) -> int:
         return self.coordinate_names.index(key)
+
+    def generalized_force(self, key: str) -> np.ndarray:
+        """(n,) generalized force of joint coordinate ``key`` (N·m, model sign), projected through the
+        translations :attr:`prescribed` by it (``τ_θ + Σ τ_t dt/dθ``); the rotational force alone otherwise."""
+        tau = self.tau[:, self._col(key)]
+        for coord, jac in self.prescribed.get(key, {}).items():
+            tau = tau + self.tau[:, self._col(coord)] * np.asarray(jac, dtype=float)
+        return tau
 
     @property
     def angle(self) -> dict[str, np.ndarray]:
@@ -160,12 +173,12 @@ class IDResult:
     @property
     def moment(self) -> dict[str, np.ndarray]:
         """Internal joint moments, N·m, extensor + (hip extension, knee extension, ankle plantarflexion)."""
-        return {k: -self.tau[:, self._col(k)] for k in self.keys()}
+        return {k: -self.generalized_force(k) for k in self.keys()}
 
     @property
     def power(self) -> dict[str, np.ndarray]:
         """Joint powers, W (moment × angular velocity in the moment's positive direction)."""
-        return {k: self.tau[:, self._col(k)] * self.qd[:, self._col(k)] for k in self.keys()}
+        return {k: self.generalized_force(k) * self.qd[:, self._col(k)] for k in self.keys()}
 
     @property
     def base_residual(self) -> np.ndarray:
@@ -235,7 +248,8 @@ def rnea_loop(model: SagittalModel, q: np.ndarray, qd: np.ndarray, qdd: np.ndarr
 
 def inverse_dynamics(model: SagittalModel, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
                      loads: Mapping[str, FootLoad] | None = None, *, time: np.ndarray | None = None,
-                     method: str = "batch", threads: int = 1) -> IDResult:
+                     method: str = "batch", threads: int = 1,
+                     prescribed: Mapping[str, Mapping[str, np.ndarray]] | None = None) -> IDResult:
     """Joint moments and powers of the sagittal model.
 
     Parameters
@@ -255,6 +269,9 @@ def inverse_dynamics(model: SagittalModel, q: np.ndarray, qd: np.ndarray, qdd: n
         fext; reference, ~50 µs/frame).
     threads
         Threads for ``rneaInParallel``.
+    prescribed
+        Sliding translations that are functions of a joint angle: ``{"l_knee": {"l_knee_tx": (n,) m/rad,
+        "l_knee_tz": ...}}`` (d translation / d joint coordinate); see :attr:`IDResult.prescribed`.
 
     Returns
     -------
@@ -279,8 +296,16 @@ def inverse_dynamics(model: SagittalModel, q: np.ndarray, qd: np.ndarray, qdd: n
     else:
         raise ValueError(f"method {method!r}; expected 'batch' or 'loop'")
     t = np.arange(n, dtype=float) if time is None else np.asarray(time, dtype=float)
+    pres: dict[str, dict[str, np.ndarray]] = {}
+    for key, parts in (prescribed or {}).items():
+        for coord, jac in parts.items():
+            if coord not in model.coordinate_names or key not in model.coordinate_names:
+                raise InputError(None, f"prescribed {key} -> {coord}: not coordinates of the model "
+                                 f"{model.coordinate_names}", field="prescribed")
+            jac = np.broadcast_to(np.asarray(jac, dtype=float), (n,)).copy()
+            pres.setdefault(key, {})[coord] = jac
     return IDResult(time=t, coordinate_names=model.coordinate_names, q=q, qd=qd, qdd=qdd, tau=tau,
-                    legs=model.legs, body_mass=model.params.body_mass)
+                    legs=model.legs, body_mass=model.params.body_mass, prescribed=pres)
 
 
 # ====================================================================== plate -> foot

@@ -663,7 +663,7 @@ def compare_with_reference(table: pd.DataFrame, reference_sto: str | os.PathLike
 
 
 __all__ = ["R_GAITLAB_FROM_OPENSIM", "OPENSIM_SETUP_CUTOFF_HZ", "OPENSIM_JOINT_MAP", "AppliedLoad", "SagittalBridge",
-           "sagittal_bridge", "sagittal_state", "opensim_generalized_forces", "comparison_figure",
+           "sagittal_bridge", "sagittal_state", "knee_prescription", "opensim_generalized_forces", "comparison_figure",
            "OsimPinModel", "build_pinocchio_model", "coordinate_derivatives", "opensim_lowpass",
            "generalized_forces", "load_external_loads", "run_opensim_id", "gaitlab_joint_table",
            "compare_with_reference"]
@@ -833,6 +833,30 @@ def sagittal_state(bridge: SagittalBridge, model: Any, coordinates: tuple[str, .
                 V[:, j] = d1 * thd
                 A[:, j] = d1 * thdd + d2 * thd ** 2
     return Q, V, A
+
+
+def knee_prescription(bridge: SagittalBridge, model: Any, knee_angle: Mapping[str, np.ndarray]
+                      ) -> dict[str, dict[str, np.ndarray]]:
+    """``prescribed`` of :func:`gaitlab.dynamics.inverse_dynamics` for the spline-driven knee translations.
+
+    gaitlab's knee coordinate is ``-knee_angle``, so d t / d knee = -f'(knee_angle) for each translation
+    function f (m/rad).  With it :attr:`gaitlab.dynamics.IDResult.moment` of the knee is OpenSim's projected
+    knee generalized force (extensor + equals OpenSim's ``knee_angle`` moment sign).
+
+    Parameters
+    ----------
+    knee_angle
+        side letter (``"l"``/``"r"``) -> (n,) OpenSim knee_angle, rad.
+    """
+    out: dict[str, dict[str, np.ndarray]] = {}
+    if "knee" not in model.sliding:
+        return out
+    for side in model.legs:
+        sx = side[0]
+        th = np.asarray(knee_angle[sx], dtype=float)
+        out[f"{sx}_knee"] = {f"{sx}_knee_tx": -bridge.knee_tx.derivative(th),
+                             f"{sx}_knee_tz": -bridge.knee_ty.derivative(th)}
+    return out
 
 
 def opensim_generalized_forces(bridge: SagittalBridge, model: Any, tau: np.ndarray,

@@ -293,12 +293,20 @@ def test_seven_link_model_reproduces_opensim(files):
     """gaitlab's 7-link model (gaitlab.model.sagittal + gaitlab.dynamics, batched rnea + Jᵀw) with the
     subject01.osim segments (sagittal_bridge) and a sliding knee driven by the .osim splines, fed
     the same filtered IK coordinates and GRF.  Reference: subject01_walk_ID.sto.  Tolerance: 0.01
-    N·m RMS for hip, knee (OpenSim's projected knee force) and ankle, both sides (measured ≤ 4e-4);
-    the knee's rotational force alone (the moment about the tibia origin) differs from OpenSim's
-    generalized force by the translation terms — measured 2.3 / 2.7 N·m RMS (l / r), asserted > 1."""
+    N·m RMS for hip, knee (OpenSim's projected knee force) and ankle, both sides (measured ≤ 4e-4), both
+    from :func:`opensim_generalized_forces` and from ``IDResult.moment`` with the knee translations
+    ``prescribed`` (hip and ankle: moment = -OpenSim, gaitlab's extensor + vs OpenSim's flexion +); the knee's
+    rotational force alone (the moment about the tibia origin) differs from OpenSim's generalized force by the
+    translation terms — measured 2.3 / 2.7 N·m RMS (l / r), asserted > 1."""
     from gaitlab.dynamics import FootLoad, inverse_dynamics
     from gaitlab.model.sagittal import build_model
-    from gaitlab.opensim_id import _read_storage, opensim_generalized_forces, sagittal_bridge, sagittal_state
+    from gaitlab.opensim_id import (
+        _read_storage,
+        knee_prescription,
+        opensim_generalized_forces,
+        sagittal_bridge,
+        sagittal_state,
+    )
 
     osim = read_osim(files["osim"])
     bridge = sagittal_bridge(osim)
@@ -323,6 +331,17 @@ def test_seven_link_model_reproduces_opensim(files):
     for col, g in gen.items():
         d = g - np.interp(t, ref["time"], ref[col])
         assert np.sqrt(np.mean(d * d)) < 0.01, col
+    knee = {s: Q[:, coords.index(f"knee_angle_{s}")] for s in "lr"}
+    proj = inverse_dynamics(model, q7, v7, a7, loads, time=t, prescribed=knee_prescription(bridge, model, knee))
     for s in "lr":
         d = res.moment[f"{s}_knee"] - np.interp(t, ref["time"], ref[f"knee_angle_{s}_moment"])
         assert np.sqrt(np.mean(d * d)) > 1.0
+        for joint, col, sign in (("knee", "knee_angle", 1.0), ("hip", "hip_flexion", -1.0),
+                                 ("ankle", "ankle_angle", -1.0)):
+            d = proj.moment[f"{s}_{joint}"] - sign * np.interp(t, ref["time"], ref[f"{col}_{s}_moment"])
+            assert np.sqrt(np.mean(d * d)) < 0.01, (s, joint, np.sqrt(np.mean(d * d)))
+        # power through the knee = projected force x knee velocity = rotational + translational power
+        k = f"{s}_knee"
+        full = sum(proj.tau[:, proj.coordinate_names.index(c)] * proj.qd[:, proj.coordinate_names.index(c)]
+                   for c in (k, f"{k}_tx", f"{k}_tz"))
+        np.testing.assert_allclose(proj.power[k], full, atol=1e-9 * np.abs(full).max())
