@@ -180,3 +180,25 @@ def test_evaluate_on_another_recording_scores_all_of_it(tmp_path):
     n = len(stage.resampled(stage.load_bilateral(b), 80.0)["left"])
     assert abs(other["n_test"] - (n - max(39, 0.55 * 80))) <= 2
     assert other["rmse_deg"] < 2.0 and other["baselines"]["phase_shift_rmse_deg"] < 0.1
+
+
+@pytest.mark.parametrize("old, new, field", [
+    ('<contactDefinition index="1" ', '<contactDefinition index="1e400" ', "contactDefinition/@index"),
+    ('<contactDefinition index="1" ', '<contactDefinition index="one" ', "contactDefinition/@index"),
+    ('<contactDefinition index="1" ', '<contactDefinition index="0" ', "contactDefinition/@index"),
+    ('<frame time="17" ', '<frame time="inf" ', "frame/@time"),
+    ('<frame time="17" index="1"', '<frame time="17" index="1e400"', "frame/@index"),
+    ('frameRate="60"', 'frameRate="1e400"', "frameRate"),
+    ("1.0 -2.0 12.0", "1.0 1e300 12.0", "jointAngle"),
+])
+def test_bad_numbers_are_input_errors(tmp_path, old, new, field):
+    """Regression (fuzz battery, seed 0, mvnx case 8247): numeric attributes go through the shared strict
+    parser -- contactDefinition/@index '1e400' used to raise ValueError from int(); an infinite frame
+    time used to pass and turn every time into NaN.  Each is an InputError naming the attribute."""
+    good = (FIX / "minimal.mvnx").read_text()
+    assert old in good
+    p = tmp_path / "bad.mvnx"
+    p.write_text(good.replace(old, new, 1))
+    with pytest.raises(InputError) as exc:
+        mvnx.read_mvnx_recording(p)
+    assert exc.value.field == field and str(p) in str(exc.value)

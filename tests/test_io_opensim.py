@@ -244,6 +244,17 @@ def test_trc_bad_input(tmp_path, case, match):
         read_trc(_trc(tmp_path, rows, **kw))
 
 
+@pytest.mark.parametrize("n, field", [("-inf", "NumFrames"), ("1e400", "NumFrames"), ("nan", "NumFrames"),
+                                      ("4.5", "NumFrames"), ("0", "NumFrames"), ("1e8", "NumFrames")])
+def test_trc_header_counts_are_strict(tmp_path, n, field):
+    """Regression (fuzz battery, seed 0, trc case 7321): NumFrames / NumMarkers go through the shared
+    parse_number -- '-inf' used to raise OverflowError from int(float()); a fraction was silently
+    truncated.  Each is an InputError naming the header key; 1..1e7 frames are accepted."""
+    with pytest.raises(InputError) as exc:
+        read_trc(_trc(tmp_path, _rows(), n=n))
+    assert exc.value.field == field and "\n" not in str(exc.value)
+
+
 def test_storage_bad_input(tmp_path):
     p = tmp_path / "s.sto"
     p.write_text("name\nversion=1\ntime\ta\n0\t1\n")

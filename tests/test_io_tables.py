@@ -380,3 +380,57 @@ def test_corrupted_files_fail_cleanly(shared, tmp_path, reader, dataset, file):
             fn(p)
         except InputError as exc:
             assert exc.path == p
+
+
+# ============================================================================ strict numbers (fuzz regressions)
+def test_parse_number_known_answers():
+    """parse_number: decimal text -> float / int; NaN, +-inf, |v| > MAX_ABS_VALUE, digit separators, hex,
+    fractions where an integer is required and out-of-range values are InputErrors naming the field."""
+    assert tables.parse_number("f", " 2.5 ", "x") == 2.5
+    assert tables.parse_number("f", "300.0", "n", integer=True) == 300
+    assert isinstance(tables.parse_number("f", "300", "n", integer=True), int)
+    assert tables.parse_number("f", "-1e15", "x") == -1e15  # the limit itself is accepted
+    for text in ("nan", "inf", "-Infinity", "1e400", "1.000001e15", "1_0", "0x1F", "", "abc"):
+        with pytest.raises(InputError) as exc:
+            tables.parse_number("f", text, "x")
+        assert exc.value.field == "x"
+    with pytest.raises(InputError, match="not a whole number"):
+        tables.parse_number("f", "4.5", "n", integer=True)
+    with pytest.raises(InputError, match="outside 1 .. 10"):
+        tables.parse_number("f", "11", "n", lo=1, hi=10)
+
+
+def test_check_plausible_and_whole_numbers():
+    """check_plausible allows NaN (missing) but refuses +-inf / beyond MAX_ABS_VALUE with the file line;
+    whole_numbers casts exact integers and refuses NaN, fractions, negatives and 1e23 (which astype(int64)
+    turns into -9223372036854775808)."""
+    tables.check_plausible("f", np.array([1.0, np.nan, -1e15]), "a")
+    with pytest.raises(InputError, match="line 12: infinite"):
+        tables.check_plausible("f", np.array([1.0, 2.0, np.inf]), "a", first_line=10)
+    with pytest.raises(InputError, match="line 11: value 1e[+]300 is beyond"):
+        tables.check_plausible("f", np.array([[1.0, 2.0], [3.0, 1e300]]), "a", first_line=10)
+    out = tables.whole_numbers("f", np.array([0.0, 7.0, 1e15]), "i")
+    assert out.dtype == np.int64 and out.tolist() == [0, 7, 10**15]
+    for bad in (np.nan, 1.5, -1.0, 1e23):
+        with pytest.raises(InputError, match="expected whole numbers"):
+            tables.whole_numbers("f", np.array([1.0, bad]), "i", lines=[5, 6])
+
+
+def test_gaitmap_events_huge_index_refused(tmp_path):
+    """Regression (fuzz battery, seed 0, gaitmap_events case 2894): an index 99999999999999999999999 passed
+    the whole-number check and astype(int64) overflowed; now refused at parse time, naming column and line."""
+    p = _write(tmp_path, "e.csv", "s_id,foot,start,end\n0,left,10,20\n99999999999999999999999,right,30,40\n")
+    with pytest.raises(InputError, match="s_id: line 3: value 1e[+]23 is beyond"):
+        tables.read_gaitmap_events(p)
+
+
+def test_vertical_grf_huge_force_refused(tmp_path):
+    """Regression (fuzz battery, seed 0, dflow case 6): a finite Fz of 1e308 made np.interp return +-inf;
+    now refused at parse time.  Fz up to MAX_ABS_VALUE still reads (and resamples finitely)."""
+    rows = [f"{0.01 * i:.2f},{700.0 + i}" for i in range(20)]
+    rows[5] = "0.05,1e308"
+    with pytest.raises(InputError, match="fz: line 6: value 1e[+]308 is beyond"):
+        tables.read_vertical_grf(_write(tmp_path, "g.csv", "\n".join(rows) + "\n"))
+    rows[5] = f"0.05,{tables.MAX_ABS_VALUE:g}"
+    df = tables.read_vertical_grf(_write(tmp_path, "g2.csv", "\n".join(rows) + "\n"))
+    assert np.isfinite(df["fz"]).all() and df["fz"].max() == tables.MAX_ABS_VALUE

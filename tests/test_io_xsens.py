@@ -282,3 +282,35 @@ def test_ankle_angle_agrees_with_relative_rotation_method(shared):
         other = -(rotvec @ ml)  # toe-up = rotation about the right (-ml) axis in the shank frame
         diff = np.degrees(ang - other)
         assert np.sqrt(np.mean(diff ** 2)) < 3.0 and np.degrees(np.ptp(ang)) > 35
+
+
+@pytest.mark.parametrize("cell", ["Infinity", "-inf", "1e400", "1e300"])
+def test_non_finite_or_huge_cells_are_input_errors(tmp_path, cell):
+    """Regression (fuzz battery, seed 0, xsens case 1368): pandas parses 'Infinity' / '1e400' as +-inf and
+    the reader returned them; now any +-inf or |value| > MAX_ABS_VALUE (1e15) cell is an InputError naming
+    the column and the 1-based line (the first data row of this layout is line 7)."""
+    R = np.repeat(np.eye(3)[None], 4, 0)
+    good = _write_export(tmp_path / "MT_X_00B00001.txt", np.arange(4), R).read_text()
+    lines = good.splitlines()
+    cells = lines[7].split("\t")  # line 8: the second data row
+    cells[3] = cell  # Acc_X
+    lines[7] = "\t".join(cells)
+    p = tmp_path / "bad.txt"
+    p.write_text("\n".join(lines) + "\n")
+    with pytest.raises(InputError, match="line 8") as exc:
+        xsens.read_mtmanager(p)
+    assert exc.value.field == "Acc_X"
+
+
+def test_empty_packet_counter_column_is_an_input_error(tmp_path):
+    """Regression (fuzz battery, seed 0, xsens case 7892): header names swapped so 'PacketCounter' labels an
+    empty column -- the column was dropped as empty and df['PacketCounter'] raised KeyError."""
+    R = np.repeat(np.eye(3)[None], 4, 0)
+    good = _write_export(tmp_path / "MT_X_00B00001.txt", np.arange(4), R).read_text()
+    header = "PacketCounter\tSampleTimeFine\tUTC_Valid"
+    assert header in good
+    p = tmp_path / "swapped.txt"
+    p.write_text(good.replace(header, "UTC_Valid\tSampleTimeFine\tPacketCounter", 1))
+    with pytest.raises(InputError, match="PacketCounter column holds no values") as exc:
+        xsens.read_mtmanager(p)
+    assert exc.value.field == "PacketCounter"
