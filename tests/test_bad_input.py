@@ -389,3 +389,62 @@ def test_events_stored_in_reverse_order(demo, work):
         id_stage(out)
         sides[name] = phases.run(out / "id", out / "phases")["sides"]
     assert sides["reversed"] == sides["sorted"]
+
+
+# ------------------------------------------------------------------ real recordings
+def _pig_rotated(trial):
+    """A real trial rotated 180° about Z, PiG virtual points (model outputs in m) included."""
+    r = np.diag([-1.0, -1.0, 1.0])
+    mo = {k: (np.asarray(v) @ r.T if trial.model_units.get(k) == "m" else v) for k, v in trial.model_outputs.items()}
+    return rotate_z180(trial).with_(model_outputs=mo)
+
+
+def test_real_pig_walk_reversed(shared, work):
+    """BTKData PiG_Motion3_FF.c3d (Vicon Nexus, 3 plates) rotated 180° about Z.
+
+    Expected: events detected from the force plates (``events_from="forceplates"``: plate
+    contacts assigned to the feet by position) and the stiffness results equal those of the
+    unrotated trial exactly (the rotation flips signs, which is exact in floating point).
+    """
+    from gaitlab.io.read import read_trial
+    from gaitlab.stages import phases, stiffness
+
+    trial = read_trial(shared("btkdata", "PiG/PiG_Motion3_FF.c3d"))
+    res = {}
+    for name, tr in (("fwd", trial), ("rev", _pig_rotated(trial))):
+        out = work / f"pig_{name}"
+        ingest(write(tr, work, f"pig_{name}"), out)
+        res[name] = (phases.run(out / "ingest", out / "phases", events_from="forceplates"),
+                     stiffness.run(out / "ingest", out / "stiffness"),
+                     pd.read_csv(out / "phases" / "detected_events.csv"))
+    pd.testing.assert_frame_equal(res["rev"][2], res["fwd"][2])
+    assert res["rev"][0]["sides"] == res["fwd"][0]["sides"]
+    for side in ("left", "right"):
+        assert res["rev"][1][side] == res["fwd"][1][side]
+
+
+def test_real_pig_implausible_mass(shared, work):
+    """PiG_Motion3_FF.c3d with PROCESSING:Bodymass 700 kg: ingest warns, and the stiffness stage
+    (which turns PiG's N·m/kg moments into N·m with the file's mass) refuses with an InputError."""
+    from gaitlab.io.read import read_trial
+    from gaitlab.stages import stiffness
+
+    trial = read_trial(shared("btkdata", "PiG/PiG_Motion3_FF.c3d"))
+    out = work / "pig_700"
+    res = ingest(write(trial.with_(subject=replace(trial.subject, mass=700.0)), work, "pig_700"), out)
+    assert any("subject mass 700 kg" in w for w in res["warnings"])
+    with pytest.raises(InputError, match="mass"):
+        stiffness.run(out / "ingest", out / "stiffness")
+
+
+@pytest.mark.parametrize("dataset, file", [("btkdata", "PiG/PiG_Motion3_FF.c3d"),
+                                           ("btkdata", "c3d.org/sample09/PlugInC3D.c3d"),
+                                           ("btkdata", "others/Gait.c3d")])
+def test_real_recordings_raise_no_false_alarm(shared, work, dataset, file):
+    """The new plate-load and event-order warnings stay silent on real, sound recordings
+    (Nexus PiG with 3 plates and 12 events; c3d.org Sample09 with 8 events; Gait.c3d whose
+    unloaded plate has a garbage COP)."""
+    path = shared(dataset, file)
+    res = ingest(path, work / f"real_{path.stem}")
+    assert not [w for w in res["warnings"] if "events" in w and "no gait events" not in w], res["warnings"]
+    assert not [w for w in res["warnings"] if "plate" in w or "body weight" in w], res["warnings"]
