@@ -312,9 +312,9 @@ def test_implausible_mass_option_is_one_line_exit_3(work, mass):
 def test_implausible_mass_in_the_file(demo, work, mass):
     """PROCESSING:Bodymass 0, -5 or 700 kg in the file.
 
-    Expected: ingest warns (0 / -5 ignored as not set, 700 outside 1-500 kg); the ID stage and
-    the phases stage (which normalises moments by the mass) refuse with an InputError naming
-    the mass — no per-kg number computed from 0, -5 or 700 kg.
+    Expected: ingest warns (0 / -5 ignored as not set, 700 outside 1-500 kg); the ID stage, the
+    phases stage (which normalises moments by the mass) and the prosthesis stage refuse with an
+    InputError naming the mass — no per-kg number computed from 0, -5 or 700 kg.
     """
     out = work / f"mass_{mass:g}"
     res = ingest(write(demo.with_(subject=replace(demo.subject, mass=mass)), work, f"mass_{mass:g}"), out)
@@ -332,6 +332,10 @@ def test_implausible_mass_in_the_file(demo, work, mass):
         rj.write_text(json.dumps(data))
         with pytest.raises(InputError, match="mass"):
             phases.run(out / "id", out / "phases")
+        from gaitlab.stages import prosthesis
+
+        with pytest.raises(InputError, match="mass"):  # per-kg torques, COP lever d = M / (m g)
+            prosthesis.run(out / "id", out / "prosthesis", model="admittance")
 
 
 # ------------------------------------------------------------------ events out of order
@@ -339,7 +343,8 @@ def test_events_labels_swapped(demo, work):
     """Left Foot Strike and Foot Off labels swapped (HS at the true toe-offs): stance 40 % of the stride.
 
     Expected: a warning at ingest, in phases (every left stride dropped with the reason, no left
-    phase numbers) and in the MoS stage (its heel strikes come from these events).
+    phase numbers) and in the MoS stage (its heel strikes come from these events); the
+    prosthesis models on the left side refuse (no plausible stride left).
     """
     ev = [Event("Foot Off" if e.label == "Foot Strike" else "Foot Strike", e.side, e.time)
           if e.side == "left" else e for e in demo.events]
@@ -356,6 +361,10 @@ def test_events_labels_swapped(demo, work):
     assert table[(table.side == "left") & (table.status == "dropped")]["reason"].str.contains("stance 40 %").sum() == 3
     mos = stability.run(out / "ingest", out / "mos", analysis="mos")
     assert any("left events implausible" in w for w in mos["warnings"])
+    from gaitlab.stages import prosthesis
+
+    with pytest.raises(InputError, match="stance 40 %"):  # the prosthesis models skip such strides too
+        prosthesis.run(out / "id", out / "prosthesis", model="sea", side="l")
 
 
 def test_events_not_alternating(demo, work):

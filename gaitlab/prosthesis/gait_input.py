@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from gaitlab.errors import InputError
+from gaitlab.trial import WALKING_MASS_RANGE_KG
 
 #: leg2d reference subject mass, kg (GaitAnalysisToolKit leg2d test data; MANIFEST.md).
 LEG2D_MASS_KG = 67.2
@@ -116,21 +117,33 @@ def _edges(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def derive_strides(time: np.ndarray, angle: np.ndarray, hs: list[float], to: list[float],
-                   ho: list[float] | None = None, ff: list[float] | None = None) -> list[Stride]:
+                   ho: list[float] | None = None, ff: list[float] | None = None,
+                   notes: list[str] | None = None) -> list[Stride]:
     """Complete strides from heel strikes and toe offs; FF / HO from the angle when not given.
 
     FF = maximum plantarflexion (minimum dorsiflexion angle) between HS and TO (METHODS §3:
     CP ends at foot flat, the angle minimum after HS); HO = maximum dorsiflexion between FF
     and TO when no heel-off event is given (CD ends at max dorsiflexion / heel off).
     Only the first 60 % of stance is searched for FF, so late-stance plantarflexion is not taken.
+    A stride with other than one TO, or whose stance is outside
+    :data:`gaitlab.events.WALKING_STANCE_PCT` of it (HS / TO labels swapped), is skipped and
+    the reason appended to ``notes``.
     """
+    from gaitlab.events import WALKING_STANCE_PCT
+
     hs = sorted(hs)
     out = []
+    skipped: list[str] = []
     for h0, h1 in zip(hs[:-1], hs[1:], strict=False):
         tos = [t for t in to if h0 < t < h1]
-        if not tos:
+        if len(tos) != 1:
+            skipped.append(f"{h0:.3f} s: {len(tos)} TO before the next HS")
             continue
         t_off = tos[0]
+        stance = 100.0 * (t_off - h0) / (h1 - h0)
+        if not WALKING_STANCE_PCT[0] <= stance <= WALKING_STANCE_PCT[1]:
+            skipped.append(f"{h0:.3f} s: stance {stance:.0f} % of the stride")
+            continue
         m = (time >= h0) & (time <= h0 + 0.6 * (t_off - h0))
         if ff:
             c = [t for t in ff if h0 <= t < t_off]
@@ -144,6 +157,11 @@ def derive_strides(time: np.ndarray, angle: np.ndarray, hs: list[float], to: lis
             m2 = (time >= t_ff) & (time <= t_off)
             t_ho = float(time[m2][np.argmax(angle[m2])])
         out.append(Stride(float(h0), float(t_ff), float(t_ho), float(t_off), float(h1)))
+    if skipped and notes is not None:
+        lo, hi = WALKING_STANCE_PCT
+        more = " ..." if len(skipped) > 4 else ""
+        notes.append(f"{len(skipped)} stride(s) skipped ({'; '.join(skipped[:4])}{more}); "
+                     f"expected one TO per stride and a stance of {lo:g}-{hi:g} % in walking")
     return out
 
 
@@ -207,7 +225,8 @@ def load_leg2d(results: Path | None = None, raw: Path | None = None) -> GaitReco
         rise = np.flatnonzero(st & (heel_y > hmin + MARKER_LIFT_M) & (t > t[st][np.argmin(heel_y[st])]))
         if rise.size:
             ho.append(float(t[rise[0]]))
-    strides = derive_strides(t, angle, hs, to, ho=ho)
+    notes = ["leg2d ankle angle neutral = foot (heel-MT5) perpendicular to shank; not zeroed to standing"]
+    strides = derive_strides(t, angle, hs, to, ho=ho, notes=notes)
     heel = np.zeros(t.shape, bool)
     toe = np.zeros(t.shape, bool)
     for s in strides:
@@ -215,7 +234,6 @@ def load_leg2d(results: Path | None = None, raw: Path | None = None) -> GaitReco
         heel |= st & (t < s.ho)
         tmin = toe_y[st].min()
         toe |= st & (toe_y < tmin + MARKER_LIFT_M)
-    notes = ["leg2d ankle angle neutral = foot (heel-MT5) perpendicular to shank; not zeroed to standing"]
     return GaitRecording(t, angle, moment, heel, toe, strides, LEG2D_MASS_KG, "r", str(results), notes)
 
 
@@ -287,12 +305,16 @@ def load_stage_dir(path: Path, side: str = "r", events: Path | None = None) -> G
     if ev is None or not ev["HS"] or not ev["TO"]:
         raise InputError(jf.parent / "events.csv", f"no heel strike / toe off events for side '{s}'; "
                          "expected events.csv from 'gaitlab id' or 'gaitlab phases'", field="events")
-    strides = derive_strides(t, angle, ev["HS"], ev["TO"], ho=ev["HO"] or None, ff=ev["FF"] or None)
+    if np.isfinite(mass) and not WALKING_MASS_RANGE_KG[0] <= mass <= WALKING_MASS_RANGE_KG[1]:
+        raise InputError(rj, f"body mass {mass:g} kg; expected {WALKING_MASS_RANGE_KG[0]:g}-"
+                         f"{WALKING_MASS_RANGE_KG[1]:g} kg", field="mass")
+    notes: list[str] = []
+    strides = derive_strides(t, angle, ev["HS"], ev["TO"], ho=ev["HO"] or None, ff=ev["FF"] or None, notes=notes)
     if not strides:
-        raise InputError(jf.parent / "events.csv", "no complete stride (HS, TO, next HS) in the events",
-                         field="events")
+        raise InputError(jf.parent / "events.csv", "no complete stride (HS, TO, next HS) in the events"
+                         + (f" ({notes[0]})" if notes else ""), field="events")
     heel, toe = contacts_from_strides(t, strides)
-    return GaitRecording(t, angle, moment, heel, toe, strides, mass, s, str(jf))
+    return GaitRecording(t, angle, moment, heel, toe, strides, mass, s, str(jf), notes)
 
 
 def load_gait(input: Path | str | None = None, side: str = "r") -> GaitRecording:

@@ -28,11 +28,11 @@ import numpy as np
 import pandas as pd
 
 from gaitlab.errors import InputError
-from gaitlab.trial import Event, Trial
+from gaitlab.trial import WALKING_MASS_RANGE_KG, Event, Trial
 
 SIDE_LETTER = {"left": "l", "right": "r"}
-#: Plausible body mass of a walking subject, kg (for the mass option and the input's own mass).
-MASS_RANGE_KG = (10.0, 300.0)
+#: Plausible body mass, kg, for the mass option and the input's own mass.
+MASS_RANGE_KG = WALKING_MASS_RANGE_KG
 EVENTS_FROM = ("auto", "file", "forceplates", "markers", "imu")
 
 
