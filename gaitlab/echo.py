@@ -129,8 +129,22 @@ class EchoConfig:
     input_side : which ankle is the input (``"left"`` in the paper).
     learning_rate, batch_size, max_epochs, patience : Adam and early stopping.
     validation_fraction : last part of the training windows used for early stopping.
-    l2 : weight decay on the weights (not biases), in units of the standardised loss.
-    seed : seed of the numpy Generator for initialisation, shuffling and dropout.
+    l2 : weight decay on the weights (not biases): ``0.5·l2·Σ‖W‖²/batch`` added to each batch loss
+        (scikit-learn's ``alpha`` convention).
+    seed : seed of the numpy Generator for initialisation, shuffling and dropout (member k of an
+        ensemble uses ``seed + k``).
+    lr_decay_patience, lr_decay : plateau schedule — multiply the learning rate by ``lr_decay`` after
+        ``lr_decay_patience`` epochs without a new best validation loss (0 = constant rate).
+    ensemble : number of networks (seeds ``seed … seed+ensemble−1``) whose outputs are averaged.
+    mirror : also train on the other direction (the contralateral window predicting this side) —
+        the relation is the same half-stride relation, so the training set doubles
+        (:func:`training_set`).
+    time_warp : time-scale factors of extra, resampled copies of the fitting part (both sides
+        alike; 0.9 = 10 % faster walking), teaching cadence changes (:func:`training_set`).
+    idle_deg : training windows whose input and target both move less than this (peak-to-peak,
+        degrees) — standing — are left out of training (0 = keep all).
+    refit : after early stopping, train a fresh network on all training windows (fitting +
+        validation part) for the number of epochs early stopping chose.
     """
 
     window: int = WINDOW_AVSPA
@@ -146,17 +160,34 @@ class EchoConfig:
     validation_fraction: float = 0.15
     l2: float = 0.0
     seed: int = 0
+    lr_decay_patience: int = 0
+    lr_decay: float = 0.5
+    ensemble: int = 1
+    mirror: bool = False
+    time_warp: tuple[float, ...] = ()
+    idle_deg: float = 0.0
+    refit: bool = False
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
         d["hidden"] = list(self.hidden)
+        d["time_warp"] = list(self.time_warp)
         return d
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> EchoConfig:
         d = dict(d)
         d["hidden"] = tuple(int(h) for h in d["hidden"])
+        d["time_warp"] = tuple(float(f) for f in d.get("time_warp", ()))
         return cls(**d)
+
+    def fit_split(self, m: int) -> tuple[int, int]:
+        """``(n_fit, n_val)`` of ``m`` chronological training windows: the last ``validation_fraction``
+        validate, after a gap of ``window − 1 + horizon`` windows so that no validation input or
+        target is shared with the fitting part."""
+        n_val = int(round(self.validation_fraction * m))
+        gap = self.window - 1 + self.horizon
+        return (m - n_val - gap if n_val > 0 else m), n_val
 
 
 def init_params(layers: list[int], rng: np.random.Generator) -> list[np.ndarray]:
@@ -250,48 +281,90 @@ class EchoMLP:
         self.config = config or EchoConfig()
 
     # ---------------------------------------------------------------- training
-    def fit(self, X: np.ndarray, y: np.ndarray, progress: Any = None) -> EchoMLP:
+    def fit(self, X: np.ndarray, y: np.ndarray, progress: Any = None,
+            extra: tuple[np.ndarray, np.ndarray] | None = None) -> EchoMLP:
         """See :meth:`_fit`; runs with a single BLAS thread (:func:`single_thread_blas`)."""
         with single_thread_blas():
-            return self._fit(X, y, progress)
+            return self._fit(X, y, progress, extra)
 
-    def _fit(self, X: np.ndarray, y: np.ndarray, progress: Any = None) -> EchoMLP:
+    def _fit(self, X: np.ndarray, y: np.ndarray, progress: Any = None,
+             extra: tuple[np.ndarray, np.ndarray] | None = None) -> EchoMLP:
         """Train on chronologically ordered stride-1 windows ``X (m, window)`` (rad) and targets ``y (m,)``.
 
-        The last ``validation_fraction`` of the windows (after a gap of ``window − 1 + horizon``
-        windows, so no validation input or target is shared with the fitting part) is the early
-        stopping set.  ``progress(epoch, max_epochs)`` is called after each epoch if given.
+        The split of :meth:`EchoConfig.fit_split`: the last ``validation_fraction`` of the windows is
+        the early-stopping set.  ``progress(epoch, max_epochs)`` is called after each epoch if given.
+
+        ``extra = (X2 (k, window), y2 (k,))``: additional fitting windows (rad), e.g. mirrored or
+        time-warped copies built by :func:`training_set`; the caller guarantees they come from the
+        fitting part only (never from the validation part).  Validation uses ``X``/``y`` only.  The
+        config's ``mirror``/``time_warp`` describe how ``extra`` was built; ``fit`` itself uses
+        whatever it is given (``n_extra_`` records how many).
         """
         cfg = self.config
         X = np.asarray(X, dtype=float)
         y = np.asarray(y, dtype=float)
         if X.ndim != 2 or X.shape[1] != cfg.window or y.shape != (X.shape[0],):
             raise ValueError(f"X {X.shape} / y {y.shape}; expected (m, {cfg.window}) / (m,)")
-        rng = np.random.default_rng(cfg.seed)
+        Xe = np.empty((0, cfg.window)) if extra is None else np.asarray(extra[0], dtype=float)
+        ye = np.empty(0) if extra is None else np.asarray(extra[1], dtype=float)
+        if Xe.ndim != 2 or Xe.shape[1] != cfg.window or ye.shape != (Xe.shape[0],):
+            raise ValueError(f"extra windows {Xe.shape} / {ye.shape}; expected (k, {cfg.window}) / (k,)")
         m = X.shape[0]
-        n_val = int(round(cfg.validation_fraction * m))
-        gap = cfg.window - 1 + cfg.horizon
-        n_fit = m - n_val - gap if n_val > 0 else m
+        n_fit, n_val = cfg.fit_split(m)
         if n_fit < 2 * cfg.batch_size // 4 or (n_val > 0 and n_val < 10):
             raise ValueError(f"{m} windows are too few to train (fit {n_fit}, validation {n_val})")
-        self.x_mean_ = float(np.mean(X[:n_fit, -1]))
-        self.x_std_ = float(np.std(X[:n_fit, -1])) or 1.0
-        self.y_mean_ = float(np.mean(y[:n_fit]))
-        self.y_std_ = float(np.std(y[:n_fit])) or 1.0
-        Xs = (X - self.x_mean_) / self.x_std_
-        ys = (y - self.y_mean_) / self.y_std_
-        Xf, yf = Xs[:n_fit], ys[:n_fit]
-        Xv, yv = (Xs[m - n_val:], ys[m - n_val:]) if n_val > 0 else (Xf, yf)
+        Xf_raw, yf_raw = np.concatenate([X[:n_fit], Xe]), np.concatenate([y[:n_fit], ye])
+        self.x_mean_ = float(np.mean(Xf_raw[:, -1]))
+        self.x_std_ = float(np.std(Xf_raw[:, -1])) or 1.0
+        self.y_mean_ = float(np.mean(yf_raw))
+        self.y_std_ = float(np.std(yf_raw)) or 1.0
+        Xf = (Xf_raw - self.x_mean_) / self.x_std_
+        yf = (yf_raw - self.y_mean_) / self.y_std_
+        if n_val > 0:
+            Xv, yv = (X[m - n_val:] - self.x_mean_) / self.x_std_, (y[m - n_val:] - self.y_mean_) / self.y_std_
+        else:
+            Xv, yv = Xf, yf
+        members, infos = [], []
+        for k in range(max(1, cfg.ensemble)):
+            params, info = self._train_member(Xf, yf, Xv, yv, cfg.seed + k, progress)
+            if cfg.refit and n_val > 0:
+                # all training windows (the validation part too) for the chosen number of epochs
+                Xa = np.concatenate([Xf, (X[n_fit:] - self.x_mean_) / self.x_std_])
+                ya = np.concatenate([yf, (y[n_fit:] - self.y_mean_) / self.y_std_])
+                params, _ = self._train_member(Xa, ya, None, None, cfg.seed + k, None,
+                                               epochs=max(1, info["best_epoch"]))
+            members.append(params)
+            infos.append(info)
+        self.members_ = members
+        self.params_ = members[0]
+        self.best_epoch_ = infos[0]["best_epoch"]
+        self.n_epochs_ = infos[0]["n_epochs"]
+        self.history_ = infos[0]["history"]
+        self.member_epochs_ = [[i["best_epoch"], i["n_epochs"]] for i in infos]
+        self.n_fit_, self.n_val_, self.n_extra_ = n_fit, n_val, int(Xe.shape[0])
+        return self
+
+    def _train_member(self, Xf: np.ndarray, yf: np.ndarray, Xv: np.ndarray | None, yv: np.ndarray | None,
+                      seed: int, progress: Any, epochs: int | None = None) -> tuple[list[np.ndarray], dict[str, Any]]:
+        """Adam with early stopping for one ensemble member (standardised data); returns (params, info).
+
+        ``epochs`` given (and ``Xv`` None): train exactly that many epochs, no early stopping.
+        """
+        cfg = self.config
+        rng = np.random.default_rng(seed)
+        n_fit = Xf.shape[0]
         params = init_params([cfg.window, *cfg.hidden, 1], rng)
         mom = [np.zeros_like(p) for p in params]
         vel = [np.zeros_like(p) for p in params]
         b1, b2, eps = 0.9, 0.999, 1e-8
         step = 0
+        lr = cfg.learning_rate
         best = (np.inf, 0, [p.copy() for p in params])
+        since_drop = 0
         hist: dict[str, list[float]] = {"train": [], "val": []}
         keep = 1.0 - cfg.dropout
         epoch = 0
-        for epoch in range(1, cfg.max_epochs + 1):
+        for epoch in range(1, (epochs or cfg.max_epochs) + 1):
             order = rng.permutation(n_fit)
             for s in range(0, n_fit, cfg.batch_size):
                 idx = order[s:s + cfg.batch_size]
@@ -300,13 +373,15 @@ class EchoMLP:
                     masks = [(rng.random((idx.size, h)) < keep) / keep for h in cfg.hidden]
                 _, grads = loss_and_grad(params, Xf[idx], yf[idx], masks, cfg.l2)
                 step += 1
-                lr_t = cfg.learning_rate * np.sqrt(1 - b2 ** step) / (1 - b1 ** step)
+                lr_t = lr * np.sqrt(1 - b2 ** step) / (1 - b1 ** step)
                 for p, g, mo, ve in zip(params, grads, mom, vel, strict=True):
                     mo *= b1
                     mo += (1 - b1) * g
                     ve *= b2
                     ve += (1 - b2) * g * g
                     p -= lr_t * mo / (np.sqrt(ve) + eps)
+            if epochs is not None:
+                continue
             tr = 0.5 * float(np.mean((forward(params, Xf)[0] - yf) ** 2))
             va = 0.5 * float(np.mean((forward(params, Xv)[0] - yv) ** 2))
             hist["train"].append(tr)
@@ -317,18 +392,21 @@ class EchoMLP:
                 progress(epoch, cfg.max_epochs)
             if epoch - best[1] >= cfg.patience:
                 break
-        self.params_ = best[2]
-        self.best_epoch_ = best[1]
-        self.n_epochs_ = epoch
-        self.history_ = hist
-        self.n_fit_, self.n_val_ = n_fit, n_val
-        return self
+            since_drop = since_drop + 1 if epoch > best[1] else 0
+            if cfg.lr_decay_patience and since_drop >= cfg.lr_decay_patience:
+                lr *= cfg.lr_decay  # plateau schedule: reduce the step size when validation stalls
+                since_drop = 0
+        if epochs is not None:
+            return params, {"best_epoch": epoch, "n_epochs": epoch, "history": hist}
+        return best[2], {"best_epoch": best[1], "n_epochs": epoch, "history": hist}
 
     # -------------------------------------------------------------- prediction
     def predict(self, X: np.ndarray) -> np.ndarray:
         """Contralateral angle (rad) for windows ``X (m, window)`` of the input side (rad); dropout off."""
         Xs = (np.asarray(X, dtype=float) - self.x_mean_) / self.x_std_
-        return forward(self.params_, Xs)[0] * self.y_std_ + self.y_mean_
+        members = getattr(self, "members_", None) or [self.params_]
+        out = np.mean([forward(p, Xs)[0] for p in members], axis=0)
+        return out * self.y_std_ + self.y_mean_
 
     # ------------------------------------------------------------ persistence
     def to_arrays(self) -> dict[str, np.ndarray]:
@@ -474,6 +552,81 @@ class RidgeWindows:
         return r
 
 
+def _warped(x: np.ndarray, speed: float) -> np.ndarray:
+    """``x`` (n,) resampled as if walked ``speed`` times as fast (linear interpolation)."""
+    return np.interp(np.arange(0.0, x.size - 1 + 1e-9, speed), np.arange(x.size), x)
+
+
+def _active(X: np.ndarray, Yw: np.ndarray, idle_deg: float) -> np.ndarray:
+    """Windows in which the input or the target window moves at least ``idle_deg`` (peak-to-peak)."""
+    if idle_deg <= 0:
+        return np.ones(X.shape[0], dtype=bool)
+    thr = np.radians(idle_deg)
+    return (np.ptp(X, axis=1) >= thr) | (np.ptp(Yw, axis=1) >= thr)
+
+
+def training_set(x: np.ndarray, y: np.ndarray, config: EchoConfig, n_train: int,
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, tuple[np.ndarray, np.ndarray]]:
+    """Training windows of samples ``[0, n_train)`` and the augmentation the config asks for.
+
+    Parameters
+    ----------
+    x, y
+        ``(n,)`` input-side and contralateral ankle-foot angles, rad.
+    config
+        ``window``, ``horizon``, ``idle_deg``, ``mirror``, ``time_warp``, ``validation_fraction``.
+    n_train
+        Samples available for training.
+
+    Returns
+    -------
+    X, Y, t, extra
+        The real windows ``X (m, window)``, targets ``Y (m,)`` (rad) and last-input indices ``t``
+        (idle windows removed when ``idle_deg`` > 0), and ``extra = (Xe, Ye)`` for
+        :meth:`EchoMLP.fit`: mirrored windows (``y`` predicting ``x``) and time-warped copies
+        (``time_warp`` speed factors, both directions if ``mirror``).  Extra windows are cut from the
+        fitting part only — up to the last target of the fitting windows of
+        :meth:`EchoConfig.fit_split` — so none touches the early-stopping validation part.
+    """
+    w, h = config.window, config.horizon
+    X, Y, t = make_windows(x, y, w, h, 0, n_train)
+    Yw, _, _ = make_windows(y, None, w, h, 0, n_train)
+    keep = _active(X, Yw, config.idle_deg)
+    X, Y, t = X[keep], Y[keep], t[keep]
+    empty = (np.empty((0, w)), np.empty(0))
+    if t.size == 0:
+        return X, Y, t, empty
+    n_fit, _ = config.fit_split(t.size)
+    if n_fit <= 0 or not (config.mirror or config.time_warp):
+        return X, Y, t, empty
+    lo, hi = int(t[0] - w + 1), int(t[n_fit - 1] + h + 1)  # samples of the fitting part
+    pairs = [(x[lo:hi], y[lo:hi])] + ([(y[lo:hi], x[lo:hi])] if config.mirror else [])
+    xs, ys = [], []
+    for k, (a, b) in enumerate(pairs):
+        for speed in ((() if k == 0 else (1.0,)) + tuple(config.time_warp)):
+            aw, bw = (a, b) if speed == 1.0 else (_warped(a, speed), _warped(b, speed))
+            Xa, Ya, _ = make_windows(aw, bw, w, h)
+            Aw, _, _ = make_windows(bw, None, w, h)
+            ok = _active(Xa, Aw, config.idle_deg)
+            xs.append(Xa[ok])
+            ys.append(Ya[ok])
+    if not xs:
+        return X, Y, t, empty
+    return X, Y, t, (np.concatenate(xs), np.concatenate(ys))
+
+
+def fit_model(x: np.ndarray, y: np.ndarray, config: EchoConfig, n_train: int,
+              progress: Any = None) -> tuple[EchoMLP, np.ndarray, np.ndarray]:
+    """Train an :class:`EchoMLP` on samples ``[0, n_train)`` with :func:`training_set`.
+
+    ``x``, ``y`` (n,) rad.  Returns the model and the real training windows ``X``, ``Y`` (rad) for
+    the baselines.
+    """
+    X, Y, _, extra = training_set(x, y, config, n_train)
+    model = EchoMLP(config).fit(X, Y, progress=progress, extra=extra if extra[0].size else None)
+    return model, X, Y
+
+
 # ------------------------------------------------------------------------------------ evaluation
 def evaluate_split(x: np.ndarray, y: np.ndarray, rate: float, config: EchoConfig, split: Split,
                    model: EchoMLP | None = None, ridge: RidgeWindows | None = None,
@@ -507,9 +660,10 @@ def evaluate_split(x: np.ndarray, y: np.ndarray, rate: float, config: EchoConfig
     """
     w, h = config.window, config.horizon
     if split.n_train > 0:
-        Xtr, ytr, _ = make_windows(x, y, w, h, 0, split.n_train)
         if model is None:
-            model = EchoMLP(config).fit(Xtr, ytr, progress=progress)
+            model, Xtr, ytr = fit_model(x, y, config, split.n_train, progress)
+        else:
+            Xtr, ytr, _, _ = training_set(x, y, model.config, split.n_train)
         if ridge is None:
             ridge = RidgeWindows(gap=w - 1 + h, validation_fraction=config.validation_fraction).fit(Xtr, ytr)
         period = stride_period(x[:split.n_train], rate)
@@ -538,6 +692,46 @@ def evaluate_split(x: np.ndarray, y: np.ndarray, rate: float, config: EchoConfig
         "ridge_rmse_deg": float(np.degrees(rmse(ridge_pred, yte))),
         "n_train": n_train, "n_test": int(yte.size),
     }
+
+
+def score_recipe(x: np.ndarray, y: np.ndarray, rate: float, config: EchoConfig, n_train: int, n_stop: int,
+                 seeds: tuple[int, ...] = (0, 1, 2)) -> dict[str, Any]:
+    """Train on samples ``[0, n_train)`` with ``config`` (one model per seed) and score ``[n_train, n_stop)``.
+
+    The building block of validation-based choices: with ``n_stop`` = the end of the training part
+    and ``n_train`` a fraction of it, nothing of the held-back test part is touched.
+
+    Parameters
+    ----------
+    x, y
+        ``(n,)`` input-side and contralateral angles, rad, at ``rate`` Hz.
+
+    Returns
+    -------
+    dict
+        ``ann_deg`` (mean over seeds), ``ann_sd_deg``, ``ann_each_deg``, ``phase_shift_deg``,
+        ``ridge_deg`` (RMSE, degrees, on the same windows), ``best_epochs``, ``n_windows``.
+    """
+    from dataclasses import replace
+
+    w, h = config.window, config.horizon
+    Xv, yv, tv = make_windows(x, y, w, h, n_train, n_stop)
+    period = stride_period(x[:n_train], rate)
+    ok = tv + h - 0.5 * period * rate >= 0
+    Xv, yv, tv = Xv[ok], yv[ok], tv[ok]
+    if yv.size < 2:
+        raise ValueError(f"only {yv.size} scoring windows in samples {n_train}..{n_stop}")
+    each, epochs = [], []
+    Xtr = ytr = None
+    for seed in seeds:
+        model, Xtr, ytr = fit_model(x, y, replace(config, seed=int(seed)), n_train)
+        each.append(float(np.degrees(rmse(model.predict(Xv), yv))))
+        epochs.append(model.best_epoch_)
+    ridge = RidgeWindows(gap=w - 1 + h, validation_fraction=config.validation_fraction).fit(Xtr, ytr)
+    return {"ann_deg": float(np.mean(each)), "ann_sd_deg": float(np.std(each)), "ann_each_deg": each,
+            "phase_shift_deg": float(np.degrees(rmse(phase_shift_predict(x, tv, period, rate, h), yv))),
+            "ridge_deg": float(np.degrees(rmse(ridge.predict(Xv), yv))), "best_epochs": epochs,
+            "n_windows": int(yv.size)}
 
 
 # ---------------------------------------------------------------------------- streaming controller

@@ -376,7 +376,8 @@ def _named_axis(name: str) -> np.ndarray:
     return v
 
 
-def segment_axes(R: np.ndarray, rate: float, ml_axis: str | None = None, ref_axis: str | None = None) -> SegmentAxes:
+def segment_axes(R: np.ndarray, rate: float, ml_axis: str | None = None, ref_axis: str | None = None,
+                 principal: bool = False) -> SegmentAxes:
     """Choose a segment's flexion (ML) and reference axes from its orientation series.
 
     Parameters
@@ -387,6 +388,11 @@ def segment_axes(R: np.ndarray, rate: float, ml_axis: str | None = None, ref_axi
         Sampling rate, Hz.
     ml_axis, ref_axis
         Override the automatic choice, e.g. ``"-z"`` / ``"x"``.
+    principal
+        Use the principal axis of the angular velocity *without its component about the global
+        vertical* (turning is not flexion) as the flexion axis — a functional sensor-to-segment
+        alignment — signed like the nearest sensor axis, instead of snapping to that sensor axis.
+        Ignored when ``ml_axis`` is given.
 
     Notes
     -----
@@ -413,15 +419,26 @@ def segment_axes(R: np.ndarray, rate: float, ml_axis: str | None = None, ref_axi
             ml = -ml
     else:
         ml = _named_axis(ml_axis)
-    pca_angle = float(np.arccos(min(1.0, abs(float(pc @ ml)))))
+    snapped = ml
+    if principal and ml_axis is None:
+        # turning about the global vertical is not flexion: remove it before taking the principal axis
+        g = Rv[:-1, 2, :] + Rv[1:, 2, :]  # global Z in the sensor frame (row 2 of R), mid-increment
+        g = g / np.linalg.norm(g, axis=1, keepdims=True)
+        wv = angular_velocity(Rv, rate)
+        fin = np.all(np.isfinite(wv), axis=1)
+        wh = wv[fin] - g[fin] * np.sum(wv[fin] * g[fin], axis=1, keepdims=True)
+        _, vecs = np.linalg.eigh(wh.T @ wh)
+        pc = vecs[:, -1]
+        ml = pc * np.sign(pc @ snapped)
+    pca_angle = float(np.arccos(min(1.0, abs(float(pc @ snapped)))))
     if ref_axis is None:
-        cands = [e for e in np.eye(3) if abs(e @ ml) < 0.5]
+        cands = [e for e in np.eye(3) if abs(e @ snapped) < 0.5]
         vert = [np.median(Rv[:, 2, :] @ e) for e in cands]
         j = int(np.argmax(np.abs(vert)))
         ref = cands[j] * np.sign(vert[j])
     else:
         ref = _named_axis(ref_axis)
-        if abs(ref @ ml) > 0.5:
+        if abs(ref @ snapped) > 0.5:
             raise InputError(None, f"reference axis {ref_axis} equals the ML axis {_axis_name(ml)}; expected "
                              "a different axis", field="ref_axis")
     return SegmentAxes(ml=ml, ref=ref, ml_name=_axis_name(ml), ref_name=_axis_name(ref), pca_angle=pca_angle)
@@ -482,7 +499,7 @@ def standing_period(acc_list: list[np.ndarray], rate: float, window_s: float = 1
 def ankle_foot_angle(shank_R: np.ndarray, foot_R: np.ndarray, rate: float, neutral: float | None = None,
                      shank_acc: np.ndarray | None = None, foot_acc: np.ndarray | None = None,
                      shank_axes: SegmentAxes | None = None, foot_axes: SegmentAxes | None = None,
-                     path: str | os.PathLike | None = None) -> tuple[np.ndarray, dict]:
+                     path: str | os.PathLike | None = None, principal: bool = True) -> tuple[np.ndarray, dict]:
     """Ankle-foot angle (rad, dorsiflexion +) from shank and foot sensor orientations.
 
     Parameters
@@ -496,15 +513,20 @@ def ankle_foot_angle(shank_R: np.ndarray, foot_R: np.ndarray, rate: float, neutr
         period detected in ``shank_acc`` / ``foot_acc`` (m/s², ``(n, 3)``) — required then.
     shank_axes, foot_axes
         Axis choices; default :func:`segment_axes`.
+    principal
+        Flexion axes from the principal angular-velocity axis of each sensor (functional alignment,
+        default) rather than the nearest sensor axis (see :func:`segment_axes`).  On xsens_opensense
+        the sensor axes are 11-19 deg off the principal axes; with the principal axes the left/right
+        half-stride agreement on the training part improves (module docstring).
 
     Returns
     -------
     angle, info
         ``(n,)`` rad, and ``{"neutral", "standing" (start, stop) or None, "shank_axes", "foot_axes"}``.
     """
-    sa = shank_axes or segment_axes(shank_R, rate)
+    sa = shank_axes or segment_axes(shank_R, rate, principal=principal)
     if foot_axes is None:
-        fa = segment_axes(foot_R, rate)
+        fa = segment_axes(foot_R, rate, principal=principal)
         # the foot's fast rotations (heel rise, swing, foot slap) have both signs, so its ML sign is
         # taken from the shank: the two flexion axes are near-parallel in the global frame.
         ms = np.einsum("nij,j->ni", shank_R, sa.ml)
@@ -528,7 +550,7 @@ def ankle_foot_angle(shank_R: np.ndarray, foot_R: np.ndarray, rate: float, neutr
         seg = raw[stand[0]:stand[1]]
         neutral = float(np.nanmean(seg))
     angle = np.angle(np.exp(1j * (raw - neutral)))
-    return angle, {"neutral": float(neutral), "standing": stand,
+    return angle, {"neutral": float(neutral), "standing": stand, "axes": "principal" if principal else "sensor",
                    "shank_axes": {"ml": sa.ml_name, "ref": sa.ref_name, "pca_angle_deg": np.degrees(sa.pca_angle)},
                    "foot_axes": {"ml": fa.ml_name, "ref": fa.ref_name, "pca_angle_deg": np.degrees(fa.pca_angle)}}
 
@@ -542,7 +564,7 @@ ANKLE_SEGMENTS = {
 
 
 def bilateral_ankle_angles(directory: str | os.PathLike, sensor_map: dict[str, str] | str | os.PathLike,
-                           ) -> tuple[np.ndarray, dict[str, np.ndarray], float, dict]:
+                           principal: bool = True) -> tuple[np.ndarray, dict[str, np.ndarray], float, dict]:
     """Left and right ankle-foot angles from a folder of MT Manager exports.
 
     Parameters
@@ -550,6 +572,9 @@ def bilateral_ankle_angles(directory: str | os.PathLike, sensor_map: dict[str, s
     directory, sensor_map
         As :func:`read_mtmanager_dir`; the map must name a shank (``shank_l``/``tibia_l``, ...) and a
         foot (``foot_l``/``calcn_l``, ...) on each side.
+    principal
+        Flexion axes from the principal angular-velocity axes (default) or the nearest sensor axes
+        (:func:`ankle_foot_angle`).
 
     Returns
     -------
@@ -582,7 +607,8 @@ def bilateral_ankle_angles(directory: str | os.PathLike, sensor_map: dict[str, s
                                  "accelerations to detect the standing period", field="Acc_X")
         a, inf = ankle_foot_angle(rotation_matrices(frames[sh]), rotation_matrices(frames[ft]), rate,
                                   shank_acc=frames[sh][ACC_COLUMNS].to_numpy(),
-                                  foot_acc=frames[ft][ACC_COLUMNS].to_numpy(), path=directory)
+                                  foot_acc=frames[ft][ACC_COLUMNS].to_numpy(), path=directory,
+                                  principal=principal)
         filled, unfilled = fill_gaps(a, max_gap=int(0.1 * rate) + 1)
         if unfilled:
             raise InputError(directory, f"{side} ankle: {len(unfilled)} gaps of missing packets longer than "
