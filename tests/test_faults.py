@@ -6,7 +6,10 @@ final outputs are byte-identical to an uninterrupted run (every file except
 
 The pipeline is a lighter copy of ``pipelines/demo.toml`` (the embedded demo walk through
 ingest -> id -> phases -> report): four stages including the report, ~3 s of CPU instead of ~12 s,
-so 20 kills fit in the test budget.
+so 20 kills fit in the test budget.  The ``gaitlab run`` processes are forked from a fork server
+that has preloaded gaitlab's imports (:data:`PRELOAD`): each is still a separate process running
+the console entry point ``gaitlab.cli.main`` and killed by SIGKILL, without paying ~1.5 s of
+interpreter start and imports per kill.  The batch test uses real ``gaitlab batch`` subprocesses.
 """
 
 from __future__ import annotations
@@ -70,6 +73,50 @@ def _env() -> dict[str, str]:
 
 def gaitlab_cmd(*args: str) -> list[str]:
     return [sys.executable, "-m", "gaitlab", "-q", *args]
+
+
+#: Modules a ``gaitlab run`` of the light pipeline imports; preloaded once in a fork server so each
+#: killed or rerun process skips the ~1.5 s CPU of interpreter start and imports (test time only:
+#: the process still runs the console entry point ``gaitlab.cli.main`` and dies by SIGKILL).
+PRELOAD = ["gaitlab.cli", "gaitlab.cli.pipeline", "gaitlab.pipeline", "gaitlab.stages.ingest", "gaitlab.stages.id",
+           "gaitlab.stages.phases", "gaitlab.stages.report", "gaitlab.io.c3d", "pandas", "matplotlib.pyplot"]
+
+
+def _cli_in_child(args: list[str], log: str) -> None:  # runs in the forked process
+    os.setsid()  # its own process group: the C3D reader child can be killed with it
+    fd = os.open(log, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+    os.dup2(fd, 2)
+    os.dup2(fd, 1)
+    from gaitlab.cli import main
+
+    main(["-q", *args])
+
+
+class Runner:
+    """``gaitlab`` commands in processes forked from a preloaded fork server."""
+
+    def __init__(self, logdir: Path):
+        import multiprocessing
+
+        self.ctx = multiprocessing.get_context("forkserver")
+        self.ctx.set_forkserver_preload(PRELOAD)
+        self.logdir = logdir
+        self.n = 0
+        self.lock = threading.Lock()
+
+    def start(self, *args: str):
+        with self.lock:
+            self.n += 1
+            log = self.logdir / f"run-{self.n}.log"
+        p = self.ctx.Process(target=_cli_in_child, args=(list(args), str(log)))
+        p.start()
+        p.log = log
+        return p
+
+    def run(self, *args: str, timeout: float = 120.0) -> None:
+        p = self.start(*args)
+        p.join(timeout)
+        assert p.exitcode == 0, f"gaitlab {' '.join(args)}: exit {p.exitcode}: {p.log.read_text()}"
 
 
 def visible_files(out: Path) -> dict[str, Path]:
@@ -140,51 +187,51 @@ def _where(out: Path) -> str:
     return "finishing" if (out / "report").is_dir() else "startup/between stages"
 
 
-def _kill_cycle(pipe: Path, out: Path, ref: Path, delay: float, force: bool, target: str | None) -> dict:
+def _kill_cycle(runner: Runner, pipe: Path, out: Path, ref: Path, delay: float, force: bool,
+                target: str | None) -> dict:
     """Start ``gaitlab run``, SIGKILL it, check, rerun to completion, compare.
 
     The kill comes ``delay`` s after the start (``target`` None) or ``delay`` s after the folder of
     stage ``target`` starts being built (``.<target>.tmp-<pid>`` appears).
     """
     args = ["run", str(pipe), "-o", str(out)] + (["--force"] if force else [])
-    proc = subprocess.Popen(gaitlab_cmd(*args), env=_env(), stdout=subprocess.DEVNULL,
-                            stderr=subprocess.PIPE, start_new_session=True)
+    proc = runner.start(*args)
     if target is not None:
-        while proc.poll() is None and not any(p.is_dir() for p in out.glob(f".{target}.tmp-{proc.pid}")):
+        while proc.is_alive() and not any(p.is_dir() for p in out.glob(f".{target}.tmp-{proc.pid}")):
             time.sleep(0.005)
     time.sleep(delay)
-    alive = proc.poll() is None
+    alive = proc.is_alive()
     where = _where(out) if alive else "after exit"
     if alive:
         os.kill(proc.pid, signal.SIGKILL)  # the kill -9 of the issue
-    proc.wait()
+    proc.join()
     try:  # and anything it started (the C3D reader child), by its process group id
         os.killpg(proc.pid, signal.SIGKILL)
-    except ProcessLookupError:
+    except (ProcessLookupError, PermissionError):
         pass
-    killed = alive and proc.returncode == -signal.SIGKILL
+    killed = alive and proc.exitcode == -signal.SIGKILL
     n_visible = assert_nothing_partial(out, ref) if out.exists() else 0
-    rerun = subprocess.run(gaitlab_cmd(*["run", str(pipe), "-o", str(out)]), env=_env(),
-                           capture_output=True, text=True, timeout=120)
-    assert rerun.returncode == 0, rerun.stderr
+    runner.run("run", str(pipe), "-o", str(out))
     assert_identical(out, ref)
     return {"killed": killed, "where": where, "force": force, "visible": n_visible, "delay": delay}
 
 
-def test_kill9_run_rerun_identical(tmp_path):
+def test_kill9_run_rerun_identical(tmp_path, monkeypatch):
     """20 seeded kills of ``gaitlab run``: 5 on an empty OUT, 15 during ``--force`` over a complete OUT.
 
     Expected after each: every visible file complete and byte-equal to the uninterrupted run,
     each stage folder with its manifest; the rerun exits 0 and leaves OUT byte-identical to
     the uninterrupted run (all files except provenance.json), with no leftovers.
     """
+    monkeypatch.setenv("MPLBACKEND", "Agg")
     pipe = light_pipeline(tmp_path)
     ref = tmp_path / "ref"
+    (tmp_path / "logs").mkdir()
+    runner = Runner(tmp_path / "logs")
+    runner.run("--version")  # starts the fork server (imports the preload) outside the timed run
     t0 = time.perf_counter()
-    done = subprocess.run(gaitlab_cmd("run", str(pipe), "-o", str(ref)), env=_env(), capture_output=True,
-                          text=True, timeout=120)
+    runner.run("run", str(pipe), "-o", str(ref))
     t_ref = time.perf_counter() - t0
-    assert done.returncode == 0, done.stderr
     rng = random.Random(SEED)
     # a quarter of the kills on an empty OUT (a first run resumed), the others during --force over a
     # complete OUT; half at a random time of the run, half at a random moment inside a chosen stage
@@ -203,7 +250,7 @@ def test_kill9_run_rerun_identical(tmp_path):
                     return
             if not force:
                 shutil.rmtree(out, ignore_errors=True)
-            rec = _kill_cycle(pipe, out, ref, delay, force, target)
+            rec = _kill_cycle(runner, pipe, out, ref, delay, force, target)
             with lock:
                 log.append(rec)
 
