@@ -115,7 +115,7 @@ def test_billion_laughs_refused_quickly():
     assert "bomb.mvnx" in str(exc.value)
 
 
-@pytest.mark.parametrize("name, pattern", [("malformed.mvnx", "not well-formed XML"),
+@pytest.mark.parametrize("name, pattern", [("malformed.mvnx", "malformed XML"),
                                            ("wrong_count.mvnx", "position: frame 1: 4 values; expected 15")])
 def test_broken_fixtures(name, pattern):
     with pytest.raises(InputError, match=pattern):

@@ -295,7 +295,7 @@ def test_external_loads_bad_input(tmp_path):
     with pytest.raises(InputError, match="forbidden XML construct"):
         read_external_loads(p)
     p.write_text("<ExternalLoads><ExternalForce>")
-    with pytest.raises(InputError, match="not well-formed XML"):
+    with pytest.raises(InputError, match="malformed XML"):
         read_external_loads(p)
     p.write_text(XML_OK.replace("<applied_to_body>calcn_r</applied_to_body>", "").format(extra=""))
     with pytest.raises(InputError, match="applied_to_body: ExternalForce 'right' has no applied_to_body"):

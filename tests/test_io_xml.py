@@ -52,11 +52,11 @@ def test_encodings_are_honoured(tmp_path):
 @pytest.mark.parametrize("data, field, words", [
     (b'<?xml version="1.0" encoding="utfinf"?><a/>', "encoding", "unknown encoding: utfinf"),  # was LookupError
     (b'<?xml version="1.0" encoding="shift_jis"?><a/>', "encoding", "multi-byte"),  # was ValueError
-    (b'<?xml version="1.0" encoding="utf-16"?><a/>', None, "not well-formed XML"),  # declared != actual
-    (b"<a><b></a>", None, "not well-formed XML (mismatched tag: line 1, column"),
-    (b"<a>\xff</a>", None, "not well-formed XML"),
+    (b'<?xml version="1.0" encoding="utf-16"?><a/>', None, "malformed XML"),  # declared != actual
+    (b"<a><b></a>", None, "malformed XML (mismatched tag: line 1, column"),
+    (b"<a>\xff</a>", None, "malformed XML"),
     (b'<!DOCTYPE a><a/>', "DOCTYPE", "forbidden XML construct: a DTD"),
-    (b"\x00\x00", None, "not well-formed XML"),
+    (b"\x00\x00", None, "malformed XML"),
 ])
 def test_parser_errors_are_input_errors(tmp_path, data, field, words):
     """Every way expat / defusedxml fails -- unknown or unsupported encodings (LookupError / ValueError,

@@ -78,7 +78,7 @@ def parse_xml(path: str | os.PathLike, *, max_bytes: int, expected: str) -> ET.E
         raise InputError(p, f"forbidden XML construct ({type(exc).__name__}); expected {expected} as plain XML") \
             from None
     except ET.ParseError as exc:
-        raise InputError(p, f"not well-formed XML ({_one_line(exc)}); expected {expected}") from None
+        raise InputError(p, f"malformed XML ({_one_line(exc)}); expected {expected}") from None
     except LookupError as exc:  # expat: the declaration names an encoding Python does not know
         raise InputError(p, f"{_one_line(exc)} in the XML declaration; expected UTF-8 (or another standard "
                          f"encoding) for {expected}", field="encoding") from None
