@@ -28,8 +28,11 @@ sibling folder and renamed into place only when the stage has finished, so a kil
 never leaves a partial folder under a final name.  A stage is skipped when its cache key —
 sha256 of its inputs (files, datasets, upstream keys), its options and the gaitlab version
 — matches the key recorded in its folder.  ``OUT/results.json`` gathers every stage's
-results (deterministic: sorted keys, fixed float format, no timestamps); run times and
-versions go to ``OUT/provenance.json``.
+results (deterministic: sorted keys, fixed float format, no timestamps, and paths under OUT
+recorded relative to it — :func:`gaitlab.io.atomic.paths_relative_to` — so two runs into
+different folders are byte-identical); run times and versions go to ``OUT/provenance.json``.
+What a killed run leaves (stage folders being built or replaced, atomic temporaries) is removed
+at the start of the next run.
 """
 
 from __future__ import annotations

@@ -166,3 +166,18 @@ def test_every_output_goes_through_atomic_writers():
                 if isinstance(mode, ast.Constant) and isinstance(mode.value, str) and set(mode.value) & set("wax+"):
                     bad.append(f"{path.relative_to(ROOT)}:{node.lineno} open(.., {mode.value!r})")
     assert bad == [], f"direct (non-atomic) writes: {bad}"
+
+
+def test_paths_relative_to_output_root(tmp_path):
+    """Known answers: inside ``paths_relative_to(root)`` every string (value or key) holding
+    ``root/`` loses that prefix; paths elsewhere, and everything outside the context, are untouched."""
+    from gaitlab.io.atomic import paths_relative_to, to_json
+
+    root = tmp_path / "run"
+    obj = {"input": str(root / "ingest"), "p": root / "id" / "joints.csv", "other": "/data/walk.c3d",
+           "msg": f"read {root / 'ingest' / 'markers.npz'}: ok", str(root / "k"): 1, "near": str(root) + "x/y"}
+    with paths_relative_to(root):
+        got = json.loads(to_json(obj))
+    assert got == {"input": "ingest", "p": "id/joints.csv", "other": "/data/walk.c3d",
+                   "msg": "read ingest/markers.npz: ok", "k": 1, "near": str(root) + "x/y"}
+    assert json.loads(to_json(obj))["input"] == str(root / "ingest")

@@ -339,3 +339,24 @@ def test_kill9_batch_worker(tmp_path):
     for name in ("walk_b", "walk_c"):
         assert (out / name / "report" / "report.html").is_file()
     assert [p.name for p in out.iterdir() if p.name.startswith(".")] == []
+
+
+def test_leftovers_of_a_killed_run_are_removed(tmp_path):
+    """Known answer: what a kill can leave in OUT (a stage folder being built, a replaced folder not
+    yet deleted, atomic temporaries of results.json / provenance.json) is removed by the next run's
+    cleanup; final files, stage folders and unrelated dot-files stay."""
+    from gaitlab.pipeline import _remove_leftovers
+
+    out = tmp_path / "out"
+    (out / "ingest").mkdir(parents=True)
+    (out / "ingest" / MANIFEST).write_text("{}")
+    (out / "results.json").write_text("{}")
+    (out / ".keep").write_text("user file")
+    for d in (".id.tmp-123", ".ingest.old-456"):
+        (out / d).mkdir()
+        (out / d / "partial.csv").write_text("a,b\n1,")
+    for f in (".results.json.k2j3h4.tmp", ".provenance.json.x9y8.tmp"):
+        (out / f).write_text('{"half')
+    _remove_leftovers(out)
+    assert sorted(p.name for p in out.iterdir()) == [".keep", "ingest", "results.json"]
+    assert (out / "ingest" / MANIFEST).is_file()
