@@ -44,8 +44,11 @@ WINDOW_AVSPA = 40
 HIDDEN_AVSPA = (128, 128)
 #: AVSPA §III.C.2.2: dropout rate.
 DROPOUT_AVSPA = 0.1
-#: Version of the model-file layout written by :meth:`EchoMLP.to_arrays` / :meth:`EchoMLP.meta`.
-MODEL_FORMAT_VERSION = 1
+#: Version of the model-file layout written by :meth:`EchoMLP.to_arrays` / :meth:`EchoMLP.meta`
+#: (2: ensemble members ``member{k}_param_{i}`` and the augmentation fields of the config; version-1
+#: files — a single network — are still read).
+MODEL_FORMAT_VERSION = 2
+READABLE_FORMAT_VERSIONS = (1, 2)
 
 
 @contextlib.contextmanager
@@ -412,6 +415,8 @@ class EchoMLP:
     def to_arrays(self) -> dict[str, np.ndarray]:
         """Weights and normalisation as plain float arrays (for ``np.savez``, no pickling)."""
         out = {f"param_{i}": p for i, p in enumerate(self.params_)}
+        for k, member in enumerate(getattr(self, "members_", [self.params_])[1:], start=1):
+            out.update({f"member{k}_param_{i}": p for i, p in enumerate(member)})
         out["normalisation"] = np.array([self.x_mean_, self.x_std_, self.y_mean_, self.y_std_])
         out["format_version"] = np.array([MODEL_FORMAT_VERSION])
         # the config travels with the weights too (UTF-8 bytes of its JSON), so the npz is self-contained
@@ -423,8 +428,9 @@ class EchoMLP:
         return {"format_version": MODEL_FORMAT_VERSION, "config": self.config.to_dict(),
                 "normalisation": {"x_mean": self.x_mean_, "x_std": self.x_std_, "y_mean": self.y_mean_,
                                   "y_std": self.y_std_},
-                "n_params": len(self.params_), "best_epoch": self.best_epoch_, "n_epochs": self.n_epochs_,
-                "n_fit": self.n_fit_, "n_val": self.n_val_}
+                "n_params": len(self.params_), "n_members": len(getattr(self, "members_", [self.params_])),
+                "best_epoch": self.best_epoch_, "n_epochs": self.n_epochs_, "n_fit": self.n_fit_, "n_val": self.n_val_,
+                "n_extra": getattr(self, "n_extra_", 0), "member_epochs": getattr(self, "member_epochs_", None)}
 
     @classmethod
     def from_arrays(cls, arrays: dict[str, np.ndarray], meta: dict[str, Any]) -> EchoMLP:
@@ -433,28 +439,37 @@ class EchoMLP:
         Raises ``ValueError`` (the caller names the file) on a format or shape mismatch.
         """
         fv = int(np.asarray(arrays.get("format_version", [-1])).ravel()[0])
-        if fv != MODEL_FORMAT_VERSION or meta.get("format_version") != MODEL_FORMAT_VERSION:
-            raise ValueError(f"model format_version {fv}/{meta.get('format_version')}; expected "
-                             f"{MODEL_FORMAT_VERSION}")
+        if fv not in READABLE_FORMAT_VERSIONS or meta.get("format_version") != fv:
+            raise ValueError(f"model format_version {fv}/{meta.get('format_version')}; expected one of "
+                             f"{list(READABLE_FORMAT_VERSIONS)} in both files")
         model = cls(EchoConfig.from_dict(meta["config"]))
         cfg = model.config
         if "config_json" in arrays:
             packed = json.loads(np.asarray(arrays["config_json"], dtype=np.uint8).tobytes().decode("utf-8"))
-            if packed != json.loads(model.config_json()):
+            if EchoConfig.from_dict(packed).to_dict() != cfg.to_dict():
                 raise ValueError("the config stored in the npz differs from the JSON's; expected the pair "
                                  "written together")
         n = int(meta["n_params"])
-        params = [np.asarray(arrays[f"param_{i}"], dtype=float) for i in range(n)]
+        n_members = int(meta.get("n_members", 1))
+        if n_members < 1:
+            raise ValueError(f"n_members {n_members}; expected >= 1")
         layers = [cfg.window, *cfg.hidden, 1]
         expect = [s for a, b in zip(layers[:-1], layers[1:], strict=True) for s in ((a, b), (b,))]
-        if [p.shape for p in params] != expect:
-            raise ValueError(f"weight shapes {[p.shape for p in params]}; expected {expect}")
-        if not all(np.all(np.isfinite(p)) for p in params):
-            raise ValueError("non-finite weights")
-        model.params_ = params
+        members = []
+        for k in range(n_members):
+            key = "param_{}" if k == 0 else f"member{k}_param_{{}}"
+            params = [np.asarray(arrays[key.format(i)], dtype=float) for i in range(n)]
+            if [p.shape for p in params] != expect:
+                raise ValueError(f"weight shapes {[p.shape for p in params]}; expected {expect}")
+            if not all(np.all(np.isfinite(p)) for p in params):
+                raise ValueError("non-finite weights")
+            members.append(params)
+        model.params_ = members[0]
+        model.members_ = members
         model.x_mean_, model.x_std_, model.y_mean_, model.y_std_ = (float(v) for v in arrays["normalisation"])
         model.best_epoch_, model.n_epochs_ = meta.get("best_epoch"), meta.get("n_epochs")
-        model.n_fit_, model.n_val_ = meta.get("n_fit"), meta.get("n_val")
+        model.n_fit_, model.n_val_, model.n_extra_ = meta.get("n_fit"), meta.get("n_val"), meta.get("n_extra", 0)
+        model.member_epochs_ = meta.get("member_epochs")
         model.history_ = {}
         return model
 
@@ -734,6 +749,56 @@ def score_recipe(x: np.ndarray, y: np.ndarray, rate: float, config: EchoConfig, 
             "n_windows": int(yv.size)}
 
 
+#: Window lengths (samples) of the sweep the stage records next to the paper's 40 (issue 5 follow-up).
+SWEEP_WINDOWS = (20, 30, 40, 50, 60, 80, 100, 120)
+
+
+def window_sweep(x: np.ndarray, y: np.ndarray, rate: float, config: EchoConfig, split: Split,
+                 windows: tuple[int, ...] = SWEEP_WINDOWS, seeds: tuple[int, ...] = (0,)) -> dict[str, Any]:
+    """Test RMSE of the ANN and both baselines as a function of the window length, on one split.
+
+    Every window length is trained on samples ``[0, split.n_train)`` (``config`` with only the window
+    changed) and scored on the **same** test targets: those whose longest window lies in the test
+    part, ``t ≥ n_train + max(windows) − 1`` (and whose half-stride sample exists), so the rows are
+    comparable.  Angles ``x``, ``y`` (n,) rad at ``rate`` Hz.
+
+    Returns
+    -------
+    dict
+        ``rows``: per window ``{"window", "window_s", "ann_rmse_deg", "ann_sd_deg", "ridge_rmse_deg"}``;
+        ``phase_shift_rmse_deg`` (one value: it does not depend on the window), ``half_stride_samples``
+        (T/2·rate), ``n_test``, ``crossover_window`` (the shortest window whose mean ANN RMSE is below
+        the phase shift, or None).
+    """
+    from dataclasses import replace
+
+    h = config.horizon
+    wmax = max(windows)
+    period = stride_period(x[:split.n_train], rate)
+    t = np.arange(split.n_train + wmax - 1, split.n - h)
+    t = t[t + h - 0.5 * period * rate >= 0]
+    if t.size < 2:
+        raise ValueError(f"only {t.size} test targets for windows up to {wmax}")
+    target = np.asarray(y, dtype=float)[t + h]
+    phase = float(np.degrees(rmse(phase_shift_predict(x, t, period, rate, h), target)))
+    rows = []
+    for w in windows:
+        cfg = replace(config, window=int(w))
+        Xte = np.lib.stride_tricks.sliding_window_view(np.asarray(x, dtype=float), w)[t - w + 1]
+        each = []
+        Xtr = ytr = None
+        for seed in seeds:
+            model, Xtr, ytr = fit_model(x, y, replace(cfg, seed=int(seed)), split.n_train)
+            each.append(float(np.degrees(rmse(model.predict(Xte), target))))
+        ridge = RidgeWindows(gap=w - 1 + h, validation_fraction=cfg.validation_fraction).fit(Xtr, ytr)
+        rows.append({"window": int(w), "window_s": w / rate, "ann_rmse_deg": float(np.mean(each)),
+                     "ann_sd_deg": float(np.std(each)), "ann_each_deg": each,
+                     "ridge_rmse_deg": float(np.degrees(rmse(ridge.predict(Xte), target)))})
+    cross = next((r["window"] for r in rows if r["ann_rmse_deg"] < phase), None)
+    return {"rows": rows, "phase_shift_rmse_deg": phase, "half_stride_samples": 0.5 * period * rate,
+            "period_s": period, "n_test": int(t.size), "crossover_window": cross, "seeds": list(seeds)}
+
+
 # ---------------------------------------------------------------------------- streaming controller
 def stiffness_command(angle: np.ndarray | float, gain: float, offset: float,
                       k_min: float | None = None, k_max: float | None = None) -> np.ndarray | float:
@@ -770,8 +835,10 @@ class EchoController:
         self.gain, self.offset = float(gain), float(offset)
         self._x_mean, self._x_inv = model.x_mean_, 1.0 / model.x_std_
         self._y_mean, self._y_std = model.y_mean_, model.y_std_
-        self._W = [np.ascontiguousarray(p) for p in model.params_[0::2]]
-        self._b = [np.ascontiguousarray(p) for p in model.params_[1::2]]
+        members = getattr(model, "members_", None) or [model.params_]
+        self._members = [([np.ascontiguousarray(p) for p in m[0::2]], [np.ascontiguousarray(p) for p in m[1::2]])
+                         for m in members]
+        self._W, self._b = self._members[0]
         self._h = [np.empty(w.shape[1]) for w in self._W[:-1]]
         self._out = np.empty(1)
         self._buf = np.zeros(2 * self.window)
@@ -798,14 +865,18 @@ class EchoController:
         buf[i + w] = s
         self._i = i + 1 if i + 1 < w else 0
         self._n += 1
-        h = buf[self._i:self._i + w]  # oldest ... newest
-        for W, b, out in zip(self._W[:-1], self._b[:-1], self._h, strict=True):
-            np.dot(h, W, out=out)
-            out += b
-            np.maximum(out, 0.0, out=out)
-            h = out
-        np.dot(h, self._W[-1], out=self._out)
-        return (self._out[0] + self._b[-1][0]) * self._y_std + self._y_mean
+        x = buf[self._i:self._i + w]  # oldest ... newest
+        acc = 0.0
+        for Ws, bs in self._members:
+            h = x
+            for W, b, out in zip(Ws[:-1], bs[:-1], self._h, strict=True):
+                np.dot(h, W, out=out)
+                out += b
+                np.maximum(out, 0.0, out=out)
+                h = out
+            np.dot(h, Ws[-1], out=self._out)
+            acc += self._out[0] + bs[-1][0]
+        return acc / len(self._members) * self._y_std + self._y_mean
 
     def stiffness(self, estimate: float) -> float:
         """Stiffness command (N·m/rad) for an estimate (rad)."""

@@ -142,6 +142,95 @@ def test_ridge_recovers_a_linear_window_map():
     np.testing.assert_allclose(r.predict(X), Y, atol=1e-6)
 
 
+# ------------------------------------------------------------------------------ training recipe
+def test_training_set_augments_only_the_fitting_part():
+    """Mirrored and time-warped windows come from samples before the last fitting target (never from the
+    early-stopping validation part), idle windows are dropped, and the real windows are unchanged."""
+    left, right = gait_like(1600)
+    left[:300] = right[:300] = 0.01  # standing start
+    cfg = echo.EchoConfig(mirror=True, time_warp=(0.9, 1.1), idle_deg=2.0)
+    X, Y, t, (Xe, Ye) = echo.training_set(left, right, cfg, 1200)
+    assert t.min() >= 300  # no all-still window kept
+    X0, Y0, t0 = echo.make_windows(left, right, 40, 0, 0, 1200)
+    keep = np.isin(t0, t)
+    np.testing.assert_array_equal(X, X0[keep])
+    n_fit, n_val = cfg.fit_split(t.size)
+    end = t[n_fit - 1] + 1  # samples [.., end) feed the fitting part
+    # mirror without warping: exactly the windows of (right -> left) over the fitting span
+    Xm, Ym, _ = echo.make_windows(right, left, 40, 0, int(t[0] - 39), int(end))
+    assert Xe.shape[0] > 2 * n_fit
+    mirrored = {tuple(np.round(r, 12)) for r in Xm}
+    assert sum(tuple(np.round(r, 12)) in mirrored for r in Xe) == Xm.shape[0]
+    val_values = set(np.round(left[t[-n_val] - 39:], 12)) | set(np.round(right[t[-n_val] - 39:], 12))
+    fit_values = set(np.round(left[:end], 12)) | set(np.round(right[:end], 12))
+    # unwarped extra samples are all from the fitting span; warped ones interpolate inside it
+    assert np.all((Xe >= min(left[:end].min(), right[:end].min()) - 1e-12)
+                  & (Xe <= max(left[:end].max(), right[:end].max()) + 1e-12))
+    assert not (set(np.round(Xm.ravel(), 12)) & (val_values - fit_values))
+    m = echo.EchoMLP(echo.EchoConfig(max_epochs=3, mirror=True)).fit(X, Y, extra=(Xe, Ye))
+    assert m.n_extra_ == Xe.shape[0] and m.n_fit_ == n_fit
+
+
+def test_time_warp_resamples_at_the_given_speed():
+    x = np.arange(11.0)
+    np.testing.assert_allclose(echo._warped(x, 2.0), [0, 2, 4, 6, 8, 10])
+    np.testing.assert_allclose(echo._warped(x, 0.5)[:3], [0, 0.5, 1.0])
+
+
+def test_ensemble_is_the_mean_of_its_members_and_round_trips(tmp_path):
+    """An ensemble of 3 seeds predicts the mean of the three networks; batch, controller and saved model agree."""
+    left, right = gait_like(900)
+    X, y, t = echo.make_windows(left, right, 40)
+    ens = echo.EchoMLP(echo.EchoConfig(max_epochs=3, ensemble=3, seed=4)).fit(X, y)
+    singles = [echo.EchoMLP(echo.EchoConfig(max_epochs=3, seed=s)).fit(X, y) for s in (4, 5, 6)]
+    for a, b in zip(ens.members_, [m.params_ for m in singles], strict=True):
+        for pa, pb in zip(a, b, strict=True):
+            np.testing.assert_array_equal(pa, pb)
+    np.testing.assert_allclose(ens.predict(X), np.mean([m.predict(X) for m in singles], axis=0), atol=1e-12)
+    ctl = echo.EchoController(ens)
+    est = np.array([ctl.step(v) for v in left])
+    np.testing.assert_allclose(est[t], ens.predict(X), atol=1e-12)
+    stage.save_model(tmp_path / "e", ens, echo.RidgeWindows().fit(X, y), {})
+    back, _, meta = stage.load_model(tmp_path / "e")
+    assert meta["n_members"] == 3 and len(back.members_) == 3
+    np.testing.assert_array_equal(back.predict(X), ens.predict(X))
+
+
+def test_l2_shrinks_weights_and_refit_uses_the_chosen_epochs():
+    left, right = gait_like(1200)
+    X, y, _ = echo.make_windows(left, right, 40)
+    plain = echo.EchoMLP(echo.EchoConfig(max_epochs=8, patience=100, seed=1)).fit(X, y)
+    decayed = echo.EchoMLP(echo.EchoConfig(max_epochs=8, patience=100, seed=1, l2=30.0)).fit(X, y)
+    norm = [sum(float(np.sum(W ** 2)) for W in m.params_[0::2]) for m in (plain, decayed)]
+    assert norm[1] < 0.5 * norm[0]
+    refit = echo.EchoMLP(echo.EchoConfig(max_epochs=8, patience=100, seed=1, refit=True)).fit(X, y)
+    assert refit.best_epoch_ == plain.best_epoch_  # same early-stopping run chooses the epochs ...
+    assert not np.array_equal(refit.params_[0], plain.params_[0])  # ... then all windows are trained on
+
+
+def test_window_sweep_scores_every_window_on_the_same_targets():
+    """Analytic: right = left half a stride (0.55 s = 44 samples) later.  The phase shift is near exact; the
+    ridge model reaches it once its window covers the lag (>= 45 samples) and not before."""
+    left, right = gait_like(1500, period=1.1)
+    right = np.interp(np.arange(1500) - 44, np.arange(1500), left)
+    split = echo.Split.chronological(1500, 0.7)
+    sw = echo.window_sweep(left, right, 80.0, echo.EchoConfig(max_epochs=2), split, windows=(20, 60), seeds=(0,))
+    assert sw["n_test"] == 1500 - split.n_train - 59 and abs(sw["half_stride_samples"] - 44) < 2
+    assert sw["phase_shift_rmse_deg"] < 0.5
+    r20, r60 = sw["rows"]
+    assert r60["ridge_rmse_deg"] < 0.2 < 1.0 < r20["ridge_rmse_deg"]
+    assert stage.sweep_warnings({**sw, "crossover_window": 60}, 40)[0].startswith("window sweep: the ANN beats")
+
+
+def test_stage_refuses_bad_recipe(tmp_path):
+    with pytest.raises(InputError, match="unknown training options"):
+        stage._config(80.0, 40, 0, 0, "left", 10, 0.7, {"dropout": 0.5})
+    with pytest.raises(InputError, match="time_warp factors"):
+        stage._config(80.0, 40, 0, 0, "left", 10, 0.7, {"time_warp": [3.0]})
+    cfg = stage._config(80.0, 40, 0, 0, "left", 10, 0.7, {"mirror": True, "time_warp": [0.9], "l2": 1})
+    assert cfg.mirror and cfg.time_warp == (0.9,) and cfg.l2 == 1.0 and cfg.window == echo.WINDOW_AVSPA
+
+
 # --------------------------------------------------------------------------- streaming controller
 def test_controller_steps_equal_batch_prediction():
     left, right = gait_like(900)
@@ -210,7 +299,7 @@ def opensense_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("echo")
     smap = out / "opensense.map"
     smap.write_text(OPENSENSE_MAP)
-    res = stage.run(d, out / "stage", sensor_map=smap)
+    res = stage.run(d, out / "stage", sensor_map=smap, window_sweep=(40, 64))
     return d, smap, out, res
 
 
@@ -235,7 +324,13 @@ def test_stage_on_xsens_opensense(opensense_run):
         res["baselines"]["phase_shift_rmse_deg"] - res["rmse_deg"])
     assert all(set(c) >= {"name", "measured", "published", "unit", "tolerance", "pass", "source"}
                for c in res["checks"])
-    assert {f["file"] for f in res["figures"]} == {"echo_test.png", "echo_training.png"}
+    assert {f["file"] for f in res["figures"]} == {"echo_test.png", "echo_training.png", "echo_window_sweep.png"}
+    sw = res["window_sweep"]
+    assert [r["window"] for r in sw["rows"]] == [40, 64] and 50 < sw["half_stride_samples"] < 65
+    beats = [r["window"] for r in sw["rows"] if r["ann_rmse_deg"] < sw["phase_shift_rmse_deg"]]
+    assert sw["crossover_window"] == (beats[0] if beats else None)
+    said = [w for w in res["warnings"] if w.startswith("window sweep")]
+    assert bool(said) == (sw["crossover_window"] is None or sw["crossover_window"] > 40)
 
 
 def test_cli_evaluate_recognises_the_training_recording(opensense_run):

@@ -29,6 +29,11 @@ that the largest angular-velocity excursions about the axis are negative.
 
 Ankle-foot angle = shank angle − foot angle − neutral (dorsiflexion +), the neutral taken from a
 standing period (low acceleration variance on both sensors) or given.
+
+Optionally (``principal=True``) the flexion axis is not snapped to the nearest sensor axis but is the
+principal axis of the angular velocity after removing its component about the global vertical
+(turning): a functional sensor-to-segment alignment that is exact for a misaligned sensor on a
+segment rotating about one horizontal axis while the walker turns.
 """
 
 from __future__ import annotations
@@ -499,7 +504,7 @@ def standing_period(acc_list: list[np.ndarray], rate: float, window_s: float = 1
 def ankle_foot_angle(shank_R: np.ndarray, foot_R: np.ndarray, rate: float, neutral: float | None = None,
                      shank_acc: np.ndarray | None = None, foot_acc: np.ndarray | None = None,
                      shank_axes: SegmentAxes | None = None, foot_axes: SegmentAxes | None = None,
-                     path: str | os.PathLike | None = None, principal: bool = True) -> tuple[np.ndarray, dict]:
+                     path: str | os.PathLike | None = None, principal: bool = False) -> tuple[np.ndarray, dict]:
     """Ankle-foot angle (rad, dorsiflexion +) from shank and foot sensor orientations.
 
     Parameters
@@ -514,10 +519,11 @@ def ankle_foot_angle(shank_R: np.ndarray, foot_R: np.ndarray, rate: float, neutr
     shank_axes, foot_axes
         Axis choices; default :func:`segment_axes`.
     principal
-        Flexion axes from the principal angular-velocity axis of each sensor (functional alignment,
-        default) rather than the nearest sensor axis (see :func:`segment_axes`).  On xsens_opensense
-        the sensor axes are 11-19 deg off the principal axes; with the principal axes the left/right
-        half-stride agreement on the training part improves (module docstring).
+        Flexion axes from the principal angular-velocity axis of each sensor without its turning
+        component (functional alignment, :func:`segment_axes`) instead of the nearest sensor axis
+        (default).  On xsens_opensense the sensor axes lie 4-10 deg from these functional axes; the
+        measured effect on the echo evaluation is within the stride-to-stride variability (see
+        docs/methods/echo.md), so the default stays the sensor axes.
 
     Returns
     -------
@@ -564,7 +570,7 @@ ANKLE_SEGMENTS = {
 
 
 def bilateral_ankle_angles(directory: str | os.PathLike, sensor_map: dict[str, str] | str | os.PathLike,
-                           principal: bool = True) -> tuple[np.ndarray, dict[str, np.ndarray], float, dict]:
+                           principal: bool = False) -> tuple[np.ndarray, dict[str, np.ndarray], float, dict]:
     """Left and right ankle-foot angles from a folder of MT Manager exports.
 
     Parameters
@@ -573,8 +579,8 @@ def bilateral_ankle_angles(directory: str | os.PathLike, sensor_map: dict[str, s
         As :func:`read_mtmanager_dir`; the map must name a shank (``shank_l``/``tibia_l``, ...) and a
         foot (``foot_l``/``calcn_l``, ...) on each side.
     principal
-        Flexion axes from the principal angular-velocity axes (default) or the nearest sensor axes
-        (:func:`ankle_foot_angle`).
+        Flexion axes from the functional (principal angular-velocity) axes or the nearest sensor
+        axes (default), see :func:`ankle_foot_angle`.
 
     Returns
     -------

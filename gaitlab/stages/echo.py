@@ -67,8 +67,13 @@ def _sha256(p: Path) -> str:
     return sha256_file(p)
 
 
-def load_bilateral(path: str | os.PathLike, sensor_map: str | os.PathLike | dict | None = None) -> Bilateral:
-    """Read the left and right ankle-foot angles of a recording (see the module docstring)."""
+def load_bilateral(path: str | os.PathLike, sensor_map: str | os.PathLike | dict | None = None,
+                   principal_axes: bool = False) -> Bilateral:
+    """Read the left and right ankle-foot angles of a recording (see the module docstring).
+
+    ``principal_axes``: for Xsens exports, functional flexion axes instead of the nearest sensor axes
+    (:func:`gaitlab.io.xsens.ankle_foot_angle`).
+    """
     p = Path(path)
     if not p.exists():
         raise InputError(p, "no such file or directory; expected a recording with both ankles")
@@ -79,15 +84,15 @@ def load_bilateral(path: str | os.PathLike, sensor_map: str | os.PathLike | dict
             raise InputError(p, "a directory of Xsens exports needs a sensor map; expected --sensor-map FILE "
                              "with lines like 'shank_r = 00B4227D'", field="sensor-map")
         smap = sensor_map if isinstance(sensor_map, dict) else xsens.parse_sensor_map(sensor_map)
-        _, angles, rate, info = xsens.bilateral_ankle_angles(p, smap)
+        _, angles, rate, info = xsens.bilateral_ankle_angles(p, smap, principal=principal_axes)
         files = {dev: f for f in p.glob("*.txt") for dev in smap.values() if f.name.upper().endswith(f"_{dev}.TXT")}
         h = hashlib.sha256()
         for seg in sorted(smap):  # devices of the map that are not needed for the ankles may be absent
             if smap[seg] in files:
                 h.update(f"{seg}={_sha256(files[smap[seg]])}\n".encode())
         notes = [f"{s}: neutral {np.degrees(info[s]['neutral']):.2f} deg from standing samples "
-                 f"{info[s]['standing']}, shank axes {info[s]['shank_axes']}, foot axes {info[s]['foot_axes']}"
-                 for s in SIDES]
+                 f"{info[s]['standing']}, {info[s]['axes']} flexion axes, shank axes {info[s]['shank_axes']}, "
+                 f"foot axes {info[s]['foot_axes']}" for s in SIDES]
         return Bilateral(angles, rate, p, h.hexdigest(), "xsens", notes)
     if p.suffix.lower() == ".mvnx":
         from gaitlab.io import mvnx
@@ -226,8 +231,30 @@ def default_stiffness_map(angle: np.ndarray) -> tuple[float, float]:
 
 
 # ==================================================================================== stage
+#: Training-recipe options of the stage (all default to the plain recipe: no augmentation, no L2).
+RECIPE_OPTIONS = ("l2", "mirror", "time_warp", "idle_deg", "ensemble", "refit", "lr_decay_patience")
+
+
 def _config(rate: float, window: int, horizon: int, seed: int, input_side: str, max_epochs: int,
-            train_fraction: float) -> echo.EchoConfig:
+            train_fraction: float, recipe: dict[str, Any] | None = None) -> echo.EchoConfig:
+    recipe = dict(recipe or {})
+    bad = set(recipe) - set(RECIPE_OPTIONS)
+    if bad:
+        raise InputError(None, f"unknown training options {sorted(bad)}; expected {list(RECIPE_OPTIONS)}",
+                         field="options")
+    try:
+        tw = tuple(float(f) for f in recipe.get("time_warp", ()))
+        rec = {"l2": float(recipe.get("l2", 0.0)), "mirror": bool(recipe.get("mirror", False)), "time_warp": tw,
+               "idle_deg": float(recipe.get("idle_deg", 0.0)), "ensemble": int(recipe.get("ensemble", 1)),
+               "refit": bool(recipe.get("refit", False)),
+               "lr_decay_patience": int(recipe.get("lr_decay_patience", 0))}
+    except (TypeError, ValueError) as exc:
+        raise InputError(None, f"training options {recipe}: {exc}; expected numbers (time_warp: a list of speed "
+                         "factors)", field="options") from None
+    if (rec["l2"] < 0 or rec["idle_deg"] < 0 or not 1 <= rec["ensemble"] <= 20 or rec["lr_decay_patience"] < 0
+            or any(not 0.5 <= f <= 2.0 for f in tw)):
+        raise InputError(None, f"training options {rec}; expected l2 >= 0, idle_deg >= 0, 1 <= ensemble <= 20, "
+                         "lr_decay_patience >= 0, time_warp factors in 0.5..2", field="options")
     if input_side not in SIDES:
         raise InputError(None, f"input side {input_side!r}; expected 'left' or 'right'", field="input-side")
     if window < 2 or horizon < 0 or rate <= 0 or not 0 < train_fraction < 1 or max_epochs < 1:
@@ -235,15 +262,20 @@ def _config(rate: float, window: int, horizon: int, seed: int, input_side: str, 
                          f"max epochs {max_epochs}; expected window >= 2, horizon >= 0, rate > 0, "
                          "0 < train fraction < 1, max epochs >= 1", field="options")
     return echo.EchoConfig(rate=float(rate), window=int(window), horizon=int(horizon), seed=int(seed),
-                           input_side=input_side, max_epochs=int(max_epochs))
+                           input_side=input_side, max_epochs=int(max_epochs), **rec)
 
 
 def train(input: str | os.PathLike, model_path: str | os.PathLike, *, sensor_map: Any = None, rate: float = 80.0,
           window: int = echo.WINDOW_AVSPA, horizon: int = 0, train_fraction: float = 0.7, seed: int = 0,
-          input_side: str = "left", max_epochs: int = 400, progress: Any = None) -> dict[str, Any]:
-    """Train on the first ``train_fraction`` of ``input``, write the model, return the evaluation."""
-    cfg = _config(rate, window, horizon, seed, input_side, max_epochs, train_fraction)
-    bil = load_bilateral(input, sensor_map)
+          input_side: str = "left", max_epochs: int = 400, progress: Any = None, principal_axes: bool = False,
+          recipe: dict[str, Any] | None = None) -> dict[str, Any]:
+    """Train on the first ``train_fraction`` of ``input``, write the model, return the evaluation.
+
+    ``recipe``: training options of :data:`RECIPE_OPTIONS` (see :class:`gaitlab.echo.EchoConfig`);
+    ``principal_axes``: functional flexion axes for Xsens input (:func:`load_bilateral`).
+    """
+    cfg = _config(rate, window, horizon, seed, input_side, max_epochs, train_fraction, recipe)
+    bil = load_bilateral(input, sensor_map, principal_axes=principal_axes)
     ang = resampled(bil, cfg.rate)
     x, y = ang[input_side], ang[OTHER[input_side]]
     split = echo.Split.chronological(len(x), train_fraction)
@@ -255,7 +287,7 @@ def train(input: str | os.PathLike, model_path: str | os.PathLike, *, sensor_map
     gain, offset = default_stiffness_map(y[:split.n_train])
     info = {"training": {"sha256": bil.sha256, "source": str(bil.source), "kind": bil.kind, "n": split.n,
                          "n_train_samples": split.n_train, "train_fraction": train_fraction,
-                         "period_s": res["period_s"]},
+                         "period_s": res["period_s"], "principal_axes": bool(principal_axes)},
             "stiffness": {"gain": gain, "offset": offset, "unit": "N.m/rad"}}
     save_model(model_path, res["model"], res["ridge"], info)
     res.update(bilateral=bil, x=x, y=y, split=split, stiffness=(gain, offset))
@@ -270,7 +302,7 @@ def evaluate(model_path: str | os.PathLike, input: str | os.PathLike, *, sensor_
     """
     model, ridge, meta = load_model(model_path)
     cfg = model.config
-    bil = load_bilateral(input, sensor_map)
+    bil = load_bilateral(input, sensor_map, principal_axes=bool(meta.get("training", {}).get("principal_axes", False)))
     ang = resampled(bil, cfg.rate)
     x, y = ang[cfg.input_side], ang[OTHER[cfg.input_side]]
     tr = meta.get("training", {})
@@ -417,26 +449,101 @@ def baseline_checks(res: dict[str, Any]) -> list[dict[str, Any]]:
                               ("ridge regression", "ridge_rmse_deg"))]
 
 
+def sweep_warnings(sweep: dict[str, Any], window: int) -> list[str]:
+    """The window-length sweep in words: where (if anywhere) the ANN overtakes the phase shift."""
+    if not sweep:
+        return []
+    cross, half = sweep["crossover_window"], sweep["half_stride_samples"]
+    ph = sweep["phase_shift_rmse_deg"]
+    if cross is None:
+        return [f"window sweep {[r['window'] for r in sweep['rows']]}: the ANN does not beat the half-stride phase "
+                f"shift ({ph:.2f} deg) at any window length on this split (half a stride = {half:.0f} samples)"]
+    if cross > window:
+        return [f"window sweep: the ANN beats the half-stride phase shift ({ph:.2f} deg) only from a window of "
+                f"{cross} samples on (half a stride = {half:.0f} samples; this model: {window})"]
+    return []
+
+
+def _sweep_table(sweep: dict[str, Any], outdir: Path) -> Path:
+    import pandas as pd
+
+    from gaitlab.io.atomic import write_csv
+
+    df = pd.DataFrame([{k: r[k] for k in ("window", "window_s", "ann_rmse_deg", "ann_sd_deg", "ridge_rmse_deg")}
+                       for r in sweep["rows"]])
+    df["phase_shift_rmse_deg"] = sweep["phase_shift_rmse_deg"]
+    return write_csv(outdir / "window_sweep.csv", df)
+
+
+def _figure_sweep(sweep: dict[str, Any], path: Path, window: int) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from gaitlab.io.atomic import save_figure
+
+    rows = sweep["rows"]
+    w = np.array([r["window"] for r in rows])
+    fig, ax = plt.subplots(figsize=(7, 4.2), constrained_layout=True)
+    ax.errorbar(w, [r["ann_rmse_deg"] for r in rows], yerr=[r["ann_sd_deg"] for r in rows], marker="o", color="C3",
+                capsize=3, label=f"ANN (seeds {sweep['seeds']})")
+    ax.plot(w, [r["ridge_rmse_deg"] for r in rows], marker="s", ls=":", color="C2", label="ridge regression")
+    ax.axhline(sweep["phase_shift_rmse_deg"], color="C0", ls="--", label="half-stride phase shift")
+    half = sweep["half_stride_samples"]
+    ax.axvline(half, color="0.5", lw=1, label=f"half a stride ({half:.0f} samples)")
+    ax.axvline(window, color="k", ls=":", lw=1, label=f"this model ({window})")
+    ax.set_xlabel("window length (samples)")
+    ax.set_ylabel("test RMSE (deg)")
+    ax.set_title(f"Echo ANN vs window length (same {sweep['n_test']} test targets)", fontsize=10)
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    save_figure(fig, path)
+    plt.close(fig)
+    return path
+
+
 def run(input: Path, outdir: Path, **options: Any) -> dict[str, Any]:
-    """Train + evaluate + figures; write ``outdir/results.json`` and return the results dict.
+    """Train + evaluate + window sweep + figures; write ``outdir/results.json`` and return the results dict.
 
     Options: ``sensor_map``, ``rate`` (80), ``window`` (40), ``horizon`` (0), ``train_fraction`` (0.7),
-    ``seed`` (0), ``input_side`` ("left"), ``max_epochs`` (400), ``progress`` (callable or None).
+    ``seed`` (0), ``input_side`` ("left"), ``max_epochs`` (400), ``progress`` (callable or None),
+    ``principal_axes`` (False), ``recipe`` (dict of :data:`RECIPE_OPTIONS`, default plain training),
+    ``window_sweep`` (window lengths, default :data:`gaitlab.echo.SWEEP_WINDOWS`; empty to skip).
     """
     from gaitlab.io.atomic import write_json
 
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
     known = {"sensor_map", "rate", "window", "horizon", "train_fraction", "seed", "input_side", "max_epochs",
-             "progress"}
+             "progress", "principal_axes", "recipe", "window_sweep"}
     unknown = set(options) - known
     if unknown:
         raise InputError(None, f"unknown echo options {sorted(unknown)}; expected {sorted(known)}", field="options")
+    windows = tuple(int(w) for w in options.pop("window_sweep", echo.SWEEP_WINDOWS))
+    if any(w < 2 for w in windows):
+        raise InputError(None, f"window sweep {list(windows)}; expected window lengths >= 2", field="window_sweep")
     res = train(input, outdir / "echo_model", **options)
     model, bil = res["model"], res["bilateral"]
     csv, png = write_estimates(res, outdir)
     png_train = _figure_training(model, outdir / "echo_training.png")
     warnings = result_warnings(res)
+    sweep: dict[str, Any] = {}
+    figures_extra, tables_extra = [], []
+    if windows:
+        try:
+            sweep = echo.window_sweep(res["x"], res["y"], model.config.rate, model.config, res["split"], windows,
+                                      seeds=(model.config.seed,))
+        except ValueError as exc:
+            warnings.append(f"window sweep skipped: {exc}")
+        else:
+            warnings += sweep_warnings(sweep, model.config.window)
+            figures_extra.append({"file": _figure_sweep(sweep, outdir / "echo_window_sweep.png",
+                                                        model.config.window).name,
+                                  "caption": "Test RMSE of the ANN, ridge regression and the half-stride phase shift "
+                                             "against the window length, on the same test targets."})
+            tables_extra.append({"file": _sweep_table(sweep, outdir).name,
+                                 "caption": "Window-length sweep: test RMSE (deg) per window (samples, s)."})
     out = {
         "stage": "echo", "input": str(bil.source), "input_kind": bil.kind, "input_sha256": bil.sha256,
         **summary(res), "range_deg": res["range_deg"], "period_s": res["period_s"],
@@ -445,10 +552,13 @@ def run(input: Path, outdir: Path, **options: Any) -> dict[str, Any]:
                                                         "unit": "N.m/rad"},
         "model": {"npz": "echo_model.npz", "json": "echo_model.json"},
         "notes": bil.notes, "checks": checks(res), "baseline_checks": baseline_checks(res), "warnings": warnings,
+        "window_sweep": sweep, "principal_axes": bool(options.get("principal_axes", False)),
         "figures": [{"file": png.name, "caption": "Held-back test part: true vs ANN-estimated contralateral "
                      "ankle-foot angle with both baselines, and the stiffness command."},
-                    {"file": png_train.name, "caption": "Training and validation loss per epoch (early stopping)."}],
-        "tables": [{"file": csv.name, "caption": "Test-part estimates (rad) and stiffness command (N·m/rad)."}],
+                    {"file": png_train.name, "caption": "Training and validation loss per epoch (early stopping)."},
+                    *figures_extra],
+        "tables": [{"file": csv.name, "caption": "Test-part estimates (rad) and stiffness command (N·m/rad)."},
+                   *tables_extra],
     }
     write_json(outdir / "results.json", out)
     return out
