@@ -133,6 +133,28 @@ def test_segment_angle_analytic_under_turning():
     assert auto.ref_name == "+x" and auto.ml_name[1] == "z"
 
 
+def test_principal_axes_correct_a_misaligned_sensor_under_turning():
+    """A shank sensor rotated 15 deg about its long axis (flexion axis 15 deg off the sensor z) on a segment
+    flexing about one horizontal axis while the walker turns: the functional (principal, turning removed)
+    axis recovers the flexion angle to 1e-6 rad; the nearest sensor axis does not (error > 0.005 rad)."""
+    n = 600
+    t = np.arange(n) / 100.0
+    phi = 0.5 * np.sin(2 * np.pi * t) + 0.2 * np.sin(4 * np.pi * t + 0.3)
+    heading = 0.7 * t
+    M = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, -1.0], [1.0, 0.0, 0.0]])  # as above: z -> right
+    c, s_ = np.cos(np.radians(15)), np.sin(np.radians(15))
+    mis = np.array([[1.0, 0, 0], [0, c, -s_], [0, s_, c]])  # about the sensor x (long) axis
+    R = _rz(heading) @ _ry(phi) @ M @ mis
+    snapped = xsens.segment_axes(R, 100.0)
+    func = xsens.segment_axes(R, 100.0, principal=True)
+    assert snapped.ml_name == func.ml_name and abs(np.degrees(func.pca_angle) - 15) < 0.1
+    a_func = xsens.segment_sagittal_angle(R, func)
+    a_snap = xsens.segment_sagittal_angle(R, snapped)
+    sign = np.sign(np.corrcoef(a_func, phi)[0, 1])
+    assert np.abs(sign * a_func - phi).max() < 1e-6
+    assert np.abs(sign * a_snap - phi).max() > 0.005
+
+
 def test_ankle_angle_analytic_with_standing_neutral():
     """Shank tilt phi_s, foot pitch phi_f (toe down +) -> ankle = phi_s - phi_f - neutral, neutral from
     the still first second."""
