@@ -11,6 +11,11 @@
   None) when the dataset is absent.
 
 Run: ``.venv/bin/python -m bench.bench_echo`` (prints JSON); ``run()`` returns the dict.
+
+``.venv/bin/python -m bench.bench_echo --study`` reproduces the training-recipe study of
+docs/methods/echo.md (not part of ``run()``: a few minutes): every recipe scored on a validation part
+carved out of the training 70 % (train on its first 75 %, score the rest; 3 seeds) and, separately,
+on the held-back 30 % (5 seeds), in both directions, with sensor-axis and functional-axis angles.
 """
 
 from __future__ import annotations
@@ -98,5 +103,69 @@ def run() -> dict:
     return {"echo_controller_step": _controller_latency(), "echo_train_xsens_opensense": _training_time()}
 
 
+#: Speed factors of the time-warped training copies in the recipe study.
+STUDY_WARP = (0.9, 0.95, 1.05, 1.1)
+
+
+def study_recipes() -> dict:
+    """Training recipes compared in docs/methods/echo.md (name -> EchoConfig; window 40, 2x128, dropout 0.1)."""
+    from dataclasses import replace
+
+    from gaitlab.echo import EchoConfig
+
+    b = EchoConfig()
+    return {
+        "plain": b,
+        "idle": replace(b, idle_deg=2.0),
+        "idle+l2=30": replace(b, idle_deg=2.0, l2=30.0),
+        "idle+mirror": replace(b, idle_deg=2.0, mirror=True),
+        "idle+warp": replace(b, idle_deg=2.0, time_warp=STUDY_WARP),
+        "idle+mirror+warp": replace(b, idle_deg=2.0, mirror=True, time_warp=STUDY_WARP),
+        "idle+mirror+warp+l2=1": replace(b, idle_deg=2.0, mirror=True, time_warp=STUDY_WARP, l2=1.0),
+        "idle+mirror+warp+l2=1+refit": replace(b, idle_deg=2.0, mirror=True, time_warp=STUDY_WARP, l2=1.0,
+                                               refit=True),
+        "idle+mirror+warp+l2=1+plateau": replace(b, idle_deg=2.0, mirror=True, time_warp=STUDY_WARP, l2=1.0,
+                                                 lr_decay_patience=10),
+        "idle+mirror+warp+l2=1+ens5": replace(b, idle_deg=2.0, mirror=True, time_warp=STUDY_WARP, l2=1.0,
+                                              ensemble=5),
+    }
+
+
+def study(recipes: list[str] | None = None, principal_axes: tuple[bool, ...] = (False, True)) -> dict:
+    """The recipe study on xsens_opensense: ``{axes: {recipe: {"validation": {LR, RL}, "test": {LR, RL}}}}``."""
+    from gaitlab import datasets, echo
+    from gaitlab.stages import echo as stage
+
+    d = datasets.path("xsens_opensense", "MT_012005D6_009-001_00B4227D.txt").parent
+    out: dict = {}
+    all_recipes = study_recipes()
+    with tempfile.TemporaryDirectory() as tmp:
+        smap = Path(tmp) / "map.txt"
+        smap.write_text(OPENSENSE_MAP)
+        for principal in principal_axes:
+            ang = stage.resampled(stage.load_bilateral(d, smap, principal_axes=principal), 80.0)
+            n = ang["left"].size
+            n_dev = int(np.floor(0.7 * n))
+            key = "functional axes" if principal else "sensor axes"
+            out[key] = {}
+            for name in recipes or list(all_recipes):
+                cfg = all_recipes[name]
+                row: dict = {"validation": {}, "test": {}}
+                for direction, (a, b) in (("LR", ("left", "right")), ("RL", ("right", "left"))):
+                    x, y = ang[a], ang[b]
+                    row["validation"][direction] = echo.score_recipe(x, y, 80.0, cfg, int(0.75 * n_dev), n_dev,
+                                                                     seeds=(0, 1, 2))
+                    row["test"][direction] = echo.score_recipe(x, y, 80.0, cfg, n_dev, n, seeds=(0, 1, 2, 3, 4))
+                out[key][name] = row
+                print(key, name, {part: {dd: round(v["ann_deg"], 2) for dd, v in r.items()} for part, r in row.items()},
+                      flush=True)
+    return out
+
+
 if __name__ == "__main__":  # pragma: no cover
-    print(json.dumps(run(), indent=2))
+    import sys
+
+    if "--study" in sys.argv:
+        print(json.dumps(study(), indent=2, default=float))
+    else:
+        print(json.dumps(run(), indent=2))
