@@ -73,7 +73,7 @@ def test_double_support_split_rule(walk3):
 
 
 def test_fourier_curves_follow_keypoints():
-    """6-harmonic fit of the design keypoints: within 2.5 degrees of every keypoint."""
+    """Fourier fit of the design keypoints: within 2.5 degrees of every keypoint."""
     for joint, kp in synth.DESIGN_KEYPOINTS.items():
         coef = synth.fourier_fit(kp)
         for pct, deg in kp:
@@ -184,3 +184,95 @@ def test_cli_id_on_generated_c3d(tmp_path, capsys, walk3):
         main(["id", str(path), "-o", str(tmp_path / "y"), "--cutoff", "80"])
     assert exc.value.code == 3
     assert "Nyquist" in capsys.readouterr().err
+
+
+def _soles(w, side):
+    from gaitlab.model.sagittal import rotate
+
+    fk = w.model.forward_kinematics(w.q)
+    pts = w.body.foot_points()
+    th = fk[f"theta_{side[0]}_foot"]
+    return [fk[f"{side[0]}_ankle"] + rotate(th, pts[k]) for k in ("heel_sole", "toe_sole")]
+
+
+def test_feet_contact_the_floor(walk3):
+    """Issue 3 follow-up: the loaded foot's lowest sole point stays within 1 cm of the floor (measured -4.3 ... +7.5
+    mm; was -11 mm at toe off), the heel is within 15 mm of the floor at heel strike (measured 12.7 mm; was 18 mm),
+    the swing foot never goes through the floor (measured >= 3.5 mm), and the contact point slides slowly (median
+    < 0.2 m/s in stance; measured 0.10 m/s — the COP steering moves the configuration by a few mm)."""
+    w = walk3
+    rate = w.config["rate"]
+    for side in ("left", "right"):
+        heel, toe = _soles(w, side)
+        low = np.minimum(heel[:, 1], toe[:, 1])
+        loaded = w.loads[side].force[:, 1] > 1e-6
+        assert -0.01 < low[loaded].min() and low[loaded].max() < 0.01, side
+        assert low[~loaded].min() > 0.0, side
+        for e in w.events:
+            if e.side == side and e.label == "Foot Strike":
+                assert abs(heel[int(round(e.time * rate)), 1]) < 0.015
+        contact = np.where((heel[:, 1] < toe[:, 1])[:, None], heel, toe)
+        slip = np.abs(np.gradient(contact[:, 0], 1.0 / rate))
+        assert np.median(slip[loaded]) < 0.2, side
+
+
+def test_normative_shapes_and_design_closure():
+    """The derived cycle follows the normative target shapes (WINTER_TARGET_SHAPES): hip and knee within 12 degrees
+    at every target point (measured worst: knee at 60 %, 49.9 vs 38), the stance ankle (0-45 %) within 8 degrees
+    (measured worst 7.3 at 45 %: late-stance dorsiflexion 17 vs 10); the cycle closes (pelvis height mismatch
+    < 1e-9 m), mid-swing clearance >= 15 mm, stride 1.2-1.6 m (measured 1.41 m)."""
+    d = synth.cycle_design(synth.Body())
+    assert abs(d["closure_z"]) < 1e-9
+    assert d["clearance"] >= 0.015 - 1e-9 and d["swing_min"] > 0
+    assert 1.2 < d["stride_length"] < 1.6
+    for joint, kps in synth.WINTER_TARGET_SHAPES.items():
+        for pct, deg in kps:
+            if joint == "ankle" and pct > 45:
+                continue
+            got = np.degrees(np.interp(pct / 100, d["u"], d[joint]))
+            assert abs(got - deg) < (8.0 if joint == "ankle" else 12.0), (joint, pct, got)
+
+
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
+    "Known shortfall of the generator: the trailing ankle, driven by keeping the rigid foot's toe on the floor in "
+    "double support, reaches only +3.4° at 62 % (normative -18°: push-off plantarflexion) and +5.9° at 75 % "
+    "(normative -8°); a rigid foot without toe joint plus the designed knee cannot roll further without lifting "
+    "the pelvis.  The stiffness stage reports the resulting angle range (max 20.7° dorsiflexion)."))
+def test_push_off_plantarflexion():
+    d = synth.cycle_design(synth.Body())
+    assert np.degrees(np.interp(0.62, d["u"], d["ankle"])) < -10.0
+
+
+def test_ankle_moment_normative(walk3):
+    """Stance ankle moment shape of normal gait: a small dorsiflexor moment right after heel strike (COP behind the
+    ankle), then a plantarflexor moment rising to 1.2-2.5 N·m/kg before push-off (Winter 2009 ~1.6 N·m/kg; measured
+    2.0); vertical GRF between 0.6 and 1.6 body weights (measured 0.76-1.38)."""
+    w = walk3
+    m = w.truth.moment["r_ankle"] / w.body.mass
+    hs = [e.time for e in w.events if e.side == "right" and e.label == "Foot Strike"][1]
+    to = [e.time for e in w.events if e.side == "right" and e.label == "Foot Off" and e.time > hs][0]
+    t = w.time
+    early = (t > hs) & (t < hs + 0.05)
+    stance = (t >= hs) & (t <= to)
+    assert m[early].min() < 0
+    assert 1.2 < m[stance].max() < 2.5
+    fz = (w.loads["left"].force[:, 1] + w.loads["right"].force[:, 1]) / (w.body.mass * GRAVITY)
+    assert 0.6 < fz.min() and fz.max() < 1.6
+
+
+def test_mediolateral_sway():
+    """``sway``: the pelvis / trunk markers oscillate mediolaterally once per stride with the given amplitude
+    (towards the stance leg: right at right mid-stance), feet keep their Y; sway 0 keeps every Y constant; the
+    sagittal dynamics are unchanged (same q)."""
+    a = synth.walk(4, sway=0.03)
+    b = synth.walk(4)
+    assert np.array_equal(a.q, b.q)
+    y = a.markers["LASI"][:, 1] - b.markers["LASI"][:, 1]
+    assert np.abs(y).max() == pytest.approx(0.03, rel=1e-3)  # sampled peak of 0.03 sin(φ)
+    assert np.array_equal(a.markers["LHEE"][:, 1], b.markers["LHEE"][:, 1])
+    assert all(np.ptp(v[:, 1]) == 0 for v in b.markers.values())
+    rate = a.config["rate"]
+    hs = [e.time for e in a.events if e.side == "right" and e.label == "Foot Strike"][0]
+    assert y[int(round((hs + 0.25 * 1.1) * rate))] < -0.025  # right mid-stance: pelvis towards the right (-Y)
+    with pytest.raises(InputError):
+        synth.walk(2, sway=-0.1)
