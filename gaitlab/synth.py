@@ -722,8 +722,8 @@ def walk(n_strides: int = 3, variability: float = 0.0, seed: int = 0, *, rate: f
     config = {"n_strides": n_strides, "variability": variability, "seed": seed, "rate": rate,
               "stride_time": stride_time, "lead_in": lead_in, "body_mass": body.mass, "height": body.height,
               "stride_length": L, "n_harmonics": N_HARMONICS, "sway": sway, "cop_shift": cop_shift,
-              "double_support_rule": "raised-cosine force split; COPs offset by the heel-toe distance so the "
-                                     "force-weighted mean is the whole-body COP"}
+              "double_support_rule": "raised-cosine force split; each foot's COP on its designed path, both shifted by "
+                                     "the residual so the force-weighted mean is the whole-body COP"}
     return SynthWalk(time=t, model=model, q=q, qd=qd, qdd=qdd, loads=loads, truth=truth, markers=markers,
                      events=events, contacts=contacts, body=body, config=config)
 
