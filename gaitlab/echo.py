@@ -20,6 +20,12 @@ Differences to the original implementation
 * The paper predicts the concurrent right angle; ``horizon`` > 0 optionally predicts ahead.
 * Windows are causal: the window ending at sample t (inputs t−39 … t) predicts the target at
   t + horizon, as a streaming controller can.
+* Optional training recipes (all off by default; the network stays the paper's): mirrored and
+  time-warped training windows, removal of idle (standing) windows, L2, a plateau learning-rate
+  schedule, seed ensembles and a refit on all training windows (:class:`EchoConfig`,
+  :func:`training_set`).  :func:`score_recipe` scores a recipe on a validation part of the training
+  data; :func:`window_sweep` measures the test RMSE against the window length.  What they achieve on
+  xsens_opensense is in docs/methods/echo.md.
 """
 
 from __future__ import annotations

@@ -9,6 +9,9 @@ rest, and writes into ``outdir``:
   both baselines (rad), stiffness command (N·m/rad);
 * ``echo_test.png`` — true vs estimated angle with the baselines and the stiffness command;
 * ``echo_training.png`` — training / validation loss per epoch;
+* ``window_sweep.csv`` + ``echo_window_sweep.png`` — test RMSE of the ANN and both baselines against
+  the window length on the same test targets (:func:`gaitlab.echo.window_sweep`; option
+  ``window_sweep``);
 * ``results.json`` — RMSEs, baselines, ``checks`` against AVSPA §IV.E, warnings, figures, tables.
 
 Inputs (:func:`load_bilateral`): a directory of Xsens MT Manager exports with a sensor map
