@@ -382,16 +382,23 @@ def assign_loads(plates: Sequence[tuple[np.ndarray, np.ndarray, np.ndarray | Non
             cnt = np.add.reduceat(fin.astype(float), offs)
             with np.errstate(invalid="ignore", divide="ignore"):
                 mean_d[s] = np.where(cnt > 0, tot / cnt, np.inf)
+        dmat = np.column_stack([mean_d[s] for s in sides])            # (contacts, sides)
+        choice = np.argmin(dmat, axis=1)                              # first side on ties, as min() did
+        best = dmat[np.arange(len(runs)), choice]
+        owner = np.full(n, -1, dtype=np.int8)                         # per sample: index of the side loaded
         for i, (a, b) in enumerate(runs):
-            dist = {s: float(mean_d[s][i]) for s in sides}
-            side = min(dist, key=dist.get)
-            if max_distance is not None and dist[side] > max_distance:
-                log.append({"plate": ip, "start": a, "stop": b, "side": None, "distance_m": dist[side], "far": True})
+            d_i = float(best[i])
+            if max_distance is not None and d_i > max_distance:
+                log.append({"plate": ip, "start": a, "stop": b, "side": None, "distance_m": d_i, "far": True})
                 continue
-            force_out[side][a:b] += plate_load.force[a:b]
-            moment_out[side][a:b] += plate_load.moment[a:b]
-            log.append({"plate": ip, "start": a, "stop": b, "side": side, "distance_m": dist[side],
-                        "far": bool(dist[side] > FAR_CONTACT_M)})
+            owner[a:b] = choice[i]
+            log.append({"plate": ip, "start": a, "stop": b, "side": sides[choice[i]], "distance_m": d_i,
+                        "far": bool(d_i > FAR_CONTACT_M)})
+        for k, s in enumerate(sides):  # one vectorised accumulation per side instead of one per contact
+            mask = owner == k
+            if mask.any():
+                force_out[s] += plate_load.force * mask[:, None]
+                moment_out[s] += plate_load.moment * mask
     loads = {s: FootLoad(force=force_out[s], moment=moment_out[s]) for s in sides}
     return loads, log
 
