@@ -224,7 +224,8 @@ def _reader(name: str):
 
 
 #: (module, function) of every function that calls a defusedxml parser (checked by the AST test above).
-XML_PARSE_SITES = {("mvnx", "_parse"), ("osim", "read_osim"), ("osim", "read_id_setup"),
+XML_PARSE_SITES = {("xml", "parse_xml"),  # the one entry point every reader below goes through
+                   ("mvnx", "_parse"), ("osim", "read_osim"), ("osim", "read_id_setup"),
                    ("opensim", "read_external_loads"), ("opensim", "external_loads_datafile"),
                    ("opensim", "osim_body_masses")}
 
