@@ -271,14 +271,29 @@ def test_child_memory_limit(sources, monkeypatch):
 
 
 def test_child_timeout(sources, monkeypatch):
-    """A reader that hangs is killed after the timeout (set to 0.5 s here) -> InputError."""
+    """A reader that hangs without computing is killed at the wall-clock limit (set to 0.5 s here)."""
     monkeypatch.setattr(gc3d, "_ezc3d_payload", _sleepy)
-    monkeypatch.setattr(gc3d, "CHILD_TIMEOUT_S", 0.5)
+    monkeypatch.setattr(gc3d, "CHILD_TIMEOUT_S", 0.1)
     monkeypatch.setattr(gc3d, "CHILD_SECONDS_PER_MB", 0.0)
+    monkeypatch.setattr(gc3d, "CHILD_WALL_FLOOR_S", 0.5)
     t0 = time.perf_counter()
     with pytest.raises(InputError, match="did not finish"):
         read_c3d(sources[0])
     assert time.perf_counter() - t0 < MAX_SECONDS
+
+
+def _spin(path: str, extract_plates: bool) -> dict:
+    while True:  # burns CPU until RLIMIT_CPU stops it
+        pass
+
+
+def test_child_cpu_budget(sources, monkeypatch):
+    """A reader that computes past the CPU budget (1 s here) is stopped by RLIMIT_CPU -> InputError."""
+    monkeypatch.setattr(gc3d, "_ezc3d_payload", _spin)
+    monkeypatch.setattr(gc3d, "CHILD_TIMEOUT_S", 0.5)
+    monkeypatch.setattr(gc3d, "CHILD_SECONDS_PER_MB", 0.0)
+    with pytest.raises(InputError, match="CPU"):
+        read_c3d(sources[0])
 
 
 def test_child_crash(sources, monkeypatch):

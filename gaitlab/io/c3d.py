@@ -48,6 +48,10 @@ CHILD_MEMORY_BYTES = 1 << 30
 #: Base time allowed to the ezc3d child (s); plus :data:`CHILD_SECONDS_PER_MB` per MB of file.
 CHILD_TIMEOUT_S = 2.0
 CHILD_SECONDS_PER_MB = 0.5
+#: Wall-clock limit = max(CHILD_WALL_FACTOR x the CPU budget, CHILD_WALL_FLOOR_S): it only catches a
+#: child that hangs without computing; the 2 s budget itself is CPU time (robust on a loaded machine).
+CHILD_WALL_FACTOR = 5.0
+CHILD_WALL_FLOOR_S = 10.0
 #: Largest plausible marker coordinate after unit conversion (m); beyond it the data block is corrupt.
 MAX_COORDINATE_M = 100.0
 #: Largest plausible analog value in file units after ezc3d scaling (a 16-bit ADC times any sane scale).
@@ -185,12 +189,24 @@ def decode_payload(data: bytes) -> Any:
     return walk(tree)
 
 
-def _child(path: str, extract_plates: bool, wfd: int, extra: int) -> None:  # pragma: no cover - runs in the child
+def _limit_cpu(seconds: float) -> None:
+    """Cap this process's CPU time (SIGXCPU beyond it): the budget is work done, not wall time on a busy machine."""
+    soft, hard = resource.getrlimit(resource.RLIMIT_CPU)
+    used = resource.getrusage(resource.RUSAGE_SELF)
+    limit = int(used.ru_utime + used.ru_stime + seconds) + 1
+    if hard != resource.RLIM_INFINITY:
+        limit = min(limit, hard)
+    resource.setrlimit(resource.RLIMIT_CPU, (limit, hard))
+
+
+def _child(path: str, extract_plates: bool, wfd: int, extra: int,
+           cpu_seconds: float = CHILD_TIMEOUT_S) -> None:  # pragma: no cover - runs in the child
     """Body of the forked reader: limit memory, read, send the encoded payload through ``wfd``, never return."""
     code = 0
     try:
         try:
             _limit_memory(extra)
+            _limit_cpu(cpu_seconds)
             msg: tuple = ("ok", _ezc3d_payload(path, extract_plates))
         except MemoryError:
             msg = ("error", "memory", f"ezc3d needed more than {extra >> 20} MB")
@@ -254,14 +270,17 @@ def _read_isolated(p: Path, extract_plates: bool) -> dict[str, Any]:
     import signal
     import warnings
 
-    timeout = CHILD_TIMEOUT_S + CHILD_SECONDS_PER_MB * p.stat().st_size / 1e6
+    cpu_budget = CHILD_TIMEOUT_S + CHILD_SECONDS_PER_MB * p.stat().st_size / 1e6
+    # The budget is CPU time (RLIMIT_CPU in the child); the wall-clock limit only catches a child
+    # that hangs without computing, with room for a loaded machine.
+    timeout = max(CHILD_WALL_FACTOR * cpu_budget, CHILD_WALL_FLOOR_S)
     rfd, wfd = os.pipe()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", DeprecationWarning)  # fork with threads: the child only reads one file
         pid = os.fork()
     if pid == 0:  # pragma: no cover - child
         os.close(rfd)
-        _child(str(p), extract_plates, wfd, CHILD_MEMORY_BYTES)
+        _child(str(p), extract_plates, wfd, CHILD_MEMORY_BYTES, cpu_budget)
     os.close(wfd)
     chunks: list[bytes] = []
     deadline = time.monotonic() + timeout
@@ -290,6 +309,9 @@ def _read_isolated(p: Path, extract_plates: bool) -> dict[str, Any]:
                          "(corrupt file?)", field="data")
     if not chunks:
         code = os.waitstatus_to_exitcode(status)
+        if code == -signal.SIGXCPU:
+            raise InputError(p, f"ezc3d used more than {cpu_budget:.1f} s of CPU; expected a readable C3D "
+                             "(corrupt file?)", field="data")
         raise InputError(p, f"ezc3d crashed while reading (exit code {code}); expected a readable C3D "
                          "(corrupt file?)", field="data")
     try:
