@@ -482,19 +482,14 @@ Kinematics = tuple[np.ndarray, np.ndarray, np.ndarray]
 
 
 def _axis_angle(u: Kinematics) -> Kinematics:
-    """atan2 angle of planar vectors (x, z) and its first two time derivatives (analytic).
-
-    ``u`` = (position, velocity, acceleration), each (n, 2) — or (n, k, 2) for k vectors at once (one
-    vectorised pass; the angles are unwrapped along time, axis 0).
-    """
+    """atan2 angle of a planar vector (x, z) and its first two time derivatives (analytic)."""
     p, v, a = (np.asarray(x, dtype=float) for x in u)
-    px, pz = p[..., 0], p[..., 1]
-    r2 = px * px + pz * pz
-    cross_v = px * v[..., 1] - pz * v[..., 0]
-    ang = np.unwrap(np.arctan2(pz, px), axis=0)
+    r2 = p[:, 0] ** 2 + p[:, 1] ** 2
+    cross_v = p[:, 0] * v[:, 1] - p[:, 1] * v[:, 0]
+    ang = np.unwrap(np.arctan2(p[:, 1], p[:, 0]))
     angd = cross_v / r2
-    dot_v = px * v[..., 0] + pz * v[..., 1]
-    angdd = (px * a[..., 1] - pz * a[..., 0]) / r2 - 2 * cross_v * dot_v / (r2 * r2)
+    dot_v = p[:, 0] * v[:, 0] + p[:, 1] * v[:, 1]
+    angdd = (p[:, 0] * a[:, 1] - p[:, 1] * a[:, 0]) / r2 - 2 * cross_v * dot_v / r2 ** 2
     return ang, angd, angdd
 
 
@@ -547,26 +542,21 @@ def chain_coordinates(model: SagittalModel, pelvis: Kinematics, hat_axis: Kinema
     for k in range(2):
         q[:, k], qd[:, k], qdd[:, k] = (np.asarray(x, dtype=float)[:, k] for x in pelvis)
 
-    # every segment axis in one vectorised pass: world angle about +Y = -(atan2 - neutral)
-    axes: list[tuple[Kinematics, str]] = [(hat_axis, "hat")]
-    vecs = {}
-    for side in model.legs:
-        leg = legs[side]
-        vecs[side] = (_diff(leg["knee"], pelvis), _diff(leg["ankle"], leg["knee"]))
-        axes += [(vecs[side][0], "thigh"), (vecs[side][1], "shank"), (leg["foot_axis"], "foot")]
-    stacked = tuple(np.stack([np.asarray(ax[0][k], dtype=float) for ax in axes], axis=1) for k in range(3))
-    ang, angd, angdd = _axis_angle(stacked)
-    neutral = np.array([NEUTRAL_AXIS_ANGLE[seg] for _, seg in axes])
-    ang = -(ang - neutral)
-    angles = [(ang[:, i], -angd[:, i], -angdd[:, i]) for i in range(len(axes))]
-    th_h = angles[0]
+    def theta(axis: Kinematics, seg: str) -> Kinematics:  # world angle about +Y = -(atan2 - neutral)
+        a, ad, add = _axis_angle(axis)
+        return -(a - NEUTRAL_AXIS_ANGLE[seg]), -ad, -add
+
+    th_h = theta(hat_axis, "hat")
     for k in range(3):
         (q, qd, qdd)[k][:, 2] = th_h[k]
-    for i_side, side in enumerate(model.legs):
+    for side in model.legs:
         s = side[0]
         leg = legs[side]
-        thigh_vec, shank_vec = vecs[side]
-        th_t, th_s, th_f = angles[1 + 3 * i_side: 4 + 3 * i_side]
+        thigh_vec = _diff(leg["knee"], pelvis)
+        shank_vec = _diff(leg["ankle"], leg["knee"])
+        th_t = theta(thigh_vec, "thigh")
+        th_s = theta(shank_vec, "shank")
+        th_f = theta(leg["foot_axis"], "foot")
         for k, arr in enumerate((q, qd, qdd)):
             arr[:, model.index(f"{s}_hip")] = th_h[k] - th_t[k]
             arr[:, model.index(f"{s}_knee")] = th_s[k] - th_t[k]
