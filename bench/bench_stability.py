@@ -1,7 +1,7 @@
 """Benchmark: gaitlab's Rosenstein divergence curve vs ``nolds.lyap_r`` (issue 7 §8).
 
-Each method runs in its own subprocess so that its peak resident memory (``ru_maxrss`` of
-the child, interpreter and imports included) is measured; wall time is measured inside the
+Each method runs in its own subprocess so that its peak resident memory (the child's VmHWM,
+interpreter and imports included) is measured; wall time is measured inside the
 child around the computation only.  Series: a noisy limit cycle with 100 samples per
 stride (the time-normalised gait setting).  Parameters as in the issue: emb 5, lag 10,
 min_tsep 100, ``trajectory_len`` 20 (nolds' default); plus the paper's gait setting
@@ -39,7 +39,9 @@ else:
     curve = divergence_curve(x, dim, lag, tsep, tl)
     dt = time.perf_counter() - t0
 np.save(out, np.asarray(curve))
-print(json.dumps({"seconds": dt}))
+# VmHWM: peak RSS of this process image only (ru_maxrss would include the parent's RSS at fork)
+hwm = next(int(l.split()[1]) for l in open("/proc/self/status") if l.startswith("VmHWM:"))
+print(json.dumps({"seconds": dt, "vmhwm_kb": hwm}))
 """
 
 
@@ -64,8 +66,10 @@ def _child(method: str, series: Path, dim: int, lag: int, tsep: int, tl: int,
     proc.returncode = os.waitstatus_to_exitcode(status)
     if proc.returncode != 0:
         raise RuntimeError(f"{method} child failed: {stderr[-2000:]}")
-    seconds = json.loads(stdout.strip().splitlines()[-1])["seconds"]
-    return seconds, usage.ru_maxrss / 1024.0, np.load(out)
+    info = json.loads(stdout.strip().splitlines()[-1])
+    # the child's own peak (VmHWM); ru_maxrss of a forked child also counts the parent's RSS at fork
+    peak_mb = info["vmhwm_kb"] / 1024.0 if "vmhwm_kb" in info else usage.ru_maxrss / 1024.0
+    return info["seconds"], peak_mb, np.load(out)
 
 
 def run() -> dict:
