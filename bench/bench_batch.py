@@ -42,10 +42,12 @@ def run() -> dict:
         shutil.copy(src, tmp / "placeholder.c3d")
         pipe = tmp / "p.toml"
         pipe.write_text(PIPE)
-        times = {}
+        times, phases = {}, {}
         for workers in (1, 2):
             t0 = time.perf_counter()
-            rows = run_batch(str(pipe), str(trials / "*.c3d"), tmp / f"out{workers}", workers=workers)
+            phases[workers] = {}
+            rows = run_batch(str(pipe), str(trials / "*.c3d"), tmp / f"out{workers}", workers=workers,
+                             timings=phases[workers])
             times[workers] = time.perf_counter() - t0
             bad = [r for r in rows if r["status"] != "ok"]
             if bad:
@@ -54,6 +56,13 @@ def run() -> dict:
         "batch_8_trials_2_workers": {
             "value": times[2], "unit": "s", "baseline": times[1], "ratio": times[1] / times[2],
             "note": f"speed-up 1 -> 2 workers on {N_TRIALS} PiG trials (ingest, phases, stiffness, report); "
-                    "target >= 1.7",
+                    "target >= 1.7 (cluster start-up and shutdown included)",
+        },
+        "batch_8_trials_compute_2_workers": {
+            "value": phases[2]["compute"], "unit": "s", "baseline": phases[1]["compute"],
+            "ratio": phases[1]["compute"] / phases[2]["compute"],
+            "note": "the same runs, first submit to last result only (cluster start-up "
+                    f"{phases[1]['cluster']:.2f} / {phases[2]['cluster']:.2f} s and shutdown "
+                    f"{phases[1]['shutdown']:.2f} / {phases[2]['shutdown']:.2f} s excluded)",
         },
     }

@@ -84,8 +84,15 @@ def summary_path(out: str | os.PathLike) -> Path:
 
 
 def run_batch(pipeline: str, trials: str, out: str | os.PathLike, *, input_name: str = "trial",
-              scheduler: str | None = None, workers: int = 2) -> list[dict[str, Any]]:
-    """Run ``pipeline`` for every trial on Dask; write ``OUT/summary.csv`` and ``OUT/batch.html``."""
+              scheduler: str | None = None, workers: int = 2,
+              timings: dict[str, float] | None = None) -> list[dict[str, Any]]:
+    """Run ``pipeline`` for every trial on Dask; write ``OUT/summary.csv`` and ``OUT/batch.html``.
+
+    ``timings``, when given, is filled with the wall time (s) of ``cluster`` start-up, ``compute``
+    (first submit to last result) and ``shutdown``.
+    """
+    import time
+
     import pandas as pd
     from dask.distributed import Client, LocalCluster
 
@@ -101,6 +108,7 @@ def run_batch(pipeline: str, trials: str, out: str | os.PathLike, *, input_name:
     import dask
 
     cluster = None
+    t0 = time.perf_counter()
     # Workers are not daemonic: the C3D reader parses each file in a memory-limited child
     # process, which a daemonic multiprocessing worker may not start.
     dask.config.set({"distributed.worker.daemon": False})
@@ -110,6 +118,7 @@ def run_batch(pipeline: str, trials: str, out: str | os.PathLike, *, input_name:
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                                dashboard_address=None, silence_logs=40)
         client = Client(cluster)
+    t1 = time.perf_counter()
     try:
         futures = [client.submit(run_one, pipeline, t, o, input_name, key=f"trial-{i}", pure=False,
                                  retries=1) for i, (t, o) in enumerate(jobs)]
@@ -119,10 +128,13 @@ def run_batch(pipeline: str, trials: str, out: str | os.PathLike, *, input_name:
                 rows.append(fut.result())
             except Exception as exc:  # noqa: BLE001 — a worker died twice on this trial
                 rows.append({"trial": t, "out": o, "status": "failed", "error": f"worker lost: {exc}"})
+        t2 = time.perf_counter()
     finally:
         client.close()
         if cluster is not None:
             cluster.close()
+    if timings is not None:
+        timings.update(cluster=t1 - t0, compute=t2 - t1, shutdown=time.perf_counter() - t2)
     from gaitlab.io.atomic import atomic_write_text, write_csv
 
     df = pd.DataFrame(rows)
