@@ -184,8 +184,6 @@ def test_unloaded_or_tiny_vertical_force_warned_at_ingest(demo, work, scale, exp
     assert any(expect in w for w in res["warnings"]), res["warnings"]
 
 
-@pytest.mark.xfail(strict=True, reason="C1 (gaitlab/stages/id.py): unloaded plates give inertia-only joint moments "
-                   "without a warning or error; expected an InputError or a results.json warning")
 def test_id_on_unloaded_plates_is_not_silent(demo, work):
     """The ID stage on a trial whose plates never load: it must refuse or warn, not report
     swing-only moments as stance kinetics."""

@@ -424,6 +424,9 @@ def foot_loads(trial: Any, legs: tuple[str, ...], t: np.ndarray, preset: Preset,
         single = len(legs) == 1
         loads, log = assign_loads([(p.force @ R.T, p.cop @ R.T, p.free_moment @ R.T) for p in plates], feet, path=path,
                                   max_distance=FAR_CONTACT_M if single else None)
+        if not log:
+            notes.append("no force plate is ever loaded (vertical force never above the contact threshold): "
+                         "the joint moments are inertial only, not stance kinetics")
         far = [c for c in log if c["far"]]
         if far:
             what = "not applied (single-leg model: taken as the other foot's)" if single else "check the assignment"
@@ -645,7 +648,9 @@ def truth_validation(res: Any, truth_csv: Path) -> dict[str, Any]:
 
 
 # ============================================================================ figures
-def _figures(res: Any, events: list[Any], outdir: Path, pros: Any | None, pside: str | None) -> list[dict]:
+def _figures(res: Any, events: list[Any], outdir: Path, pros: Any | None, pside: str | None,
+             loads: dict[str, Any] | None = None) -> list[dict]:
+    """Moment / power figures vs % cycle; ``loads`` (side -> FootLoad) drops cycles without ground contact."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -661,6 +666,16 @@ def _figures(res: Any, events: list[Any], outdir: Path, pros: Any | None, pside:
     def cycles(side: str) -> list[float]:
         return sorted(e.time for e in events if e.side == side and e.label == "Foot Strike")
 
+    from gaitlab.dynamics import CONTACT_THRESHOLD_N
+
+    def loaded(side: str) -> np.ndarray | None:
+        """Per cycle: was this foot's whole stance on a plate (vertical GRF above the contact
+        threshold from 5 % to 50 % of the cycle)?  Partly measured stances would bias the mean."""
+        if not loads or side not in loads:
+            return None
+        fz = time_normalise_cycles(res.time, np.asarray(loads[side].force)[:, 1], cycles(side))
+        return fz[:, 5:51].min(axis=1) > CONTACT_THRESHOLD_N if len(fz) else None
+
     for qty, unit, fname in (("moment", "N·m/kg", "moments.png"), ("power", "W/kg", "powers.png")):
         fig, axes = plt.subplots(1, 3, figsize=(12, 3.8), constrained_layout=True)
         vs_cycle = False
@@ -669,11 +684,16 @@ def _figures(res: Any, events: list[Any], outdir: Path, pros: Any | None, pside:
                 k = f"{side[0]}_{j}"
                 y = getattr(res, qty)[k] / res.body_mass
                 cyc = time_normalise_cycles(res.time, y, cycles(side))
+                on_plate = loaded(side)
+                n_all = len(cyc)
+                if on_plate is not None and on_plate.any():
+                    cyc = cyc[on_plate]  # a cycle without ground contact would average zero stance kinetics in
                 if len(cyc):
                     vs_cycle = True
                     m, sd = cyc.mean(axis=0), cyc.std(axis=0)
+                    n_txt = f"n={len(cyc)}" if len(cyc) == n_all else f"n={len(cyc)} of {n_all} on a plate"
                     ax.plot(pct, m, color=colours[side[0]], ls="--" if side == "left" else "-",
-                            label=f"{side} (n={len(cyc)})")
+                            label=f"{side} ({n_txt})")
                     ax.fill_between(pct, m - sd, m + sd, color=colours[side[0]], alpha=0.2)
                 else:
                     ax.plot(res.time, y, color=colours[side[0]], label=side)
@@ -973,7 +993,7 @@ def run(input: str | Path | None, outdir: str | Path, *, mass: float | None = No
                            "source": "Robotica 2023 §6.3, Fig. 30-31 (Winter's data; here this trial's)"})
         if not effect["swing_intervals"]:
             warnings.append("no complete swing (Foot Off -> Foot Strike) of the prosthesis side: no swing change")
-    figs = _figures(res, events, outdir, pros, prosthesis_side) if figures else []
+    figs = _figures(res, events, outdir, pros, prosthesis_side, loads) if figures else []
     results = {
         "route": "markers",
         "marker_set": marker_set,
