@@ -4,7 +4,6 @@ InputError) and the rule that every XML reader goes through it."""
 from __future__ import annotations
 
 import ast
-import importlib
 import time
 from pathlib import Path
 
@@ -15,21 +14,7 @@ from gaitlab.io.xml import parse_xml
 
 ROOT = Path(__file__).resolve().parent.parent
 
-#: Every XML reader of gaitlab -> root element of its format and file suffix.
-XML_READERS = {
-    "mvnx.read_mvnx": ("mvnx", ".mvnx"),
-    "mvnx.read_mvnx_recording": ("mvnx", ".mvnx"),
-    "osim.read_osim": ("OpenSimDocument", ".osim"),
-    "osim.read_id_setup": ("OpenSimDocument", ".xml"),
-    "opensim.read_external_loads": ("OpenSimDocument", ".xml"),
-    "opensim.external_loads_datafile": ("OpenSimDocument", ".xml"),
-    "opensim.osim_body_masses": ("OpenSimDocument", ".osim"),
-}
-
-
-def _reader(name: str):
-    mod, fn = name.split(".")
-    return getattr(importlib.import_module(f"gaitlab.io.{mod}"), fn)
+from test_safety import XML_READERS, _reader  # noqa: E402 - one list of XML readers for both test files
 
 
 def _parse(tmp_path: Path, data: bytes, name: str = "a.xml", **kw):

@@ -6,6 +6,7 @@ import json
 
 import numpy as np
 import pytest
+from test_embedding import henon  # the same Hénon series as the embedding tests
 
 from gaitlab.errors import InputError
 from gaitlab.stability.lyapunov import (
@@ -43,16 +44,6 @@ def lorenz_x(n: int, dt: float = 0.01, drop: int = 2000) -> np.ndarray:
         s = s + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
         if i >= drop:
             out[i - drop] = s[0]
-    return out
-
-
-def henon(n: int, drop: int = 1000) -> np.ndarray:
-    out = np.empty(n)
-    u, v = 0.1, 0.1
-    for i in range(n + drop):
-        u, v = 1 - 1.4 * u * u + v, 0.3 * u
-        if i >= drop:
-            out[i - drop] = u
     return out
 
 
