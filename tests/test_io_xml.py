@@ -8,13 +8,12 @@ import time
 from pathlib import Path
 
 import pytest
+from test_safety import XML_READERS, _reader  # one list of XML readers for both test files
 
 from gaitlab.errors import InputError
 from gaitlab.io.xml import parse_xml
 
 ROOT = Path(__file__).resolve().parent.parent
-
-from test_safety import XML_READERS, _reader  # noqa: E402 - one list of XML readers for both test files
 
 
 def _parse(tmp_path: Path, data: bytes, name: str = "a.xml", **kw):
