@@ -305,39 +305,11 @@ def software_versions() -> dict[str, str]:
 
 
 def _input_paths(provenance: dict[str, Any]) -> dict[str, str]:
-    """Input name -> path, from the provenance dict or by re-reading the pipeline file."""
+    """Input name -> the path the run resolved (``gaitlab run`` passes them to the report stage)."""
     inputs = provenance.get("inputs")
-    if isinstance(inputs, dict) and inputs:
-        return {str(k): str(v.get("path", "")) if isinstance(v, dict) else str(v) for k, v in inputs.items()}
-    pf = provenance.get("pipeline_file")
-    if not pf:
+    if not isinstance(inputs, dict):
         return {}
-    try:
-        from gaitlab.pipeline import load
-
-        return {k: str(v) for k, v in load(Path(pf)).inputs.items()}
-    except Exception:  # noqa: BLE001 - provenance is best effort: a pipeline file that no longer loads is omitted
-        return {}
-
-
-def _verified_path(path: str | None, digest: Any) -> str:
-    """The input's path when its file still hashes to the recorded sha256.
-
-    Paths re-read from the pipeline file can differ from what the stage used (``gaitlab batch``
-    replaces an input per trial): a file that does not match is not shown, a directory (hashed
-    file by file by the pipeline) is marked unverified.
-    """
-    if not path:
-        return ""
-    p = Path(path)
-    try:
-        if p.is_file():
-            from gaitlab.datasets import sha256_file
-
-            return path if sha256_file(p) == digest else "— (the pipeline file's path no longer matches this sha256)"
-    except OSError:
-        return ""
-    return f"{path} (directory; path from the pipeline file)" if p.is_dir() else ""
+    return {str(k): str(v.get("path", "")) if isinstance(v, dict) else str(v) for k, v in inputs.items()}
 
 
 def provenance_section(stage_dirs: dict[str, str | Path], provenance: dict[str, Any]) -> str:
@@ -354,13 +326,8 @@ def provenance_section(stage_dirs: dict[str, str | Path], provenance: dict[str, 
         for dep, digest in deps.items():
             if dep in names:
                 continue
-            if dep not in inputs or inputs[dep]["path"].startswith("—"):
-                # the pipeline file's path, else the file the stage says it read, whichever matches the sha256
-                cands = [paths.get(dep)] + [str(res[k]) for k in ("input", "source")
-                                            if isinstance(res.get(k), str) and Path(res[k]).is_absolute()]
-                found = [v for v in (_verified_path(c, digest) for c in cands if c) if v and not v.startswith("—")]
-                path = found[0] if found else _verified_path(paths.get(dep), digest)
-                inputs.setdefault(dep, {"sha256": digest, "used_by": []})["path"] = path
+            # the manifest's digest was computed from this run's resolved path (a changed input reruns the stage)
+            inputs.setdefault(dep, {"sha256": digest, "path": paths.get(dep, "—"), "used_by": []})
             inputs[dep]["used_by"].append(name)
         opts = src.get("options") if isinstance(src.get("options"), dict) else {}
         key = str(man.get("key", ""))
