@@ -787,14 +787,16 @@ def sagittal_kinematics(markers: Mapping[str, np.ndarray], rate: float, *, marke
     centres = {k: xz(raw[f"{side[0]}_{j}"]) for side in legs for j in JOINTS for k in [f"{side[0]}_{j}"]}
     pelvis_pt = np.mean([centres[f"{s[0]}_hip"] for s in legs], axis=0)
     centres["pelvis"] = pelvis_pt
-    seg: dict[str, np.ndarray] = {}
+    # proximal -> distal end points of each segment (x, z) m: angles and lengths share them
+    ends: dict[str, tuple[np.ndarray, np.ndarray]] = {}
     for side in legs:
         s = side[0]
-        seg[f"{s}_thigh"] = segment_angle(centres[f"{s}_hip"], centres[f"{s}_knee"])
-        seg[f"{s}_shank"] = segment_angle(centres[f"{s}_knee"], centres[f"{s}_ankle"])
-        seg[f"{s}_foot"] = segment_angle(xz(raw[f"{s}_heel"]), xz(raw[f"{s}_toe"]))
+        ends[f"{s}_thigh"] = (centres[f"{s}_hip"], centres[f"{s}_knee"])
+        ends[f"{s}_shank"] = (centres[f"{s}_knee"], centres[f"{s}_ankle"])
+        ends[f"{s}_foot"] = (xz(raw[f"{s}_heel"]), xz(raw[f"{s}_toe"]))
     if trunk is not None:
-        seg["hat"] = segment_angle(pelvis_pt, xz(trunk))
+        ends["hat"] = (pelvis_pt, xz(trunk))
+    seg: dict[str, np.ndarray] = {k: segment_angle(a, b) for k, (a, b) in ends.items()}
     if pelvis_markers is not None:
         seg["pelvis"] = segment_angle(xz(raw["pelvis_post"]), xz(raw["pelvis_ant"]))
     seg = {k: _unwrap(v) for k, v in seg.items()}
@@ -826,14 +828,7 @@ def sagittal_kinematics(markers: Mapping[str, np.ndarray], rate: float, *, marke
         ja[f"{s}_knee"] = wrap(th_shank - th_thigh)
         ja[f"{s}_ankle"] = wrap(th_shank - th_foot - offsets[side])
     ja = {k: _unwrap(v) for k, v in ja.items()}
-    lengths: dict[str, float] = {}
-    for side in legs:
-        s = side[0]
-        lengths[f"{s}_thigh"] = _median_dist(centres[f"{s}_hip"], centres[f"{s}_knee"])
-        lengths[f"{s}_shank"] = _median_dist(centres[f"{s}_knee"], centres[f"{s}_ankle"])
-        lengths[f"{s}_foot"] = _median_dist(xz(raw[f"{s}_heel"]), xz(raw[f"{s}_toe"]))
-    if trunk is not None:
-        lengths["hat"] = _median_dist(pelvis_pt, xz(trunk))
+    lengths: dict[str, float] = {k: _median_dist(a, b) for k, (a, b) in ends.items()}
     feet = {side: np.stack([raw[f"{side[0]}_ankle"], raw[f"{side[0]}_heel"], raw[f"{side[0]}_toe"]], axis=1)
             for side in legs}
     fpts = {f"{side[0]}_{r}": xz(raw[f"{side[0]}_{r}"]) for side in legs for r in ("heel", "toe")}

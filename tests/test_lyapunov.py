@@ -6,7 +6,7 @@ import json
 
 import numpy as np
 import pytest
-from test_embedding import henon  # the same Hénon series as the embedding tests
+from test_embedding import henon, lorenz  # the same Hénon series as the embedding tests
 
 from gaitlab.errors import InputError
 from gaitlab.stability.lyapunov import (
@@ -29,22 +29,8 @@ LOGISTIC_LAMBDA = float(np.log(2.0))
 
 
 def lorenz_x(n: int, dt: float = 0.01, drop: int = 2000) -> np.ndarray:
-    """X of the Lorenz system by RK4 (time step dt)."""
-    s = np.array([1.0, 1.0, 1.0])
-    out = np.empty(n)
-
-    def f(s: np.ndarray) -> np.ndarray:
-        return np.array([10 * (s[1] - s[0]), s[0] * (28 - s[2]) - s[1], s[0] * s[1] - 8 / 3 * s[2]])
-
-    for i in range(n + drop):
-        k1 = f(s)
-        k2 = f(s + dt / 2 * k1)
-        k3 = f(s + dt / 2 * k2)
-        k4 = f(s + dt * k3)
-        s = s + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-        if i >= drop:
-            out[i - drop] = s[0]
-    return out
+    """X of the Lorenz system by RK4 (time step dt): the embedding tests' integration."""
+    return lorenz(n, dt, drop)[:, 0]
 
 
 def logistic(n: int, x0: float = 0.1234, drop: int = 1000) -> np.ndarray:
