@@ -290,7 +290,7 @@ def inverse_dynamics(model: SagittalModel, q: np.ndarray, qd: np.ndarray, qdd: n
         tau = rnea_batch(model, q, qd, qdd, threads)
         fk = model.joint_centres(q) if loads else None
         for side, load in loads.items():
-            tau -= model.generalized_load(q, side, load.force, load.moment, fk=fk)
+            model.generalized_load(q, side, load.force, load.moment, fk=fk, subtract_from=tau)
     elif method == "loop":
         tau = rnea_loop(model, q, qd, qdd, loads)
     else:
@@ -362,8 +362,10 @@ def assign_loads(plates: Sequence[tuple[np.ndarray, np.ndarray, np.ndarray | Non
         runs = contacts(force[:, 2], threshold)
         if not runs:
             continue
-        plate_load = FootLoad.from_cop(np.nan_to_num(force) * (np.abs(np.nan_to_num(force[:, 2:3])) >= threshold),
-                                       cop, None if free is None else np.nan_to_num(free), threshold, path,
+        # non-finite force / free moment count as zero (unloaded); from_cop zeroes the samples below threshold
+        finite = np.isfinite(force).all()
+        plate_load = FootLoad.from_cop(force if finite else np.nan_to_num(force), cop,
+                                       None if free is None else np.nan_to_num(free), threshold, path,
                                        name=f"plate {ip}")
         # per-sample horizontal distance COP -> nearest point of each foot, averaged per contact
         # at most ~50 samples per contact are enough to decide which foot it is
@@ -372,10 +374,13 @@ def assign_loads(plates: Sequence[tuple[np.ndarray, np.ndarray, np.ndarray | Non
         lens = np.array([i.size for i in idx])
         sel = np.concatenate(idx)
         mean_d = {}
+        cx, cy = cop[sel, 0], cop[sel, 1]
         for s in sides:
-            pts = np.asarray(feet[s], dtype=float)[sel][:, :, :2]
-            dd = np.linalg.norm(pts - cop[sel, None, :2], axis=2)
-            dd = np.where(np.isfinite(dd), dd, np.inf).min(axis=1)
+            pts = np.asarray(feet[s], dtype=float)
+            d2 = np.full(sel.size, np.inf)
+            for j in range(pts.shape[1]):  # nearest foot point; fmin skips NaN (missing) points
+                d2 = np.fmin(d2, (pts[:, j, 0][sel] - cx) ** 2 + (pts[:, j, 1][sel] - cy) ** 2)
+            dd = np.sqrt(d2)
             fin = np.isfinite(dd)
             offs = np.concatenate([[0], np.cumsum(lens)[:-1]])
             tot = np.add.reduceat(np.where(fin, dd, 0.0), offs)
@@ -386,14 +391,13 @@ def assign_loads(plates: Sequence[tuple[np.ndarray, np.ndarray, np.ndarray | Non
         choice = np.argmin(dmat, axis=1)                              # first side on ties, as min() did
         best = dmat[np.arange(len(runs)), choice]
         owner = np.full(n, -1, dtype=np.int8)                         # per sample: index of the side loaded
-        for i, (a, b) in enumerate(runs):
-            d_i = float(best[i])
+        for (a, b), c_i, d_i in zip(runs, choice.tolist(), best.tolist(), strict=True):
             if max_distance is not None and d_i > max_distance:
                 log.append({"plate": ip, "start": a, "stop": b, "side": None, "distance_m": d_i, "far": True})
                 continue
-            owner[a:b] = choice[i]
-            log.append({"plate": ip, "start": a, "stop": b, "side": sides[choice[i]], "distance_m": d_i,
-                        "far": bool(d_i > FAR_CONTACT_M)})
+            owner[a:b] = c_i
+            log.append({"plate": ip, "start": a, "stop": b, "side": sides[c_i], "distance_m": d_i,
+                        "far": d_i > FAR_CONTACT_M})
         for k, s in enumerate(sides):  # one vectorised accumulation per side instead of one per contact
             mask = owner == k
             if mask.any():

@@ -243,6 +243,13 @@ class SagittalModel:
             off[:, 1] += q[:, self.index(f"{s}_{joint}_tz")]
         return off
 
+    def _distal(self, q: np.ndarray, side: str, joint: str, theta: np.ndarray) -> np.ndarray:
+        """(n, 2) lab vector from the parent's joint to ``joint``: ``rotate(theta, _offset(...))``."""
+        if joint in self.sliding:
+            return rotate(theta, self._offset(q, side, joint))
+        length = self.params.segment(side, "thigh" if joint == "knee" else "shank").length
+        return np.column_stack([-length * np.sin(theta), -length * np.cos(theta)])  # rotate() of (0, -length)
+
     def joint_centres(self, q: np.ndarray) -> dict[str, np.ndarray]:
         """Lean forward kinematics: pelvis / knee / ankle centres (n, 2) m and thigh / shank angles (n,) rad.
 
@@ -256,14 +263,15 @@ class SagittalModel:
             s = side[0]
             th_t = pitch + AXIS_SIGN["hip"] * q[:, self.index(f"{s}_hip")]
             th_s = th_t + AXIS_SIGN["knee"] * q[:, self.index(f"{s}_knee")]
-            knee = q[:, 0:2] + rotate(th_t, self._offset(q, side, "knee"))
+            knee = q[:, 0:2] + self._distal(q, side, "knee", th_t)
             out[f"{s}_knee"] = knee
-            out[f"{s}_ankle"] = knee + rotate(th_s, self._offset(q, side, "ankle"))
+            out[f"{s}_ankle"] = knee + self._distal(q, side, "ankle", th_s)
             out[f"theta_{s}_thigh"], out[f"theta_{s}_shank"] = th_t, th_s
         return out
 
     def generalized_load(self, q: np.ndarray, side: str, force: np.ndarray, moment: np.ndarray,
-                         fk: dict[str, np.ndarray] | None = None) -> np.ndarray:
+                         fk: dict[str, np.ndarray] | None = None, subtract_from: np.ndarray | None = None
+                         ) -> np.ndarray:
         """Generalised force ``J^T w`` of an external planar load on one foot, batched.
 
         Parameters
@@ -282,6 +290,8 @@ class SagittalModel:
         (n, nv) generalised force (N for prismatic, N·m for revolute coordinates).
 
         ``fk``: optional precomputed :meth:`joint_centres` (or :meth:`forward_kinematics`) of ``q``.
+        ``subtract_from``: optional (n, nv) array; the load's generalised force is subtracted from it in
+        place (only the columns the load reaches are touched) and it is returned.
         """
         q = np.atleast_2d(np.asarray(q, dtype=float))
         F = np.asarray(force, dtype=float)
@@ -289,23 +299,29 @@ class SagittalModel:
         if fk is None:
             fk = self.joint_centres(q)
         n = q.shape[0]
-        tau = np.zeros((n, self.nq))
+        fx, fz = F[:, 0], F[:, 1]
 
         def about(point: np.ndarray) -> np.ndarray:  # Y moment of the load about a lab point
-            return M - (point[:, 1] * F[:, 0] - point[:, 0] * F[:, 1])
+            return M - (point[:, 1] * fx - point[:, 0] * fz)
 
-        tau[:, 0] = F[:, 0]
-        tau[:, 1] = F[:, 1]
-        tau[:, 2] = about(fk["pelvis"])
         s = side[0]
-        tau[:, self.index(f"{s}_hip")] = AXIS_SIGN["hip"] * about(fk["pelvis"])
+        about_pelvis = about(fk["pelvis"])
+        cols: list[tuple[int, np.ndarray]] = [(0, fx), (1, fz), (2, about_pelvis),
+                                              (self.index(f"{s}_hip"), AXIS_SIGN["hip"] * about_pelvis)]
         for joint, parent in (("knee", "thigh"), ("ankle", "shank")):
             if joint in self.sliding:
                 th = fk[f"theta_{s}_{parent}"]
                 c, sn = np.cos(th), np.sin(th)
-                tau[:, self.index(f"{s}_{joint}_tx")] = c * F[:, 0] - sn * F[:, 1]
-                tau[:, self.index(f"{s}_{joint}_tz")] = sn * F[:, 0] + c * F[:, 1]
-            tau[:, self.index(f"{s}_{joint}")] = AXIS_SIGN[joint] * about(fk[f"{s}_{joint}"])
+                cols.append((self.index(f"{s}_{joint}_tx"), c * fx - sn * fz))
+                cols.append((self.index(f"{s}_{joint}_tz"), sn * fx + c * fz))
+            cols.append((self.index(f"{s}_{joint}"), AXIS_SIGN[joint] * about(fk[f"{s}_{joint}"])))
+        if subtract_from is not None:
+            for k, col in cols:
+                subtract_from[:, k] -= col
+            return subtract_from
+        tau = np.zeros((n, self.nq))
+        for k, col in cols:
+            tau[:, k] = col
         return tau
 
 
@@ -318,10 +334,15 @@ def rotate(theta: np.ndarray, v: np.ndarray) -> np.ndarray:
     return np.stack([x * c + z * s, -x * s + z * c], axis=-1)
 
 
-def _inertia(seg: Segment):
+#: Rotation by π about Z: a frame in which Pinocchio's fast ``JointModelRY`` turns about the lab's -Y.
+_FLIP = np.diag([-1.0, -1.0, 1.0])
+
+
+def _inertia(seg: Segment, flipped: bool = False):
+    """Pinocchio inertia of a segment, COM ``(x, 0, z)`` of its frame (or ``(-x, 0, z)`` in a flipped frame)."""
     import pinocchio as pin
 
-    lever = np.array([seg.com[0], 0.0, seg.com[1]])
+    lever = np.array([-seg.com[0] if flipped else seg.com[0], 0.0, seg.com[1]])
     # isotropic rotational inertia: only Iyy matters in the plane, and it keeps omega x I omega = 0
     return pin.Inertia(seg.mass, lever, np.eye(3) * seg.inertia)
 
@@ -374,20 +395,34 @@ def build_model(params: BodyParameters, legs: tuple[str, ...] = SIDES,
     m.gravity = pin.Motion(np.array([0.0, 0.0, -gravity]), np.zeros(3))
     names: list[str] = []
     eye = pin.SE3.Identity()
+    # Revolute joints about -Y (AXIS_SIGN -1) are JointModelRY in a joint frame turned by π about Z
+    # (~10 % faster RNEA than JointModelRevoluteUnaligned); ``flipped[jid]`` records it.  Placements
+    # and COMs below are given in lab-oriented segment coordinates and converted here; body frames
+    # are placed back in the lab orientation, so frame placements and q keep their meaning.
+    flipped = {0: False}
+    flip_se3 = pin.SE3(_FLIP, np.zeros(3))
 
-    def add(parent: int, jmodel: Any, placement: Any, name: str, inertia: Any, body: str) -> int:
-        jid = m.addJoint(parent, jmodel, placement, name)
+    def add(parent: int, jmodel: Any, offset: np.ndarray | None, name: str, seg: Segment | None, body: str,
+            flip: bool = False) -> int:
+        t = np.zeros(3) if offset is None else np.asarray(offset, dtype=float)
+        if flipped[parent]:
+            t = _FLIP @ t
+        rot = _FLIP if flipped[parent] != flip else np.eye(3)
+        jid = m.addJoint(parent, jmodel, pin.SE3(rot, t), name)
+        flipped[jid] = flip
         fid = m.addJointFrame(jid, -1)
-        if inertia is not None:
-            m.appendBodyToJoint(jid, inertia, eye)
-            m.addBodyFrame(body, jid, eye, fid)
+        if seg is not None:
+            m.appendBodyToJoint(jid, _inertia(seg, flip), eye)
+            m.addBodyFrame(body, jid, flip_se3 if flip else eye, fid)
         names.append(name)
         return jid
 
-    j = add(0, pin.JointModelPX(), eye, "base_x", None, "")
-    j = add(j, pin.JointModelPZ(), eye, "base_z", None, "")
-    pelvis = add(j, pin.JointModelRY(), eye, "pitch", _inertia(params.hat), "hat")
-    axis = {k: np.array([0.0, v, 0.0]) for k, v in AXIS_SIGN.items()}
+    def revolute(sign: float) -> tuple[Any, bool]:
+        return pin.JointModelRY(), sign < 0
+
+    j = add(0, pin.JointModelPX(), None, "base_x", None, "")
+    j = add(j, pin.JointModelPZ(), None, "base_z", None, "")
+    pelvis = add(j, pin.JointModelRY(), None, "pitch", params.hat, "hat")
     for side in legs:
         s = side[0]
         segs = {n: params.segment(side, n) for n in ("thigh", "shank", "foot")}
@@ -401,26 +436,29 @@ def build_model(params: BodyParameters, legs: tuple[str, ...] = SIDES,
             """The segment's body: on the joint (rigid) or on COM sliders branching from it."""
             seg = segs[name]
             if not com_follows_length:
-                m.appendBodyToJoint(jid, _inertia(seg), eye)
-                m.addBodyFrame(f"{s}_{name}", jid, eye, m.getFrameId(m.names[jid]))
+                flip = flipped[jid]
+                m.appendBodyToJoint(jid, _inertia(seg, flip), eye)
+                m.addBodyFrame(f"{s}_{name}", jid, flip_se3 if flip else eye, m.getFrameId(m.names[jid]))
                 return
-            at_com = pin.SE3(np.eye(3), np.array([seg.com[0], 0.0, seg.com[1]]))
+            at_com = np.array([seg.com[0], 0.0, seg.com[1]])
             centred = Segment(mass=seg.mass, length=seg.length, com=np.zeros(2), inertia=seg.inertia)
             if name == "foot":
                 j1 = add(jid, pin.JointModelPX(), at_com, f"{s}_foot_com_tx", None, "")
-                add(j1, pin.JointModelPZ(), eye, f"{s}_foot_com_tz", _inertia(centred), f"{s}_foot")
+                add(j1, pin.JointModelPZ(), None, f"{s}_foot_com_tz", centred, f"{s}_foot")
             else:
-                add(jid, pin.JointModelPZ(), at_com, f"{s}_{name}_com_tz", _inertia(centred), f"{s}_{name}")
+                add(jid, pin.JointModelPZ(), at_com, f"{s}_{name}_com_tz", centred, f"{s}_{name}")
 
-        jid = add(pelvis, pin.JointModelRevoluteUnaligned(axis["hip"]), eye, f"{s}_hip", None, "")
+        jm, flip = revolute(AXIS_SIGN["hip"])
+        jid = add(pelvis, jm, None, f"{s}_hip", None, "", flip)
         body(jid, "thigh")
         for joint, parent, child in (("knee", "thigh", "shank"), ("ankle", "shank", "foot")):
-            place = pin.SE3(np.eye(3), np.array([0.0, 0.0, -segs[parent].length]))
+            offset: np.ndarray | None = np.array([0.0, 0.0, -segs[parent].length])
             if joint in sliding:
-                jid = add(jid, pin.JointModelPX(), place, f"{s}_{joint}_tx", None, "")
-                jid = add(jid, pin.JointModelPZ(), eye, f"{s}_{joint}_tz", None, "")
-                place = eye
-            jid = add(jid, pin.JointModelRevoluteUnaligned(axis[joint]), place, f"{s}_{joint}", None, "")
+                jid = add(jid, pin.JointModelPX(), offset, f"{s}_{joint}_tx", None, "")
+                jid = add(jid, pin.JointModelPZ(), None, f"{s}_{joint}_tz", None, "")
+                offset = None
+            jm, flip = revolute(AXIS_SIGN[joint])
+            jid = add(jid, jm, offset, f"{s}_{joint}", None, "", flip)
             body(jid, child)
     if m.nq != len(names) or m.nv != len(names):
         raise RuntimeError(f"model has nq={m.nq}, nv={m.nv}; expected {len(names)}")
@@ -481,12 +519,19 @@ NEUTRAL_AXIS_ANGLE = {"hat": np.pi / 2, "thigh": -np.pi / 2, "shank": -np.pi / 2
 Kinematics = tuple[np.ndarray, np.ndarray, np.ndarray]
 
 
+def _unwrap(ang: np.ndarray) -> np.ndarray:
+    """``np.unwrap`` along axis 0, skipping its work when no step reaches π (then it returns the input unchanged)."""
+    if np.all(np.abs(np.diff(ang, axis=0)) < np.pi):
+        return ang
+    return np.unwrap(ang, axis=0)
+
+
 def _axis_angle(u: Kinematics) -> Kinematics:
     """atan2 angle of a planar vector (x, z) and its first two time derivatives (analytic)."""
     p, v, a = (np.asarray(x, dtype=float) for x in u)
     r2 = p[:, 0] ** 2 + p[:, 1] ** 2
     cross_v = p[:, 0] * v[:, 1] - p[:, 1] * v[:, 0]
-    ang = np.unwrap(np.arctan2(p[:, 1], p[:, 0]))
+    ang = _unwrap(np.arctan2(p[:, 1], p[:, 0]))
     angd = cross_v / r2
     dot_v = p[:, 0] * v[:, 0] + p[:, 1] * v[:, 1]
     angdd = (p[:, 0] * a[:, 1] - p[:, 1] * a[:, 0]) / r2 - 2 * cross_v * dot_v / r2 ** 2
@@ -497,9 +542,9 @@ def _length(u: Kinematics) -> Kinematics:
     """Length of a planar vector and its first two time derivatives (analytic)."""
     p, v, a = (np.asarray(x, dtype=float) for x in u)
     L = np.hypot(p[:, 0], p[:, 1])
-    pv = np.sum(p * v, axis=1)
+    pv = p[:, 0] * v[:, 0] + p[:, 1] * v[:, 1]
     Ld = pv / L
-    Ldd = (np.sum(v * v, axis=1) + np.sum(p * a, axis=1)) / L - pv ** 2 / L ** 3
+    Ldd = ((v[:, 0] * v[:, 0] + v[:, 1] * v[:, 1]) + (p[:, 0] * a[:, 0] + p[:, 1] * a[:, 1])) / L - pv ** 2 / L ** 3
     return L, Ld, Ldd
 
 
@@ -562,12 +607,15 @@ def chain_coordinates(model: SagittalModel, pelvis: Kinematics, hat_axis: Kinema
             arr[:, model.index(f"{s}_knee")] = th_s[k] - th_t[k]
             arr[:, model.index(f"{s}_ankle")] = th_s[k] - th_f[k]
         for joint, vec, parent in (("knee", thigh_vec, "thigh"), ("ankle", shank_vec, "shank")):
+            com_slider = f"{s}_{parent}_com_tz" in model.coordinate_names
+            if joint not in model.sliding and not com_slider:
+                continue  # rigid segment: its measured length is not a coordinate
             L = _length(vec)
             L0 = model.params.segment(side, parent).length
             if joint in model.sliding:
                 for k, arr in enumerate((q, qd, qdd)):
                     arr[:, model.index(f"{s}_{joint}_tz")] = -(L[k] - (L0 if k == 0 else 0.0))
-            if f"{s}_{parent}_com_tz" in model.coordinate_names:  # COM at its fraction of the measured length
+            if com_slider:  # COM at its fraction of the measured length
                 c = -model.params.segment(side, parent).com[1] / L0
                 for k, arr in enumerate((q, qd, qdd)):
                     arr[:, model.index(f"{s}_{parent}_com_tz")] = -c * (L[k] - (L0 if k == 0 else 0.0))

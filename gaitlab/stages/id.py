@@ -176,7 +176,8 @@ def filter_points(t: np.ndarray, points: dict[str, np.ndarray], preset: Preset, 
         cols.append(xz)
     if cols:  # one filter / derivative call for all Butterworth columns
         y = butter_lowpass(np.column_stack(cols), rate, cutoff)
-        yd, ydd = derivative(y, rate, 1), derivative(y, rate, 2)
+        yd = derivative(y, rate, 1)
+        ydd = derivative(yd, rate, 1)  # = derivative(y, rate, 2), without differentiating twice
         for i, name in enumerate(points):
             sl = slice(2 * i, 2 * i + 2)
             out[name] = (y[:, sl], yd[:, sl], ydd[:, sl])
@@ -231,8 +232,6 @@ def marker_model(t: np.ndarray, markers: dict[str, np.ndarray], preset: Preset, 
     sagittal model has one hip point), knee = LEK, ankle = LM; trunk axis hip -> SHO; foot axis
     HEE -> MT5 with the foot COM at their midpoint (leg2d's definition).
     """
-    from gaitlab.model.sagittal import rotate
-
     legs = tuple(legs_present(markers))
     if not legs:
         raise InputError(path, f"no complete leg in the marker set {sorted(markers)[:30]}; expected "
@@ -248,7 +247,12 @@ def marker_model(t: np.ndarray, markers: dict[str, np.ndarray], preset: Preset, 
     k = filter_points(t, pts, preset, cutoff, path, t0)
 
     def mean(names_: list[str]) -> Kin:
+        if len(names_) == 2:  # = np.mean of the two, without stacking them
+            return tuple(0.5 * (k[names_[0]][i] + k[names_[1]][i]) for i in range(3))
         return tuple(np.mean([k[n][i] for n in names_], axis=0) for i in range(3))
+
+    def length(d: np.ndarray) -> float:  # mean length of (n, 2) vectors
+        return float(np.hypot(d[:, 0], d[:, 1]).mean())
 
     def diff(a: Kin, b: Kin) -> Kin:
         return tuple(x - y for x, y in zip(a, b, strict=True))
@@ -262,14 +266,16 @@ def marker_model(t: np.ndarray, markers: dict[str, np.ndarray], preset: Preset, 
         S = SIDE_LETTERS[s]
         leg_kin[s] = {"knee": k[f"{S}LEK"], "ankle": k[f"{S}LM"], "foot_axis": diff(k[f"{S}MT5"], k[f"{S}HEE"]),
                       "foot_com": tuple(0.5 * (a + b) for a, b in zip(k[f"{S}MT5"], k[f"{S}HEE"], strict=True))}
-        L["thigh"].append(np.linalg.norm(k[f"{S}LEK"][0] - pelvis[0], axis=1).mean())
-        L["shank"].append(np.linalg.norm(k[f"{S}LM"][0] - k[f"{S}LEK"][0], axis=1).mean())
-        u = k[f"{S}MT5"][0] - k[f"{S}HEE"][0]
-        L["foot"].append(np.linalg.norm(u, axis=1).mean())
-        th_f = -np.arctan2(u[:, 1], u[:, 0])
-        mid = 0.5 * (k[f"{S}MT5"][0] + k[f"{S}HEE"][0]) - k[f"{S}LM"][0]
-        com.append(rotate(-th_f, mid).mean(axis=0))         # lab -> foot frame
-    lengths = {"hat": float(np.linalg.norm(shoulder[0] - pelvis[0], axis=1).mean())}
+        L["thigh"].append(length(k[f"{S}LEK"][0] - pelvis[0]))
+        L["shank"].append(length(k[f"{S}LM"][0] - k[f"{S}LEK"][0]))
+        u = leg_kin[s]["foot_axis"][0]
+        u_len = np.hypot(u[:, 0], u[:, 1])
+        L["foot"].append(float(u_len.mean()))
+        mid = leg_kin[s]["foot_com"][0] - k[f"{S}LM"][0]
+        # lab -> foot frame (X along heel -> MT5): rotate(atan2(u_z, u_x), mid) with cos, sin = u / |u|
+        ex, ez = u[:, 0] / u_len, u[:, 1] / u_len
+        com.append(np.array([(mid[:, 0] * ex + mid[:, 1] * ez).mean(), (mid[:, 1] * ex - mid[:, 0] * ez).mean()]))
+    lengths = {"hat": length(shoulder[0] - pelvis[0])}
     lengths |= {n: float(np.mean(v)) for n, v in L.items()}
     notes = []
     if len(legs) == 2:
@@ -418,12 +424,15 @@ def foot_loads(trial: Any, legs: tuple[str, ...], t: np.ndarray, preset: Preset,
             for s in legs:
                 S = SIDE_LETTERS[s]
                 feet[s] = np.stack([_marker(trial.markers, f"{S}{m}") for m in ("LM", "HEE", "MT5")], axis=1)
-        R = np.eye(3) if rotation is None else np.asarray(rotation, dtype=float)
         from gaitlab.dynamics import FAR_CONTACT_M
 
+        if rotation is None:
+            lab = [(p.force, p.cop, p.free_moment) for p in plates]
+        else:
+            R = np.asarray(rotation, dtype=float)
+            lab = [(p.force @ R.T, p.cop @ R.T, p.free_moment @ R.T) for p in plates]
         single = len(legs) == 1
-        loads, log = assign_loads([(p.force @ R.T, p.cop @ R.T, p.free_moment @ R.T) for p in plates], feet, path=path,
-                                  max_distance=FAR_CONTACT_M if single else None)
+        loads, log = assign_loads(lab, feet, path=path, max_distance=FAR_CONTACT_M if single else None)
         if not log:
             notes.append("no force plate is ever loaded (vertical force never above the contact threshold): "
                          "the joint moments are inertial only, not stance kinetics")
