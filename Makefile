@@ -34,6 +34,7 @@ lint: setup
 	$(VENV)/bin/ruff check gaitlab tests bench
 
 bench: setup
+	$(PY) -m pip install -q -e '.[bench]'
 	$(PY) -m bench.run
 
 fuzz: setup

@@ -1,7 +1,7 @@
 """Inverse-dynamics speed (issue 3 §3, §9): the id stage's computation in µs per frame.
 
 Input: a long synthetic walk (``gaitlab.synth.walk``, 450 strides at 100 Hz, ~50 000 frames, both
-legs, one force plate per foot), held in memory.  Measured on one core, best of 3:
+legs, one force plate per foot), held in memory.  Measured on one core, best of 5:
 
 * ``id_compute`` — what the stage computes from raw markers and plates: marker filtering
   (Butterworth, fixed 6 Hz cutoff) and differentiation, segment geometry, model build, joint
@@ -13,8 +13,7 @@ legs, one force plate per foot), held in memory.  Measured on one core, best of 
   default when ``--cutoff`` is not given).
 * ``id_stage_files`` — the whole ``gaitlab.stages.id.run`` on a C3D of the walk (read, compute,
   write joints.csv / events.csv / results.json; no figures), per frame.
-* OpenSim's InverseDynamicsSolver is not compared: the ``opensim`` package is not installed in this
-  environment (``pip install .[bench]``); the entry records that.
+* OpenSim's InverseDynamicsSolver on gait10dof18musc is compared in :mod:`bench.bench_opensim`.
 """
 
 from __future__ import annotations
@@ -25,7 +24,7 @@ import time
 from pathlib import Path
 
 N_STRIDES = 450
-REPEATS = 3
+REPEATS = 5
 LOOP_FRAMES = 5000
 
 
@@ -92,13 +91,6 @@ def run() -> dict:
     ns = ws.time.size
     t_files_us = t_files * 1e6 / ns
 
-    try:
-        import opensim  # noqa: F401
-
-        osim_note = "opensim is installed but the OpenSim comparison is not implemented in this bench"
-    except ImportError:
-        osim_note = "opensim not installed (pip install .[bench]); OpenSim InverseDynamicsSolver not compared"
-
     note = f"{n} frames, 2 legs, synthetic walk; 1 core"
     return {
         "id_compute_us_per_frame": {
@@ -121,7 +113,6 @@ def run() -> dict:
             "note": f"gaitlab.stages.id.run on a C3D ({ns} frames, 40 strides, 2 plates): read + compute + write "
                     f"CSV/JSON, "
                     f"no figures, vs the in-memory computation"},
-        "opensim_id": {"value": None, "unit": "us/frame", "baseline": None, "ratio": None, "note": osim_note},
     }
 
 
