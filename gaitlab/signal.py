@@ -43,25 +43,72 @@ def butter_lowpass(x: np.ndarray, rate: float, cutoff: float, order: int = 2,
         (what leg2d.m and most lab scripts do).
     """
     x = np.asarray(x, dtype=float)
+    n = x.shape[0]
+    if n < 2:
+        _check_cutoff(rate, cutoff)
+        return x.copy()
+    rows = np.ascontiguousarray(np.moveaxis(x, 0, -1))
+    return np.moveaxis(_lowpass_rows(rows, rate, cutoff, order, correct, padlen), -1, 0)
+
+
+def _check_cutoff(rate: float, cutoff: float) -> None:
     if not 0 < cutoff < rate / 2:
         raise InputError(None, f"cutoff {cutoff} Hz; expected a value in (0, {rate / 2}) Hz for a "
                          f"{rate} Hz signal", field="cutoff")
+
+
+def _lowpass_rows(rows: np.ndarray, rate: float, cutoff: float, order: int = 2, correct: bool = True,
+                  padlen: int | None = None) -> np.ndarray:
+    """:func:`butter_lowpass` of C-ordered rows, time on the last axis (n >= 2)."""
+    _check_cutoff(rate, cutoff)
     wc = cutoff / double_pass_correction(order) if correct else cutoff
     wc = min(wc, 0.99 * rate / 2)
-    n = x.shape[0]
+    n = rows.shape[-1]
     if padlen is None:
         padlen = min(3 * (2 * order + 1) * 3, n - 1)
-    if n < 2:
-        return x.copy()
     padlen = max(0, min(padlen, n - 1))
     if order > 2:  # second-order sections keep higher orders well conditioned
         sos = sps.butter(order, wc, btype="low", fs=rate, output="sos")
-        return sps.sosfiltfilt(sos, x, axis=0, padlen=padlen)
-    # one biquad: (b, a) is the single second-order section, and lfilter over contiguous rows
-    # (time last) is ~1.5x faster than sosfiltfilt along axis 0; same result to ~1e-15 relative
-    b, a = sps.butter(order, wc, btype="low", fs=rate)
-    rows = np.ascontiguousarray(np.moveaxis(x, 0, -1))
-    return np.moveaxis(sps.filtfilt(b, a, rows, axis=-1, padlen=padlen), -1, 0)
+        return sps.sosfiltfilt(sos, rows, axis=-1, padlen=padlen)
+    # one biquad, in closed form, run by lfilter over contiguous rows (time last): ~1.5x faster than
+    # sosfiltfilt along axis 0, and the design ~50x faster than scipy.signal.butter (which it equals to 1e-15)
+    return _filtfilt_biquad(*butter2_coefficients(wc, rate), rows, padlen)
+
+
+def butter2_coefficients(cutoff: float, rate: float) -> tuple[np.ndarray, np.ndarray]:
+    """(b, a) of a 2nd-order low-pass Butterworth by the bilinear transform with pre-warping.
+
+    ``K = tan(π fc / fs)``, ``b = K² (1, 2, 1) / D``, ``a = (1, 2 (K² - 1) / D, (1 - √2 K + K²) / D)`` with
+    ``D = 1 + √2 K + K²`` (Winter 2009, §3.4.4.2's recursive filter coefficients); equal to
+    ``scipy.signal.butter(2, cutoff, fs=rate)`` to ~1e-15.  ``cutoff`` Hz (one pass), ``rate`` Hz.
+    """
+    k = np.tan(np.pi * cutoff / rate)
+    k2 = k * k
+    d = 1.0 + np.sqrt(2.0) * k + k2
+    b0 = k2 / d
+    return np.array([b0, 2.0 * b0, b0]), np.array([1.0, 2.0 * (k2 - 1.0) / d, (1.0 - np.sqrt(2.0) * k + k2) / d])
+
+
+def _filtfilt_biquad(b: np.ndarray, a: np.ndarray, rows: np.ndarray, padlen: int) -> np.ndarray:
+    """``scipy.signal.filtfilt(b, a, rows, axis=-1, padlen=padlen)`` for a biquad (``a[0] = 1``), rows C-ordered.
+
+    The same steps — odd extension by ``padlen``, steady-state initial conditions scaled by the first
+    sample, forward pass, backward pass — without filtfilt's generic axis handling (~20 % of its time on
+    short records, as in residual analysis).
+    """
+    n = rows.shape[-1]
+    if padlen > 0:
+        left = 2.0 * rows[..., :1] - rows[..., padlen:0:-1]
+        right = 2.0 * rows[..., -1:] - rows[..., -2:-padlen - 2:-1]
+        ext = np.concatenate([left, rows, right], axis=-1)
+    else:
+        ext = rows
+    # lfilter_zi in closed form: the transposed direct-form II state of a unit step in steady state
+    gain = b.sum() / a.sum()
+    zi = np.array([b[1] + b[2] - (a[1] + a[2]) * gain, b[2] - a[2] * gain])
+    y, _ = sps.lfilter(b, a, ext, axis=-1, zi=zi * ext[..., :1])
+    y, _ = sps.lfilter(b, a, y[..., ::-1], axis=-1, zi=zi * y[..., -1:])
+    return y[..., ::-1][..., padlen:padlen + n]
 
 
 def residual_analysis(x: np.ndarray, rate: float, cutoffs: np.ndarray | None = None,
@@ -86,8 +133,9 @@ def residual_analysis(x: np.ndarray, rate: float, cutoffs: np.ndarray | None = N
         cutoffs = np.linspace(0.5, min(0.4 * rate, 25.0), 60)
     cutoffs = np.asarray(cutoffs, dtype=float)
     res = np.empty((cutoffs.size, x.shape[1]))
+    rows = np.ascontiguousarray(x.T)  # one transpose for all trial cutoffs
     for i, fc in enumerate(cutoffs):
-        res[i] = np.sqrt(np.mean((x - butter_lowpass(x, rate, fc, order)) ** 2, axis=0))
+        res[i] = np.sqrt(np.mean((rows - _lowpass_rows(rows, rate, fc, order)) ** 2, axis=1))
     tail = cutoffs >= cutoffs[0] + 0.6 * (cutoffs[-1] - cutoffs[0])
     chosen = []
     for j in range(x.shape[1]):
@@ -120,6 +168,8 @@ def fill_gaps(x: np.ndarray, max_gap: int, name: str = "signal") -> tuple[np.nda
     valid_all = np.all(np.isfinite(flat), axis=1)
     unfilled = []
     t = np.arange(x.shape[0])
+    if valid_all.all():
+        return x, unfilled  # nothing to fill: no spline
     if valid_all.sum() < 4:
         return x, find_gaps(valid_all)
     spline = interpolate.CubicSpline(t[valid_all], flat[valid_all], axis=0)

@@ -8,6 +8,7 @@ import pytest
 
 from gaitlab.errors import InputError
 from gaitlab.signal import (
+    butter2_coefficients,
     butter_lowpass,
     derivative,
     double_pass_correction,
@@ -168,3 +169,38 @@ def test_require_finite():
     with pytest.raises(InputError) as exc:
         require_finite(np.array([1.0, np.nan, np.inf]), "f.c3d", "LHEE")
     assert exc.value.field == "LHEE" and "2 non-finite" in str(exc.value)
+
+
+@pytest.mark.parametrize("rate", [60.0, 100.0, 1000.0])
+def test_biquad_design_equals_scipy_butter(rate):
+    """The closed-form 2nd-order design = scipy.signal.butter(2, fc, fs=rate) to 1e-14 from 0.5 Hz to 0.45 fs."""
+    from scipy import signal as sps
+
+    for fc in np.linspace(0.5, 0.45 * rate, 40):
+        b, a = butter2_coefficients(fc, rate)
+        b_ref, a_ref = sps.butter(2, fc, fs=rate)
+        assert np.max(np.abs(b - b_ref)) <= 1e-14 * max(1.0, np.max(np.abs(b_ref)))
+        assert np.max(np.abs(a - a_ref)) <= 1e-14
+
+
+@pytest.mark.parametrize("n", [2, 3, 17, 46, 2000])
+@pytest.mark.parametrize("padlen", [None, 0, 5])
+def test_butter_lowpass_equals_scipy_filtfilt(n, padlen):
+    """gaitlab's forward-backward biquad = scipy.signal.filtfilt (odd padding, steady-state initial conditions)
+    with the corrected cutoff, on random walks of every length down to 2 samples: 1e-12 relative."""
+    from scipy import signal as sps
+
+    rng = np.random.default_rng(n)
+    x = np.cumsum(rng.normal(size=(n, 3)), axis=0)
+    pl = min(45 if padlen is None else padlen, n - 1)
+    b, a = sps.butter(2, 6.0 / double_pass_correction(2), fs=100.0)
+    ref = sps.filtfilt(b, a, x, axis=0, padlen=pl)
+    y = butter_lowpass(x, 100.0, 6.0, padlen=padlen)
+    assert y.shape == x.shape
+    np.testing.assert_allclose(y, ref, rtol=0, atol=1e-12 * np.max(np.abs(ref)))
+
+
+def test_fill_gaps_without_gaps_returns_the_data():
+    x = np.random.default_rng(0).normal(size=(50, 2))
+    filled, unfilled = fill_gaps(x, 5)
+    assert unfilled == [] and np.array_equal(filled, x) and filled is not x
