@@ -428,9 +428,10 @@ def joint_work(time: np.ndarray, power: np.ndarray, intervals: Sequence[tuple[fl
     t = np.asarray(time, dtype=float)
     p = np.asarray(power, dtype=float)
     intervals = intervals or [(float(t[0]), float(t[-1]))]
+    dt = float(np.median(np.diff(t)))  # once, not per interval (hundreds of strides x joints on long trials)
     out = []
     for t0, t1 in intervals:
-        tt = np.linspace(t0, t1, max(3, int(round((t1 - t0) / np.median(np.diff(t)) * 4)) + 1))
+        tt = np.linspace(t0, t1, max(3, int(round((t1 - t0) / dt * 4)) + 1))
         pp = np.interp(tt, t, p)
         pos = np.trapezoid(np.clip(pp, 0, None), tt)
         neg = np.trapezoid(np.clip(pp, None, 0), tt)

@@ -763,7 +763,10 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--out", default="data/demo")
     ap.add_argument("--strides", type=int, default=3)
     args = ap.parse_args(argv)
-    info = write_demo(args.out, args.strides)
+    try:
+        info = write_demo(args.out, args.strides)
+    except InputError as exc:  # e.g. too many strides for one C3D's events
+        raise SystemExit(f"gaitlab.synth: error: {exc}") from None
     print(f"wrote {args.out}: {info['files']}; check {info['check']}")
 
 

@@ -452,6 +452,21 @@ def test_write_refuses_more_analog_channels_than_ezc3d_reads(tmp_path):
     assert len(ok.force_plates) == 42
 
 
+def test_write_refuses_more_events_than_a_c3d_parameter_holds(tmp_path):
+    """256 events (a 100-stride walk has 403): ezc3d 1.7.2 writes EVENT parameters it then refuses to read
+    (measured) -> InputError naming the events, no file; 255 events round-trip."""
+    from gaitlab import synth
+
+    t = synth.walk(n_strides=70).to_trial("per_foot")
+    assert len(t.events) > 256
+    with pytest.raises(InputError, match="256 events; expected at most 255") as err:
+        write_c3d(t.with_(events=t.events[:256]), tmp_path / "many.c3d")
+    assert err.value.field == "events"
+    assert not (tmp_path / "many.c3d").exists()
+    back = read_c3d(write_c3d(t.with_(events=t.events[:255]), tmp_path / "ok.c3d"))
+    assert len(back.events) == 255
+
+
 def test_write_refuses_non_integer_analog_ratio(tmp_path):
     a = _synthetic()
     bad = a.with_(analog_rate=333.0, force_plates=[], analogs={"x": np.zeros(333)})

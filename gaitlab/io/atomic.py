@@ -153,7 +153,36 @@ def save_figure(fig: Any, path: str | os.PathLike, dpi: int = 110) -> Path:
 
 
 def write_csv(path: str | os.PathLike, df: Any, float_format: str = "%.9g") -> Path:
-    """Write a pandas DataFrame atomically as CSV without the index."""
+    """Write a pandas DataFrame atomically as CSV without the index.
+
+    Byte-identical to ``df.to_csv(index=False, float_format=float_format, lineterminator="\\n")``
+    (NaN as an empty field); all-numeric tables are formatted a row at a time (~10x faster than
+    pandas' per-value formatter on long tables), anything else goes through pandas.
+    """
+    text = _numeric_csv(df, float_format)
     with atomic_open(path, "w", encoding="utf-8", newline="") as fh:
-        df.to_csv(fh, index=False, float_format=float_format, lineterminator="\n")
+        if text is None:
+            df.to_csv(fh, index=False, float_format=float_format, lineterminator="\n")
+        else:
+            fh.write(text)
     return Path(path)
+
+
+def _numeric_csv(df: Any, float_format: str) -> str | None:
+    """CSV text of a table of float / integer columns with plain names, or None (use pandas)."""
+    import numpy as np
+
+    names = [str(c) for c in df.columns]
+    if not names or any(ch in name for name in names for ch in ',"\r\n') or any(not name for name in names):
+        return None
+    kinds = [df[c].dtype.kind for c in df.columns]
+    if any(k not in "fiu" for k in kinds) or len(set(df.columns)) != len(names):
+        return None
+    fmt = ",".join(float_format if k == "f" else "%d" for k in kinds)
+    cols = [df[c].to_numpy().tolist() for c in df.columns]
+    body = "\n".join(fmt % row for row in zip(*cols, strict=True))
+    if any(k == "f" and np.isnan(df[c].to_numpy()).any() for c, k in zip(df.columns, kinds, strict=True)):
+        if len(names) == 1:
+            return None  # pandas quotes an empty field when it is the whole line
+        body = body.replace("nan", "")  # pandas' na_rep; no other numeric field contains "nan"
+    return ",".join(names) + "\n" + (body + "\n" if len(df) else "")

@@ -939,6 +939,9 @@ def _subject(params: dict, notes: list[str]) -> Subject:
 # ============================================================================ write
 #: Most frames write_c3d accepts: ezc3d 1.7.2 writes a 70000-frame trial as 65535 frames (measured).
 MAX_WRITE_FRAMES = 65535
+#: Most events write_c3d accepts: a C3D parameter dimension is one byte, and with 256 or more events ezc3d 1.7.2
+#: writes EVENT parameters it then refuses to read ("The format is not standard"); measured 2026-12.
+MAX_WRITE_EVENTS = 255
 #: Most analog channels write_c3d accepts when it writes force plates: with 256 or more (e.g. 43 plates x 6
 #: channels) ezc3d 1.7.2 writes a file it refuses to read ("The format is not standard"); measured 2026-12.
 MAX_WRITE_ANALOG_CHANNELS_WITH_PLATES = 255
@@ -1009,6 +1012,10 @@ def write_c3d(trial: Trial, path: str | os.PathLike) -> Path:
     if n > MAX_WRITE_FRAMES:
         raise InputError(src, f"{n} frames; expected at most {MAX_WRITE_FRAMES} (ezc3d 1.7.2 writes a 16-bit "
                          "frame count and silently truncates longer trials)", field="frames")
+    if len(trial.events) > MAX_WRITE_EVENTS:
+        raise InputError(src, f"{len(trial.events)} events; expected at most {MAX_WRITE_EVENTS} (C3D parameter "
+                         "dimensions are one byte: ezc3d would write a file it cannot read); write fewer events, "
+                         "or keep the whole trial with Trial.save", field="events")
 
     c = ezc3d.c3d()
     names = list(trial.markers) + list(trial.model_outputs)

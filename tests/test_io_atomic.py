@@ -1,0 +1,41 @@
+"""Atomic writers: CSV text identical to pandas' (the reference formatter) on every kind of table."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from gaitlab.io.atomic import write_csv
+
+
+def _tables() -> dict[str, pd.DataFrame]:
+    rng = np.random.default_rng(0)
+    df = pd.DataFrame({"time": np.arange(500) / 100, "a": rng.normal(size=500) * 1e5, "b": rng.normal(size=500) * 1e-7,
+                       "n": np.arange(500), "z": np.zeros(500)})
+    df.loc[3, "a"] = np.nan
+    df.loc[7, "b"] = -0.0
+    df.loc[9, "a"] = np.inf
+    df.loc[10, "b"] = -np.inf
+    return {
+        "numeric with nan, inf, -0, ints": df,
+        "empty": df.iloc[:0],
+        "one column with nan": pd.DataFrame({"x": [1.5, np.nan]}),
+        "strings": pd.DataFrame({"s": ["a", "b,c"], "x": [1.0, 2.0]}),
+        "name needing quotes": pd.DataFrame({"a,b": [1.0]}),
+        "uint8 and float32": pd.DataFrame({"u": np.array([1, 2], dtype=np.uint8),
+                                           "f32": np.array([0.1, 1e-9], dtype=np.float32)}),
+        "bool": pd.DataFrame({"flag": [True, False], "x": [0.5, 0.25]}),
+    }
+
+
+@pytest.mark.parametrize("name", list(_tables()))
+def test_write_csv_equals_pandas_to_csv(tmp_path, name):
+    """Expected: ``DataFrame.to_csv(index=False, float_format="%.9g", lineterminator="\\n")``, byte for byte
+    (the fast row formatter must not change any output file)."""
+    df = _tables()[name]
+    ref = df.to_csv(index=False, float_format="%.9g", lineterminator="\n")
+    path = write_csv(tmp_path / "t.csv", df)
+    assert path.read_bytes() == ref.encode("utf-8")
+    back = pd.read_csv(path)
+    assert list(back.columns) == [str(c) for c in df.columns] and len(back) == len(df)
