@@ -86,19 +86,33 @@ def _limit_memory(extra: int) -> None:
     resource.setrlimit(resource.RLIMIT_AS, (limit, hard))
 
 
+def _vectors(seq: Any) -> np.ndarray:
+    """(3, n) array from ezc3d's per-frame ``Vector3d`` sequence."""
+    if not len(seq):
+        return np.zeros((3, 0))
+    return np.array([v.to_array()[:, 0] for v in seq]).T
+
+
 def _ezc3d_payload(path: str, extract_plates: bool) -> dict[str, Any]:
     """Read with ezc3d and copy what gaitlab needs into plain numpy / python objects."""
     import ezc3d
 
-    try:
-        c = ezc3d.c3d(path, extract_forceplat_data=extract_plates)
-    except (RuntimeError, ValueError, IndexError) as exc:
-        if not extract_plates:
-            raise
-        c = ezc3d.c3d(path)
-        plates_error = str(exc)
-    else:
-        plates_error = None
+    c = ezc3d.c3d(path)
+    plates_error = None
+    plates = []
+    if extract_plates:
+        # ezc3d's C++ ForcePlatforms module (types 2, 3, 4), converted here: ezc3d.c3d(extract_forceplat_data=True)
+        # also converts CoP and Tz a frame at a time (~6 us per frame and plate), which gaitlab does not use
+        try:
+            platforms = ezc3d.ezc3d.ForcePlatforms(c.c3d_swig).forcePlatforms()
+            for pf in platforms:
+                plates.append({
+                    "force": _vectors(pf.forces()), "moment": _vectors(pf.moments()),
+                    "corners": np.column_stack([v.to_array()[:, 0] for v in pf.corners()]),
+                    "origin": pf.origin().to_array()[:, 0].copy(),
+                    "unit_force": pf.forceUnit(), "unit_moment": pf.momentUnit(), "unit_position": pf.positionUnit()})
+        except (RuntimeError, ValueError, IndexError) as exc:
+            plates, plates_error = [], str(exc)
     params: dict[str, dict[str, Any]] = {}
     for g, grp in c["parameters"].items():
         if g == "__METADATA__":
@@ -109,12 +123,6 @@ def _ezc3d_payload(path: str, extract_plates: bool) -> dict[str, Any]:
                 continue
             v = par["value"]
             params[g][n] = np.array(v) if isinstance(v, np.ndarray) else list(v) if isinstance(v, list) else v
-    plates = []
-    if extract_plates and plates_error is None:
-        for pl in c["data"]["platform"]:
-            plates.append({k: np.array(pl[k]) for k in ("force", "moment", "corners", "origin")}
-                          | {"unit_force": pl["unit_force"], "unit_moment": pl["unit_moment"],
-                             "unit_position": pl["unit_position"]})
     return {
         "header": {"points": dict(c["header"]["points"]), "analogs": dict(c["header"]["analogs"])},
         "parameters": params,
