@@ -241,15 +241,17 @@ def marker_model(t: np.ndarray, markers: dict[str, np.ndarray], preset: Preset, 
     sho = [f"{S}SHO" for S in ("L", "R") if f"{S}SHO" in names]
     if not sho:
         raise InputError(path, "no shoulder marker; expected LSHO or RSHO for the trunk axis", field="markers")
+    # The hip point and the shoulder are used only as the mean of the two sides' markers: the filters are
+    # linear, so the mean is filtered (and gap-filled) instead of each marker -- two series fewer per pair.
+    # The series' name lists the markers it averages, e.g. "LGTRO+RGTRO".
+    gtro = [f"{SIDE_LETTERS[s]}GTRO" for s in legs]
     pts = {}
-    for name in sho + [f"{SIDE_LETTERS[s]}{m}" for s in legs for m in ("GTRO", "LEK", "LM", "HEE", "MT5")]:
+    for group in (sho, gtro):
+        xz = [_marker(markers, name)[:, [0, 2]] for name in group]
+        pts["+".join(group)] = xz[0] if len(xz) == 1 else 0.5 * (xz[0] + xz[1])
+    for name in [f"{SIDE_LETTERS[s]}{m}" for s in legs for m in ("LEK", "LM", "HEE", "MT5")]:
         pts[name] = _marker(markers, name)[:, [0, 2]]
     k = filter_points(t, pts, preset, cutoff, path, t0)
-
-    def mean(names_: list[str]) -> Kin:
-        if len(names_) == 2:  # = np.mean of the two, without stacking them
-            return tuple(0.5 * (k[names_[0]][i] + k[names_[1]][i]) for i in range(3))
-        return tuple(np.mean([k[n][i] for n in names_], axis=0) for i in range(3))
 
     def length(d: np.ndarray) -> float:  # mean length of (n, 2) vectors
         return float(np.hypot(d[:, 0], d[:, 1]).mean())
@@ -257,8 +259,8 @@ def marker_model(t: np.ndarray, markers: dict[str, np.ndarray], preset: Preset, 
     def diff(a: Kin, b: Kin) -> Kin:
         return tuple(x - y for x, y in zip(a, b, strict=True))
 
-    pelvis = mean([f"{SIDE_LETTERS[s]}GTRO" for s in legs])
-    shoulder = mean(sho)
+    pelvis = k["+".join(gtro)]
+    shoulder = k["+".join(sho)]
     leg_kin = {}
     L = {"thigh": [], "shank": [], "foot": []}
     com = []
