@@ -11,8 +11,9 @@ legs, one force plate per foot), held in memory.  Measured on one core, best of 
   (``pinocchio.rnea`` with fext per frame) the issue measured at 51-55 µs/frame.
 * ``id_compute_residual_cutoff`` — the same with the cutoff chosen by residual analysis (the
   default when ``--cutoff`` is not given).
-* ``id_stage_files`` — the whole ``gaitlab.stages.id.run`` on a C3D of the walk (read, compute,
-  write joints.csv / events.csv / results.json; no figures), per frame.
+* ``id_stage_files`` — the whole ``gaitlab.stages.id.run`` on a C3D of a 68-stride walk (read, compute,
+  write joints.csv / events.csv / results.json; no figures), per frame, split into reading the C3D and
+  writing (the remainder after reading and computing).
 * OpenSim's InverseDynamicsSolver on gait10dof18musc is compared in :mod:`bench.bench_opensim`.
 """
 
@@ -25,6 +26,8 @@ from pathlib import Path
 
 N_STRIDES = 450
 REPEATS = 5
+#: Strides of the walk the whole-stage (files) measurement writes as C3D: ~7,600 frames, ~95 m of progression.
+FILE_STRIDES = 68
 LOOP_FRAMES = 5000
 
 
@@ -34,6 +37,18 @@ def _best(fn, repeats: int = REPEATS) -> float:
         t0 = time.perf_counter()
         fn()
         best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def _best_interleaved(fns: dict, repeats: int = REPEATS) -> dict:
+    """Best time of each function, run in turn ``repeats`` times: a value and its baseline see the same
+    machine state (on a shared host the speed drifts by +-15 % over minutes)."""
+    best = dict.fromkeys(fns, float("inf"))
+    for _ in range(repeats):
+        for k, fn in fns.items():
+            t0 = time.perf_counter()
+            fn()
+            best[k] = min(best[k], time.perf_counter() - t0)
     return best
 
 
@@ -72,24 +87,37 @@ def run() -> dict:
     n = w.time.size
     us = 1e6 / n
 
-    t_stage = _best(lambda: _compute(trial, 6.0))
-    t_stage_ra = _best(lambda: _compute(trial, None), repeats=1)
-    t_rnea = _best(lambda: rnea_batch(w.model, w.q, w.qd, w.qdd))
-    t_ne = _best(lambda: newton_euler(w.model, w.q, w.qd, w.qdd, w.loads))
+    best = _best_interleaved({
+        "stage": lambda: _compute(trial, 6.0),
+        "rnea": lambda: rnea_batch(w.model, w.q, w.qd, w.qdd),
+        "ne": lambda: newton_euler(w.model, w.q, w.qd, w.qdd, w.loads),
+        "stage_ra": lambda: _compute(trial, None),
+    })
+    t_stage, t_rnea, t_ne, t_stage_ra = best["stage"], best["rnea"], best["ne"], best["stage_ra"]
     m = LOOP_FRAMES
     sub = {s: type(ld)(ld.force[:m], ld.moment[:m]) for s, ld in w.loads.items()}
     t_loop = _best(lambda: rnea_loop(w.model, w.q[:m], w.qd[:m], w.qdd[:m], sub), repeats=1) / m * n
 
-    # whole stage with files, on a shorter walk written as C3D (per-step plates)
+    # whole stage with files, on the longest walk a C3D here holds (<= 100 m of progression for the reader's
+    # coordinate check, <= 255 events: written without them -- the stage finds contacts on the plates)
+    import ezc3d
+
     from gaitlab.io.c3d import write_c3d
+    from gaitlab.io.read import read_trial
     from gaitlab.stages.id import run as stage_run
 
-    ws = synth.walk(n_strides=40)
+    ws = synth.walk(n_strides=FILE_STRIDES)
     with tempfile.TemporaryDirectory() as tmp:
-        p = write_c3d(ws.to_trial("per_foot"), Path(tmp) / "walk.c3d")
-        t_files = _best(lambda: stage_run(p, Path(tmp) / "out", cutoff=6.0, figures=False), repeats=2)
+        p = write_c3d(ws.to_trial("per_foot").with_(events=[]), Path(tmp) / "walk.c3d")
+        size_mb = p.stat().st_size / 1e6
+        t_files = _best(lambda: stage_run(p, Path(tmp) / "out", cutoff=6.0, figures=False), repeats=3)
+        t_read = _best(lambda: read_trial(p), repeats=3)
+        t_ezc3d = _best(lambda: ezc3d.c3d(str(p)), repeats=3)
+        trial_s = ws.to_trial("per_foot")
+        t_compute_s = _best(lambda: _compute(trial_s, 6.0), repeats=3)
     ns = ws.time.size
     t_files_us = t_files * 1e6 / ns
+    t_rest_us = (t_files - t_read - t_compute_s) * 1e6 / ns
 
     note = f"{n} frames, 2 legs, synthetic walk; 1 core"
     return {
@@ -109,10 +137,20 @@ def run() -> dict:
             "note": f"stage computation with the cutoff chosen by residual analysis (60 trial cutoffs) vs fixed "
                     f"cutoff; {note}"},
         "id_stage_files_us_per_frame": {
-            "value": t_files_us, "unit": "us/frame", "baseline": t_stage * us, "ratio": t_files_us / (t_stage * us),
-            "note": f"gaitlab.stages.id.run on a C3D ({ns} frames, 40 strides, 2 plates): read + compute + write "
-                    f"CSV/JSON, "
-                    f"no figures, vs the in-memory computation"},
+            "value": t_files_us, "unit": "us/frame", "baseline": t_compute_s * 1e6 / ns,
+            "ratio": t_files / t_compute_s,
+            "note": f"gaitlab.stages.id.run on a C3D ({ns} frames, {FILE_STRIDES} strides, 2 plates, "
+                    f"{size_mb:.1f} MB): read + compute + write joints.csv / events.csv / results.json, no figures, "
+                    f"vs the in-memory computation on the same walk"},
+        "id_stage_read_c3d_us_per_frame": {
+            "value": t_read * 1e6 / ns, "unit": "us/frame", "baseline": t_ezc3d * 1e6 / ns, "ratio": t_read / t_ezc3d,
+            "note": "of which reading the C3D (guarded child process, ezc3d parse, force plates, checks, lab frame) vs "
+                    "ezc3d.c3d() parsing alone in this process"},
+        "id_stage_writing_us_per_frame": {
+            "value": t_rest_us, "unit": "us/frame", "baseline": t_compute_s * 1e6 / ns,
+            "ratio": t_rest_us / (t_compute_s * 1e6 / ns),
+            "note": "of which everything but reading and computing: per-stride summaries, work per phase, CSV (25 "
+                    "columns of %.9g text per frame) and JSON, vs the computation"},
     }
 
 

@@ -67,7 +67,10 @@ def table(results: dict[str, dict[str, Any]]) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     sys.path.insert(0, str(HERE.parent))
+    from gaitlab.allocator import tune_allocator
     from gaitlab.io.atomic import write_json
+
+    tune_allocator()  # measure gaitlab as its entry points run it (baselines run in the same process)
 
     names = list(argv if argv is not None else sys.argv[1:]) or discover()
     unknown = [n for n in names if f"bench_{n}" not in discover() and n not in discover()]

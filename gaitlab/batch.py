@@ -49,7 +49,9 @@ def run_one(pipeline: str, trial: str, out: str, input_name: str) -> dict[str, A
     import time
 
     from gaitlab import pipeline as pl
+    from gaitlab.allocator import tune_allocator
 
+    tune_allocator()  # a worker process is one of gaitlab's own processes (see gaitlab.allocator)
     t0 = time.perf_counter()
     row: dict[str, Any] = {"trial": trial, "out": out}
     try:

@@ -84,8 +84,10 @@ def fail(message: str, code: int = 3) -> None:
 
 def main(argv: list[str] | None = None) -> None:
     """Console entry point: map every failure to one line and an exit code."""
+    from gaitlab.allocator import tune_allocator
     from gaitlab.errors import DatasetMissing, GaitlabError, InputError
 
+    tune_allocator()
     try:
         cli.main(args=argv, prog_name="gaitlab", standalone_mode=False)
     except click.exceptions.Exit as exc:
