@@ -118,13 +118,25 @@ def residual_analysis(x: np.ndarray, rate: float, cutoffs: np.ndarray | None = N
     The RMS residual between raw and filtered data is computed over a range of cutoffs;
     a line is fitted to the high-frequency (noise-dominated) end of the curve, and the
     chosen cutoff is where the residual curve falls to that line's intercept (Winter 2009,
-    §3.4.4.3).  For several columns the median of the per-column cutoffs is returned.
+    §3.4.4.3).  For several columns the median of the per-column cutoffs is returned
+    (:func:`residual_cutoffs` gives them one by one).
 
     Returns
     -------
     cutoff, cutoffs, residuals
         Chosen cutoff (Hz), the cutoffs tried (Hz), and the RMS residual (units of ``x``)
         per cutoff and column.
+    """
+    chosen, cutoffs, res = residual_cutoffs(x, rate, cutoffs, order)
+    return float(np.median(chosen)), cutoffs, res.squeeze()
+
+
+def residual_cutoffs(x: np.ndarray, rate: float, cutoffs: np.ndarray | None = None,
+                     order: int = 2) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`residual_analysis` per column: (k,) chosen cutoffs Hz, the cutoffs tried Hz, (n_cutoffs, k) residuals.
+
+    Columns are independent, so analysing many signals in one call (one filter per trial cutoff for
+    all of them) gives each the cutoff it gets alone.
     """
     x = np.asarray(x, dtype=float)
     if x.ndim == 1:
@@ -137,12 +149,12 @@ def residual_analysis(x: np.ndarray, rate: float, cutoffs: np.ndarray | None = N
     for i, fc in enumerate(cutoffs):
         res[i] = np.sqrt(np.mean((rows - _lowpass_rows(rows, rate, fc, order)) ** 2, axis=1))
     tail = cutoffs >= cutoffs[0] + 0.6 * (cutoffs[-1] - cutoffs[0])
-    chosen = []
+    chosen = np.empty(x.shape[1])
     for j in range(x.shape[1]):
         slope, intercept = np.polyfit(cutoffs[tail], res[tail, j], 1)
         below = np.nonzero(res[:, j] <= intercept)[0]
-        chosen.append(cutoffs[below[0]] if below.size else cutoffs[-1])
-    return float(np.median(chosen)), cutoffs, res.squeeze()
+        chosen[j] = cutoffs[below[0]] if below.size else cutoffs[-1]
+    return chosen, cutoffs, res
 
 
 def find_gaps(valid: np.ndarray) -> list[tuple[int, int]]:

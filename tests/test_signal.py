@@ -204,3 +204,19 @@ def test_fill_gaps_without_gaps_returns_the_data():
     x = np.random.default_rng(0).normal(size=(50, 2))
     filled, unfilled = fill_gaps(x, 5)
     assert unfilled == [] and np.array_equal(filled, x) and filled is not x
+
+
+def test_residual_cutoffs_per_column_equal_separate_analyses():
+    """Analysing several signals in one call gives each the cutoff it gets alone (columns are independent),
+    and residual_analysis is their median."""
+    from gaitlab.signal import residual_cutoffs
+
+    rng = np.random.default_rng(3)
+    t = np.arange(0, 10, 0.01)
+    cols = [np.sin(2 * np.pi * f * t) + rng.normal(0, s, t.size) for f, s in ((1.0, 0.01), (2.5, 0.05), (0.7, 0.002))]
+    x = np.column_stack(cols)
+    together = residual_cutoffs(x, 100.0)[0]
+    alone = [residual_analysis(c, 100.0)[0] for c in cols]
+    assert together.tolist() == alone
+    assert residual_analysis(x, 100.0)[0] == float(np.median(alone))
+    assert len(set(alone)) > 1  # the signals really differ

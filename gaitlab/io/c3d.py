@@ -278,6 +278,8 @@ def _read_isolated(p: Path, extract_plates: bool) -> dict[str, Any]:
     import signal
     import warnings
 
+    import ezc3d  # noqa: F401 - imported here, before the fork: the child inherits it (~65 ms per read otherwise)
+
     cpu_budget = CHILD_TIMEOUT_S + CHILD_SECONDS_PER_MB * p.stat().st_size / 1e6
     # The budget is CPU time (RLIMIT_CPU in the child); the wall-clock limit only catches a child
     # that hangs without computing, with room for a loaded machine.

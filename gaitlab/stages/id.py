@@ -311,10 +311,12 @@ def generic_kinematics(trial: Any, preset: Preset, cutoff: float | None, body_ma
         filled[k] = f
     notes: list[str] = []
     if cutoff is None:
-        from gaitlab.signal import residual_analysis
+        from gaitlab.signal import residual_cutoffs
 
-        # per marker: its longest complete stretch (at most RESIDUAL_WINDOW_S, at least 1 s)
-        cuts = []
+        # per marker: its longest complete stretch (at most RESIDUAL_WINDOW_S, at least 1 s); the markers
+        # sharing a stretch are analysed in one call (columns are independent), each marker's cutoff is the
+        # median of its x and z cutoffs
+        windows: dict[tuple[int, int], list[np.ndarray]] = {}
         for f in filled.values():
             ok = np.all(np.isfinite(f), axis=1)
             runs = find_gaps(~ok)
@@ -324,7 +326,11 @@ def generic_kinematics(trial: Any, preset: Preset, cutoff: float | None, body_ma
             if b - a < max(32, int(rate)):
                 continue
             b = min(b, a + int(RESIDUAL_WINDOW_S * rate))
-            cuts.append(residual_analysis(f[a:b][:, [0, 2]], rate)[0])
+            windows.setdefault((a, b), []).append(f[a:b][:, [0, 2]])
+        cuts = []
+        for xz in windows.values():
+            chosen = residual_cutoffs(np.column_stack(xz), rate)[0]
+            cuts += [float(np.median(chosen[2 * i:2 * i + 2])) for i in range(len(xz))]
         if not cuts:
             raise InputError(path, "no marker with 1 s of gap-free data for the residual analysis; pass --cutoff HZ",
                              field="--cutoff")
