@@ -87,32 +87,26 @@ def _limit_memory(extra: int) -> None:
 
 
 def _vectors(seq: Any) -> np.ndarray:
-    """(3, n) array from ezc3d's per-frame ``Vector3d`` sequence."""
+    """(3, n) array from ezc3d's per-frame ``Vector3d`` sequence (fallback path only)."""
     if not len(seq):
         return np.zeros((3, 0))
     return np.array([v.to_array()[:, 0] for v in seq]).T
 
 
 def _ezc3d_payload(path: str, extract_plates: bool) -> dict[str, Any]:
-    """Read with ezc3d and copy what gaitlab needs into plain numpy / python objects."""
+    """Read with ezc3d and copy what gaitlab needs into plain numpy / python objects.
+
+    Force platforms (types 2, 3, 4) are computed from the analog array and the FORCE_PLATFORM
+    parameters by :func:`gaitlab.io.forceplates.platform_wrenches`, which reproduces ezc3d's C++
+    ``ForcePlatforms`` module (equal to the last bit on the real files) a channel at a time.  Any
+    other platform type, or parameters on which ezc3d's result is undefined, goes through
+    ezc3d's own module as before.
+    """
     import ezc3d
 
+    from gaitlab.io.forceplates import PlatformError, platform_wrenches
+
     c = ezc3d.c3d(path)
-    plates_error = None
-    plates = []
-    if extract_plates:
-        # ezc3d's C++ ForcePlatforms module (types 2, 3, 4), converted here: ezc3d.c3d(extract_forceplat_data=True)
-        # also converts CoP and Tz a frame at a time (~6 us per frame and plate), which gaitlab does not use
-        try:
-            platforms = ezc3d.ezc3d.ForcePlatforms(c.c3d_swig).forcePlatforms()
-            for pf in platforms:
-                plates.append({
-                    "force": _vectors(pf.forces()), "moment": _vectors(pf.moments()),
-                    "corners": np.column_stack([v.to_array()[:, 0] for v in pf.corners()]),
-                    "origin": pf.origin().to_array()[:, 0].copy(),
-                    "unit_force": pf.forceUnit(), "unit_moment": pf.momentUnit(), "unit_position": pf.positionUnit()})
-        except (RuntimeError, ValueError, IndexError) as exc:
-            plates, plates_error = [], str(exc)
     params: dict[str, dict[str, Any]] = {}
     for g, grp in c["parameters"].items():
         if g == "__METADATA__":
@@ -123,12 +117,37 @@ def _ezc3d_payload(path: str, extract_plates: bool) -> dict[str, Any]:
                 continue
             v = par["value"]
             params[g][n] = np.array(v) if isinstance(v, np.ndarray) else list(v) if isinstance(v, list) else v
+    analogs = np.array(c["data"]["analogs"], dtype=float)
+    plates_error = None
+    plates: list[dict[str, Any]] = []
+    if extract_plates:
+        keys = ("force", "moment", "corners", "origin", "unit_force", "unit_moment", "unit_position")
+        try:
+            wrenches = platform_wrenches(params, analogs)
+        except PlatformError as exc:
+            wrenches, plates_error = [], str(exc)
+        except Exception:  # a parameter layout the numpy path did not foresee: ezc3d's module decides
+            wrenches = None
+        if wrenches is not None:
+            plates = [{k: w[k] for k in keys} for w in wrenches]
+        else:
+            # ezc3d's C++ ForcePlatforms module (types 1 to 4), converted here a frame at a time
+            try:
+                for pf in ezc3d.ezc3d.ForcePlatforms(c.c3d_swig).forcePlatforms():
+                    plates.append({
+                        "force": _vectors(pf.forces()), "moment": _vectors(pf.moments()),
+                        "corners": np.column_stack([v.to_array()[:, 0] for v in pf.corners()]),
+                        "origin": pf.origin().to_array()[:, 0].copy(),
+                        "unit_force": pf.forceUnit(), "unit_moment": pf.momentUnit(),
+                        "unit_position": pf.positionUnit()})
+            except (RuntimeError, ValueError, IndexError) as exc:
+                plates, plates_error = [], str(exc)
     return {
         "header": {"points": dict(c["header"]["points"]), "analogs": dict(c["header"]["analogs"])},
         "parameters": params,
         "points": np.array(c["data"]["points"], dtype=float),
         "residuals": np.array(c["data"]["meta_points"]["residuals"], dtype=float),
-        "analogs": np.array(c["data"]["analogs"], dtype=float),
+        "analogs": analogs,
         "platforms": plates,
         "plates_error": plates_error,
     }
@@ -738,7 +757,7 @@ def trial_from_raw(p: Path, raw: dict[str, Any], *, fz_threshold: float = 20.0,
 
     # ------------------------------------------------------------------ frame
     if raw.get("plates_error"):
-        notes.append(f"force platforms not extracted (ezc3d: {raw['plates_error']})")
+        notes.append(f"force platforms not extracted ({raw['plates_error']})")
     corners_file = [np.asarray(pl["corners"], dtype=float) * POINT_UNITS.get(str(pl["unit_position"]).lower(), 1e-3)
                     for pl in plates_raw]  # m, like the markers
     marker_stack = np.stack([m.T for m in markers_raw.values()]) if markers_raw else np.empty((0, 3, n_frames))
