@@ -21,35 +21,14 @@ from __future__ import annotations
 
 import sys
 import tempfile
-import time
 from pathlib import Path
 
+from bench.timing import best, best_interleaved
+
 N_STRIDES = 450
-REPEATS = 5
 #: Strides of the walk the whole-stage (files) measurement writes as C3D: ~7,600 frames, ~95 m of progression.
 FILE_STRIDES = 68
 LOOP_FRAMES = 5000
-
-
-def _best(fn, repeats: int = REPEATS) -> float:
-    best = float("inf")
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
-
-
-def _best_interleaved(fns: dict, repeats: int = REPEATS) -> dict:
-    """Best time of each function, run in turn ``repeats`` times: a value and its baseline see the same
-    machine state (on a shared host the speed drifts by +-15 % over minutes)."""
-    best = dict.fromkeys(fns, float("inf"))
-    for _ in range(repeats):
-        for k, fn in fns.items():
-            t0 = time.perf_counter()
-            fn()
-            best[k] = min(best[k], time.perf_counter() - t0)
-    return best
 
 
 def _compute(trial, cutoff: float | None) -> dict:
@@ -87,16 +66,16 @@ def run() -> dict:
     n = w.time.size
     us = 1e6 / n
 
-    best = _best_interleaved({
+    times = best_interleaved({
         "stage": lambda: _compute(trial, 6.0),
         "rnea": lambda: rnea_batch(w.model, w.q, w.qd, w.qdd),
         "ne": lambda: newton_euler(w.model, w.q, w.qd, w.qdd, w.loads),
         "stage_ra": lambda: _compute(trial, None),
     })
-    t_stage, t_rnea, t_ne, t_stage_ra = best["stage"], best["rnea"], best["ne"], best["stage_ra"]
+    t_stage, t_rnea, t_ne, t_stage_ra = times["stage"], times["rnea"], times["ne"], times["stage_ra"]
     m = LOOP_FRAMES
     sub = {s: type(ld)(ld.force[:m], ld.moment[:m]) for s, ld in w.loads.items()}
-    t_loop = _best(lambda: rnea_loop(w.model, w.q[:m], w.qd[:m], w.qdd[:m], sub), repeats=1) / m * n
+    t_loop = best(lambda: rnea_loop(w.model, w.q[:m], w.qd[:m], w.qdd[:m], sub), repeats=1) / m * n
 
     # whole stage with files, on the longest walk a C3D here holds (<= 100 m of progression for the reader's
     # coordinate check, <= 255 events: written without them -- the stage finds contacts on the plates)
@@ -110,11 +89,11 @@ def run() -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         p = write_c3d(ws.to_trial("per_foot").with_(events=[]), Path(tmp) / "walk.c3d")
         size_mb = p.stat().st_size / 1e6
-        t_files = _best(lambda: stage_run(p, Path(tmp) / "out", cutoff=6.0, figures=False), repeats=3)
-        t_read = _best(lambda: read_trial(p), repeats=3)
-        t_ezc3d = _best(lambda: ezc3d.c3d(str(p)), repeats=3)
+        t_files = best(lambda: stage_run(p, Path(tmp) / "out", cutoff=6.0, figures=False), repeats=3)
+        t_read = best(lambda: read_trial(p), repeats=3)
+        t_ezc3d = best(lambda: ezc3d.c3d(str(p)), repeats=3)
         trial_s = ws.to_trial("per_foot")
-        t_compute_s = _best(lambda: _compute(trial_s, 6.0), repeats=3)
+        t_compute_s = best(lambda: _compute(trial_s, 6.0), repeats=3)
     ns = ws.time.size
     t_files_us = t_files * 1e6 / ns
     t_rest_us = (t_files - t_read - t_compute_s) * 1e6 / ns

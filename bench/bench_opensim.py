@@ -49,11 +49,13 @@ import os
 import sys
 import tempfile
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from bench.timing import best
 
 REPEATS = 3
 DATASET = "opensim"
@@ -269,15 +271,6 @@ class OpenSimSolverID:
         return out
 
 
-def _best(fn: Callable[[], Any], repeats: int = REPEATS) -> float:
-    best = float("inf")
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
-
-
 def _skipped(reason: str) -> dict[str, dict[str, Any]]:
     return {k: {"value": None, "unit": u, "baseline": None, "ratio": None, "note": f"skipped: {reason}"}
             for k, u in ENTRIES.items()}
@@ -378,9 +371,10 @@ def run() -> dict[str, dict[str, Any]]:
     worst = cols[int(np.argmax(d_live.max(axis=0)))]
 
     # --- whole routes from files
-    t_route = _best(lambda: run_opensim_id(files["mot"], files["xml"], files["osim"], t0=t0, t1=t1, cutoff=cutoff))
+    t_route = best(lambda: run_opensim_id(files["mot"], files["xml"], files["osim"], t0=t0, t1=t1, cutoff=cutoff),
+                   REPEATS)
     with tempfile.TemporaryDirectory(prefix="gaitlab-bench-opensim-") as tmp:
-        t_tool = _best(lambda: _tool_run(osim, files, setup, Path(tmp)))
+        t_tool = best(lambda: _tool_run(osim, files, setup, Path(tmp)), REPEATS)
 
     us = 1e6 / n
     where = (f"gait10dof18musc, {n} frames {times[0]:g}-{times[-1]:g} s, cutoff {cutoff} Hz, "
