@@ -849,8 +849,13 @@ def _unwrap(a: np.ndarray) -> np.ndarray:
     a = np.asarray(a, dtype=float)
     ok = np.isfinite(a)
     out = a.copy()
-    if ok.sum() > 1:
-        out[ok] = np.unwrap(a[ok])
+    whole = bool(ok.all())
+    v = a if whole else a[ok]
+    if v.size > 1 and not np.all(np.abs(np.diff(v)) < np.pi):  # np.unwrap changes nothing otherwise
+        if whole:
+            out = np.unwrap(a)
+        else:
+            out[ok] = np.unwrap(v)
     return out
 
 

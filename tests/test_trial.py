@@ -130,3 +130,26 @@ def test_load_refuses_broken_dirs(tmp_path):
     (d / "markers.npz").unlink()
     with pytest.raises(InputError, match="missing table"):
         Trial.load(d)
+
+
+def test_plate_block_average_equals_nanmean():
+    """Downsampling a plate by an integer ratio = np.nanmean over each block, bit for bit, including blocks
+    with some or all samples NaN (an unloaded COP)."""
+    import warnings
+
+    rng = np.random.default_rng(5)
+    k, m = 10, 37
+    cop = rng.normal(size=(m * k + 3, 3))
+    cop[5:9] = np.nan          # part of block 0
+    cop[20:30] = np.nan        # all of block 2
+    p = ForcePlate(force=rng.normal(size=cop.shape) * 100, cop=cop, free_moment=rng.normal(size=cop.shape),
+                   corners=np.zeros((4, 3)), rate=1000.0)
+    r = p.resampled(100.0, m + 1)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        for name in ("force", "cop", "free_moment"):
+            ref = np.nanmean(getattr(p, name)[: m * k].reshape(m, k, 3), axis=1)
+            got = getattr(r, name)
+            assert got.shape == (m + 1, 3) and np.all(np.isnan(got[m]))
+            np.testing.assert_array_equal(got[:m], ref)
+    assert np.all(np.isnan(r.cop[2])) and np.all(np.isfinite(r.cop[0]))
