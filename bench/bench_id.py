@@ -54,6 +54,59 @@ def _compute(trial, cutoff: float | None) -> dict:
     return {"moment": res.moment, "power": res.power}
 
 
+PIG_TILES = 100
+
+
+def _pig_route() -> dict:
+    """The Plug-in Gait route's computation (generic kinematics with sliding knee / ankle, plates at 1 kHz
+    averaged to the point rate, batched ID) on PiG_Motion3_FF repeated PIG_TILES times, vs its bare RNEA."""
+    import dataclasses
+
+    import numpy as np
+
+    from gaitlab import datasets
+    from gaitlab.dynamics import inverse_dynamics, rnea_batch
+    from gaitlab.errors import DatasetMissing
+    from gaitlab.io.read import read_trial
+    from gaitlab.stages.id import PRESETS, foot_loads, generic_kinematics
+
+    entry = {"unit": "us/frame"}
+    try:
+        path = datasets.path("btkdata", "PiG/PiG_Motion3_FF.c3d")
+    except DatasetMissing as exc:
+        return entry | {"value": None, "baseline": None, "ratio": None, "note": f"skipped: {exc}"}
+    tr = read_trial(path)
+
+    def tile(a: np.ndarray) -> np.ndarray:
+        return np.concatenate([a] * PIG_TILES, axis=0)
+
+    plates = [dataclasses.replace(p, **{k: tile(getattr(p, k)) for k in ("force", "cop", "free_moment")})
+              for p in tr.force_plates]
+    big = tr.with_(markers={k: tile(v) for k, v in tr.markers.items()}, force_plates=plates, events=[],
+                   analogs={k: tile(v) for k, v in tr.analogs.items()},
+                   model_outputs={k: tile(v) for k, v in tr.model_outputs.items()})
+    pre, mass = PRESETS["gaitlab"], float(tr.subject.mass)
+    state: dict = {}
+
+    def compute() -> None:
+        model, q, qd, qdd, frames, fc, _, feet, rot, _, _ = generic_kinematics(big, pre, 6.0, mass, None)
+        loads, _, _ = foot_loads(big, model.legs, big.time[frames], pre, fc, None, feet=feet, rotation=rot,
+                                 frames=frames)
+        res = inverse_dynamics(model, q, qd, qdd, loads, time=big.time[frames])
+        _ = res.moment, res.power
+        state.update(model=model, q=q, qd=qd, qdd=qdd)
+
+    compute()
+    times = best_interleaved({"route": compute, "rnea": lambda: rnea_batch(state["model"], state["q"], state["qd"],
+                                                                          state["qdd"])})
+    n = state["q"].shape[0]
+    return entry | {"value": times["route"] * 1e6 / n, "baseline": times["rnea"] * 1e6 / n,
+                    "ratio": times["route"] / times["rnea"],
+                    "note": f"Plug-in Gait route (PiG_Motion3_FF x {PIG_TILES}: {n} frames, 1 kHz plates, "
+                            f"nq {state['model'].nq} with sliding knee / ankle, fixed 6 Hz cutoff) vs its bare "
+                            f"rneaInParallel; 1 core"}
+
+
 def run() -> dict:
     from gaitlab import synth
     from gaitlab.dynamics import rnea_batch, rnea_loop
@@ -100,6 +153,7 @@ def run() -> dict:
 
     note = f"{n} frames, 2 legs, synthetic walk; 1 core"
     return {
+        "id_compute_pig_route_us_per_frame": _pig_route(),
         "id_compute_us_per_frame": {
             "value": t_stage * us, "unit": "us/frame", "baseline": t_rnea * us, "ratio": t_stage / t_rnea,
             "note": f"stage computation (filter 6 Hz, derivatives, model, assignment, ID, power) vs bare "
