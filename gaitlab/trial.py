@@ -94,7 +94,14 @@ class ForcePlate:
                 if not m:
                     return out
                 blocks = a[: m * k].reshape(m, k, 3)
-                ok = ~np.isnan(blocks)
+                nan = np.isnan(blocks)
+                if not nan.any():  # force and free moment: no mask to count
+                    tot = blocks[:, 0].copy()
+                    for j in range(1, k):
+                        tot += blocks[:, j]
+                    out[:m] = tot / k
+                    return out
+                ok = ~nan
                 vals = np.where(ok, blocks, 0.0)
                 tot, cnt = vals[:, 0].copy(), ok[:, 0].astype(np.intp)
                 for j in range(1, k):
