@@ -212,6 +212,13 @@ def resample_rate(x: np.ndarray, rate: float, new_rate: float, kind: str = "line
     return resample(t, x, np.arange(n_new) / new_rate, kind)
 
 
+def unwrap(ang: np.ndarray) -> np.ndarray:
+    """``np.unwrap`` along axis 0 (rad), skipping its work when no step reaches π (it then returns the input)."""
+    if np.all(np.abs(np.diff(ang, axis=0)) < np.pi):
+        return ang
+    return np.unwrap(ang, axis=0)
+
+
 def derivative(x: np.ndarray, rate: float, order: int = 1) -> np.ndarray:
     """Numerical derivative along axis 0 by second-order central differences (one-sided at ends)."""
     y = np.asarray(x, dtype=float)

@@ -220,3 +220,17 @@ def test_residual_cutoffs_per_column_equal_separate_analyses():
     assert together.tolist() == alone
     assert residual_analysis(x, 100.0)[0] == float(np.median(alone))
     assert len(set(alone)) > 1  # the signals really differ
+
+
+def test_unwrap_equals_numpy():
+    """signal.unwrap = np.unwrap(axis=0) whether or not a step reaches π (1-D and 2-D, NaN included)."""
+    from gaitlab.signal import unwrap
+
+    t = np.linspace(0, 20, 500)
+    smooth = 0.5 * np.sin(t)
+    wrapped = np.angle(np.exp(1j * 3 * t))      # jumps of ~2π
+    both = np.column_stack([smooth, wrapped])
+    with_nan = smooth.copy()
+    with_nan[10] = np.nan
+    for x in (smooth, wrapped, both, with_nan):
+        np.testing.assert_array_equal(unwrap(x), np.unwrap(x, axis=0))

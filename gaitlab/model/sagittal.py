@@ -51,6 +51,7 @@ from typing import Any
 import numpy as np
 
 from gaitlab.errors import InputError
+from gaitlab.signal import unwrap
 
 #: Standard gravity used by the model, m/s² (leg2d.m also uses 9.81).
 GRAVITY = 9.81
@@ -519,19 +520,12 @@ NEUTRAL_AXIS_ANGLE = {"hat": np.pi / 2, "thigh": -np.pi / 2, "shank": -np.pi / 2
 Kinematics = tuple[np.ndarray, np.ndarray, np.ndarray]
 
 
-def _unwrap(ang: np.ndarray) -> np.ndarray:
-    """``np.unwrap`` along axis 0, skipping its work when no step reaches π (then it returns the input unchanged)."""
-    if np.all(np.abs(np.diff(ang, axis=0)) < np.pi):
-        return ang
-    return np.unwrap(ang, axis=0)
-
-
 def _axis_angle(u: Kinematics) -> Kinematics:
     """atan2 angle of a planar vector (x, z) and its first two time derivatives (analytic)."""
     p, v, a = (np.asarray(x, dtype=float) for x in u)
     r2 = p[:, 0] ** 2 + p[:, 1] ** 2
     cross_v = p[:, 0] * v[:, 1] - p[:, 1] * v[:, 0]
-    ang = _unwrap(np.arctan2(p[:, 1], p[:, 0]))
+    ang = unwrap(np.arctan2(p[:, 1], p[:, 0]))
     angd = cross_v / r2
     dot_v = p[:, 0] * v[:, 0] + p[:, 1] * v[:, 1]
     angdd = (p[:, 0] * a[:, 1] - p[:, 1] * a[:, 0]) / r2 - 2 * cross_v * dot_v / r2 ** 2

@@ -301,7 +301,7 @@ def generic_kinematics(trial: Any, preset: Preset, cutoff: float | None, body_ma
     from gaitlab.kinematics import detect_marker_set, legs_with_markers, plug_in_gait_options, sagittal_kinematics
     from gaitlab.model.anthropometry import segment_parameters
     from gaitlab.model.sagittal import build_model
-    from gaitlab.signal import butter_lowpass, derivative, fill_gaps, find_gaps
+    from gaitlab.signal import butter_lowpass, derivative, fill_gaps, find_gaps, unwrap
 
     rate = float(trial.point_rate)
     n = trial.n_frames
@@ -339,16 +339,24 @@ def generic_kinematics(trial: Any, preset: Preset, cutoff: float | None, body_ma
     else:
         fc, source = float(cutoff), "given"
     smooth = {}
+    whole: list[str] = []  # markers complete over the whole record: filtered together in one call
     for k, f in filled.items():
-        ok = np.all(np.isfinite(f), axis=1)
+        ok = np.isfinite(f[:, 0] + f[:, 1] + f[:, 2])  # all three coordinates finite
+        if ok.all() and n >= 16:
+            whole.append(k)
+            continue
         out = np.full_like(f, np.nan)
         for a, b in find_gaps(~ok):  # runs of valid frames
             if b - a >= 16:
                 out[a:b] = butter_lowpass(f[a:b], rate, fc)
         smooth[k] = out
+    if whole:  # columns are filtered independently: the same as one call per marker
+        y = butter_lowpass(np.column_stack([filled[k] for k in whole]), rate, fc)
+        smooth |= {k: np.ascontiguousarray(y[:, 3 * i:3 * i + 3]) for i, k in enumerate(whole)}
+        smooth = {k: smooth[k] for k in filled}  # the file's marker order
     options: dict[str, Any] = {}
     sliding: tuple[str, ...] = preset.sliding
-    seen = [k for k, v in smooth.items() if np.isfinite(v).all(axis=1).any()]
+    seen = [k for k, v in smooth.items() if np.isfinite(v[:, 0] + v[:, 1] + v[:, 2]).any()]
     if seen and detect_marker_set(seen) == "pig":
         virtual = {k: v for k, v in trial.model_outputs.items() if trial.model_units.get(k) == "m"}
         legs = legs_with_markers({k: smooth[k] for k in seen}, "pig")
@@ -382,8 +390,9 @@ def generic_kinematics(trial: Any, preset: Preset, cutoff: float | None, body_ma
     if (a, b) != (0, n):
         notes.append(f"analysed frames {a}-{b} of {n} (markers incomplete elsewhere)")
     frames = slice(a, b)
-    qq = np.unwrap(q[frames], axis=0)
-    qd, qdd = derivative(qq, rate, 1), derivative(qq, rate, 2)
+    qq = unwrap(q[frames])
+    qd = derivative(qq, rate, 1)
+    qdd = derivative(qd, rate, 1)  # = derivative(qq, rate, 2)
     notes += list(kin.notes)
     return model, qq, qd, qdd, frames, float(fc), source, kin.foot_markers, kin.rotation, notes, kin.marker_set
 
