@@ -59,6 +59,10 @@ def png_chunks(path: Path) -> list[str]:
     return out
 
 
+#: A numpy scalar's repr inside a note or warning (``np.float64(11.04...)``): a value formatted without a format.
+NUMPY_REPR = re.compile(r"np\.(?:float|int|uint|bool)\w*\(")
+
+
 def assert_identical(a: Path, b: Path) -> dict[str, int]:
     fa, fb = files(a), files(b)
     assert sorted(fa) == sorted(fb)
@@ -73,6 +77,8 @@ def assert_identical(a: Path, b: Path) -> dict[str, int]:
             text = p.read_text()
             assert not TIMESTAMP.search(text), f"{rel} holds a timestamp"
             assert str(a) not in text and str(a.parent) not in text, f"{rel} holds the output folder's path"
+            leaked = NUMPY_REPR.findall(text)
+            assert not leaked, f"{rel} holds numpy reprs in text meant for people: {leaked[:3]}"
     return counts
 
 

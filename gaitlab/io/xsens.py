@@ -557,8 +557,10 @@ def ankle_foot_angle(shank_R: np.ndarray, foot_R: np.ndarray, rate: float, neutr
         neutral = float(np.nanmean(seg))
     angle = np.angle(np.exp(1j * (raw - neutral)))
     return angle, {"neutral": float(neutral), "standing": stand, "axes": "principal" if principal else "sensor",
-                   "shank_axes": {"ml": sa.ml_name, "ref": sa.ref_name, "pca_angle_deg": np.degrees(sa.pca_angle)},
-                   "foot_axes": {"ml": fa.ml_name, "ref": fa.ref_name, "pca_angle_deg": np.degrees(fa.pca_angle)}}
+                   "shank_axes": {"ml": sa.ml_name, "ref": sa.ref_name,
+                                  "pca_angle_deg": float(np.degrees(sa.pca_angle))},
+                   "foot_axes": {"ml": fa.ml_name, "ref": fa.ref_name,
+                                 "pca_angle_deg": float(np.degrees(fa.pca_angle))}}
 
 
 # --------------------------------------------------------------------------------- bilateral ankles

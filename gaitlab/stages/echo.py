@@ -93,9 +93,12 @@ def load_bilateral(path: str | os.PathLike, sensor_map: str | os.PathLike | dict
         for seg in sorted(smap):  # devices of the map that are not needed for the ankles may be absent
             if smap[seg] in files:
                 h.update(f"{seg}={_sha256(files[smap[seg]])}\n".encode())
+        def axes(a: dict) -> str:
+            return f"mediolateral {a['ml']}, reference {a['ref']}, PCA angle {a['pca_angle_deg']:.1f} deg"
+
         notes = [f"{s}: neutral {np.degrees(info[s]['neutral']):.2f} deg from standing samples "
-                 f"{info[s]['standing']}, {info[s]['axes']} flexion axes, shank axes {info[s]['shank_axes']}, "
-                 f"foot axes {info[s]['foot_axes']}" for s in SIDES]
+                 f"{info[s]['standing']}, {info[s]['axes']} flexion axes, shank axes ({axes(info[s]['shank_axes'])}), "
+                 f"foot axes ({axes(info[s]['foot_axes'])})" for s in SIDES]
         return Bilateral(angles, rate, p, h.hexdigest(), "xsens", notes)
     if p.suffix.lower() == ".mvnx":
         from gaitlab.io import mvnx
