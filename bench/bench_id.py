@@ -32,25 +32,10 @@ LOOP_FRAMES = 5000
 
 
 def _compute(trial, cutoff: float | None) -> dict:
-    """The id stage's computation on an in-memory trial (gaitlab preset)."""
-    from gaitlab.dynamics import inverse_dynamics
-    from gaitlab.model.anthropometry import segment_parameters
-    from gaitlab.model.sagittal import build_model, chain_coordinates
-    from gaitlab.stages.id import PRESETS, SIDE_LETTERS, _marker, choose_cutoff, foot_loads, legs_present, marker_model
+    """The id stage's computation (:func:`gaitlab.stages.id.compute`, gaitlab preset) on an in-memory trial."""
+    from gaitlab.stages.id import PRESETS, compute
 
-    pre = PRESETS["gaitlab"]
-    t = trial.time
-    if cutoff is None:
-        legs = legs_present(trial.markers)
-        pts = {f"{SIDE_LETTERS[s]}{m}": _marker(trial.markers, f"{SIDE_LETTERS[s]}{m}")[:, [0, 2]]
-               for s in legs for m in ("GTRO", "LEK", "LM")}
-        cutoff = choose_cutoff(t, pts)
-    mm = marker_model(t, trial.markers, pre, cutoff)
-    params = segment_parameters(float(trial.subject.mass), mm.lengths, foot_com=mm.foot_com)
-    model = build_model(params, legs=mm.legs)
-    q, qd, qdd = chain_coordinates(model, mm.pelvis, mm.hat_axis, mm.leg_kin)
-    loads, _, _ = foot_loads(trial, mm.legs, t, pre, cutoff)
-    res = inverse_dynamics(model, q, qd, qdd, loads, time=t)
+    res = compute(trial, PRESETS["gaitlab"], cutoff, float(trial.subject.mass)).result
     return {"moment": res.moment, "power": res.power}
 
 
@@ -65,10 +50,10 @@ def _pig_route() -> dict:
     import numpy as np
 
     from gaitlab import datasets
-    from gaitlab.dynamics import inverse_dynamics, rnea_batch
+    from gaitlab.dynamics import rnea_batch
     from gaitlab.errors import DatasetMissing
     from gaitlab.io.read import read_trial
-    from gaitlab.stages.id import PRESETS, foot_loads, generic_kinematics
+    from gaitlab.stages.id import PRESETS, compute
 
     entry = {"unit": "us/frame"}
     try:
@@ -85,21 +70,17 @@ def _pig_route() -> dict:
     big = tr.with_(markers={k: tile(v) for k, v in tr.markers.items()}, force_plates=plates, events=[],
                    analogs={k: tile(v) for k, v in tr.analogs.items()},
                    model_outputs={k: tile(v) for k, v in tr.model_outputs.items()})
-    pre, mass = PRESETS["gaitlab"], float(tr.subject.mass)
     state: dict = {}
 
-    def compute() -> None:
-        model, q, qd, qdd, frames, fc, _, feet, rot, _, _ = generic_kinematics(big, pre, 6.0, mass, None)
-        loads, _, _ = foot_loads(big, model.legs, big.time[frames], pre, fc, None, feet=feet, rotation=rot,
-                                 frames=frames)
-        res = inverse_dynamics(model, q, qd, qdd, loads, time=big.time[frames])
-        _ = res.moment, res.power
-        state.update(model=model, q=q, qd=qd, qdd=qdd)
+    def route() -> None:
+        comp = compute(big, PRESETS["gaitlab"], 6.0, float(tr.subject.mass))
+        _ = comp.result.moment, comp.result.power
+        state.update(model=comp.model, res=comp.result)
 
-    compute()
-    times = best_interleaved({"route": compute, "rnea": lambda: rnea_batch(state["model"], state["q"], state["qd"],
-                                                                          state["qdd"])})
-    n = state["q"].shape[0]
+    route()
+    res = state["res"]
+    times = best_interleaved({"route": route, "rnea": lambda: rnea_batch(state["model"], res.q, res.qd, res.qdd)})
+    n = res.q.shape[0]
     return entry | {"value": times["route"] * 1e6 / n, "baseline": times["rnea"] * 1e6 / n,
                     "ratio": times["route"] / times["rnea"],
                     "note": f"Plug-in Gait route (PiG_Motion3_FF x {PIG_TILES}: {n} frames, 1 kHz plates, "

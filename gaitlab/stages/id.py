@@ -787,6 +787,85 @@ def _opensim_route(outdir: Path, coordinates: Path, external_loads: Path, osim: 
     return results
 
 
+@dataclass
+class Computation:
+    """What the id stage computes from one trial, before tables, figures and summaries.
+
+    ``time`` (n,) s of the analysed ``frames``; ``loads`` per foot (lab frame, N and N·m about the lab
+    origin); ``contacts`` the plate contacts (indices into the analysed frames); ``result`` the
+    :class:`gaitlab.dynamics.IDResult` (its ``q``, ``qd``, ``qdd`` are the model's kinematics).
+    """
+
+    model: Any
+    time: np.ndarray
+    frames: slice
+    loads: dict
+    contacts: list[dict]
+    result: Any
+    cutoff: float
+    cutoff_source: str
+    marker_set: str
+    notes: list[str]
+
+
+def compute(trial: Any, pre: Preset, cutoff: float | None, body_mass: float, src: str | None = None,
+            preset_name: str = "gaitlab") -> Computation:
+    """The stage's computation on a trial in memory: kinematics (leg2d / Winter marker route or any marker
+    set :mod:`gaitlab.kinematics` knows), model, plate loads per foot, batched inverse dynamics.
+
+    ``cutoff`` Hz, ``None`` for the preset's (or residual analysis); ``body_mass`` kg; ``src`` the input's path
+    for messages.  :func:`run` and ``bench/bench_id.py`` both call this.
+    """
+    from gaitlab.dynamics import inverse_dynamics
+    from gaitlab.model.anthropometry import segment_parameters
+    from gaitlab.model.sagittal import build_model, chain_coordinates
+
+    t_all = trial.time
+    legs = tuple(legs_present(trial.markers))
+    names = {k.upper() for k in trial.markers}
+    leg2d_set = bool(legs) and bool({"LSHO", "RSHO"} & names)
+    if not leg2d_set and pre.filter == "leg2d":
+        raise InputError(src, f"preset {preset_name} needs the leg2d marker set ({{S}}SHO GTRO LEK LM HEE MT5)",
+                         field="--preset")
+    if leg2d_set:
+        t = t_all
+        frames = slice(None)
+        if pre.filter == "butterworth":
+            S = [SIDE_LETTERS[s] for s in legs]
+            pts = {f"{s}{m}": _marker(trial.markers, f"{s}{m}")[:, [0, 2]] for s in S for m in ("GTRO", "LEK", "LM")}
+            fc = float(cutoff) if cutoff is not None else (pre.cutoff or choose_cutoff(t, pts))
+            cutoff_source = "given" if cutoff is not None else ("preset" if pre.cutoff else "residual analysis")
+        else:
+            fc = float(cutoff) if cutoff is not None else float(pre.cutoff or 6.0)
+            cutoff_source = "given" if cutoff is not None else "preset"
+        if not 0 < fc < trial.point_rate / 2:
+            raise InputError(None, f"cutoff {fc} Hz; expected between 0 and {trial.point_rate / 2} Hz (Nyquist)",
+                             field="--cutoff")
+        mm = marker_model(t, trial.markers, pre, fc, src, trial.start_time)
+        params = segment_parameters(float(body_mass), mm.lengths, foot_com=mm.foot_com, table=pre.table, path=src)
+        model = build_model(params, legs=mm.legs, sliding=pre.sliding, com_follows_length=pre.com_follows_length)
+        q, qd, qdd = chain_coordinates(model, mm.pelvis, mm.hat_axis, mm.leg_kin)
+        loads, contacts, notes = foot_loads(trial, mm.legs, t, pre, fc, src)
+        marker_set = "leg2d"
+        notes = notes + mm.notes
+    else:
+        if cutoff is not None and not 0 < cutoff < trial.point_rate / 2:
+            raise InputError(None, f"cutoff {cutoff} Hz; expected between 0 and {trial.point_rate / 2} Hz (Nyquist)",
+                             field="--cutoff")
+        model, q, qd, qdd, frames, fc, cutoff_source, feet, rot, notes, marker_set = generic_kinematics(
+            trial, pre, cutoff, float(body_mass), src)
+        t = t_all[frames]
+        loads, contacts, lnotes = foot_loads(trial, model.legs, t, pre, fc, src, feet=feet, rotation=rot,
+                                             frames=frames)
+        notes = notes + lnotes
+        start = frames.start or 0
+        for c in contacts:  # contact indices relative to the analysed frames
+            c["start"], c["stop"] = max(0, c["start"] - start), max(0, min(t.size, c["stop"] - start))
+    res = inverse_dynamics(model, q, qd, qdd, loads, time=t)
+    return Computation(model=model, time=t, frames=frames, loads=loads, contacts=contacts, result=res,
+                       cutoff=float(fc), cutoff_source=cutoff_source, marker_set=marker_set, notes=list(notes))
+
+
 def run(input: str | Path | None, outdir: str | Path, *, mass: float | None = None, cutoff: float | None = None,
         prosthesis_side: str | None = None, prosthesis_mass: float = PROSTHESIS_EXTRA_MASS_KG,
         prosthesis_inertia: tuple[float, float] | None = None, preset: str | None = None,
@@ -828,8 +907,7 @@ def run(input: str | Path | None, outdir: str | Path, *, mass: float | None = No
 
     from gaitlab.dynamics import inverse_dynamics, joint_work, peak
     from gaitlab.io.atomic import write_csv, write_json
-    from gaitlab.model.anthropometry import segment_parameters
-    from gaitlab.model.sagittal import build_model, chain_coordinates
+    from gaitlab.model.sagittal import build_model
 
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
@@ -874,50 +952,12 @@ def run(input: str | Path | None, outdir: str | Path, *, mass: float | None = No
     n = trial.n_frames
     if n < 16:
         raise InputError(path, f"{n} frames; expected at least 16 for filtering and differentiation", field="frames")
-    t_all = trial.time
-    legs = tuple(legs_present(trial.markers))
-    names = {k.upper() for k in trial.markers}
-    leg2d_set = bool(legs) and bool({"LSHO", "RSHO"} & names)
-    if not leg2d_set and pre.filter == "leg2d":
-        raise InputError(path, f"preset {name} needs the leg2d marker set ({{S}}SHO GTRO LEK LM HEE MT5)",
-                         field="--preset")
-    if leg2d_set:
-        t = t_all
-        frames = slice(None)
-        if pre.filter == "butterworth":
-            S = [SIDE_LETTERS[s] for s in legs]
-            pts = {f"{s}{m}": _marker(trial.markers, f"{s}{m}")[:, [0, 2]] for s in S for m in ("GTRO", "LEK", "LM")}
-            fc = float(cutoff) if cutoff is not None else (pre.cutoff or choose_cutoff(t, pts))
-            cutoff_source = "given" if cutoff is not None else ("preset" if pre.cutoff else "residual analysis")
-        else:
-            fc = float(cutoff) if cutoff is not None else float(pre.cutoff or 6.0)
-            cutoff_source = "given" if cutoff is not None else "preset"
-        if not 0 < fc < trial.point_rate / 2:
-            raise InputError(None, f"cutoff {fc} Hz; expected between 0 and {trial.point_rate / 2} Hz (Nyquist)",
-                             field="--cutoff")
-        mm = marker_model(t, trial.markers, pre, fc, src, trial.start_time)
-        params = segment_parameters(float(body_mass), mm.lengths, foot_com=mm.foot_com, table=pre.table, path=src)
-        model = build_model(params, legs=mm.legs, sliding=pre.sliding, com_follows_length=pre.com_follows_length)
-        q, qd, qdd = chain_coordinates(model, mm.pelvis, mm.hat_axis, mm.leg_kin)
-        loads, contacts, notes = foot_loads(trial, mm.legs, t, pre, fc, src)
-        marker_set = "leg2d"
-        warnings += notes + mm.notes
-    else:
-        if cutoff is not None and not 0 < cutoff < trial.point_rate / 2:
-            raise InputError(None, f"cutoff {cutoff} Hz; expected between 0 and {trial.point_rate / 2} Hz (Nyquist)",
-                             field="--cutoff")
-        model, q, qd, qdd, frames, fc, cutoff_source, feet, rot, notes, marker_set = generic_kinematics(
-            trial, pre, cutoff, float(body_mass), src)
-        params = model.params
-        t = t_all[frames]
-        loads, contacts, lnotes = foot_loads(trial, model.legs, t, pre, fc, src, feet=feet, rotation=rot,
-                                             frames=frames)
-        warnings += notes + lnotes
-        start = frames.start or 0
-        for c in contacts:  # contact indices relative to the analysed frames
-            c["start"], c["stop"] = max(0, c["start"] - start), max(0, min(t.size, c["stop"] - start))
+    comp = compute(trial, pre, cutoff, float(body_mass), src, preset_name=name)
+    model, params, t, frames, loads, contacts = (comp.model, comp.model.params, comp.time, comp.frames, comp.loads,
+                                                 comp.contacts)
+    fc, cutoff_source, marker_set, res = comp.cutoff, comp.cutoff_source, comp.marker_set, comp.result
+    warnings += comp.notes
     legs_used = model.legs
-    res = inverse_dynamics(model, q, qd, qdd, loads, time=t)
     events = list(trial.events) or events_from_contacts(contacts, t)
     events_source = "file" if trial.events else "force plate contacts"
 
@@ -1006,7 +1046,7 @@ def run(input: str | Path | None, outdir: str | Path, *, mass: float | None = No
                                                            "foot": prosthesis_inertia[1]}
         pparams = prosthesis_parameters(params, prosthesis_side, prosthesis_mass, inertia)
         pmodel = build_model(pparams, legs=legs_used, sliding=pre.sliding, com_follows_length=pre.com_follows_length)
-        pros = inverse_dynamics(pmodel, q, qd, qdd, loads, time=t)
+        pros = inverse_dynamics(pmodel, res.q, res.qd, res.qdd, loads, time=t)
         effect = prosthesis_effect(res, pros, prosthesis_side, events)
         effect["extra_mass_kg"] = prosthesis_mass
         effect["inertia_kgm2"] = inertia or PROSTHESIS_INERTIA_KGM2
