@@ -846,16 +846,15 @@ def _median_dist(a: np.ndarray, b: np.ndarray) -> float:
 
 def _unwrap(a: np.ndarray) -> np.ndarray:
     """Unwrap an angle series in time across NaN gaps (NaN kept); first valid sample in (-π, π]."""
+    from gaitlab.signal import unwrap
+
     a = np.asarray(a, dtype=float)
     ok = np.isfinite(a)
+    if ok.all():
+        return unwrap(a).copy()
     out = a.copy()
-    whole = bool(ok.all())
-    v = a if whole else a[ok]
-    if v.size > 1 and not np.all(np.abs(np.diff(v)) < np.pi):  # np.unwrap changes nothing otherwise
-        if whole:
-            out = np.unwrap(a)
-        else:
-            out[ok] = np.unwrap(v)
+    if ok.sum() > 1:
+        out[ok] = unwrap(a[ok])
     return out
 
 

@@ -96,15 +96,23 @@ def mutual_information(x: np.ndarray, max_lag: int, bins: int | None = None) -> 
     -------
     (max_lag + 1,) AMI in nats (``I(0)`` is the entropy of the binned series).
     """
+    codes, b, max_lag = _binned(x, max_lag, bins, min_lag=1)
+    return np.array([_mi_at(codes, b, lag) for lag in range(max_lag + 1)])
+
+
+def _binned(x: np.ndarray, max_lag: int | None, bins: int | None, min_lag: int) -> tuple[np.ndarray, int, int]:
+    """Checked inputs of the AMI: bin codes of ``x``, the number of bins, the largest lag (default
+    ``max(2, min(n // 4, 1000))``)."""
     x = _as_series(x)
     n = x.shape[0]
-    if max_lag < 1 or max_lag >= n - 1:
-        raise InputError(None, f"max_lag {max_lag} must be in [1, {n - 2}] for {n} samples", field="max_lag")
+    if max_lag is None:
+        max_lag = max(2, min(n // 4, 1000))
+    if max_lag < min_lag or max_lag >= n - 1:
+        raise InputError(None, f"max_lag {max_lag} must be in [{min_lag}, {n - 2}] for {n} samples", field="max_lag")
     b = sturges_bins(n) if bins is None else int(bins)
     if b < 2:
         raise InputError(None, f"bins {b}; expected >= 2", field="bins")
-    codes = _codes(x, b)
-    return np.array([_mi_at(codes, b, lag) for lag in range(max_lag + 1)])
+    return _codes(x, b), b, max_lag
 
 
 def _codes(x: np.ndarray, b: int) -> np.ndarray:
@@ -152,16 +160,7 @@ def ami_delay(x: np.ndarray, max_lag: int | None = None, bins: int | None = None
     InputError
         When the AMI has no minimum up to ``max_lag`` (too short a series or a trend).
     """
-    x = _as_series(x)
-    n = x.shape[0]
-    if max_lag is None:
-        max_lag = max(2, min(n // 4, 1000))
-    if max_lag < 2 or max_lag >= n - 1:
-        raise InputError(None, f"max_lag {max_lag} must be in [2, {n - 2}] for {n} samples", field="max_lag")
-    b = sturges_bins(n) if bins is None else int(bins)
-    if b < 2:
-        raise InputError(None, f"bins {b}; expected >= 2", field="bins")
-    codes = _codes(x, b)
+    codes, b, max_lag = _binned(x, max_lag, bins, min_lag=2)
     # lag by lag, stopping at the first minimum (same result as first_minimum(mutual_information(...)))
     ami = [_mi_at(codes, b, 0), _mi_at(codes, b, 1)]
     k = None
