@@ -6,8 +6,8 @@ returns them with ``munmap`` on free, so every temporary of that size costs page
 first touch.  Raising the mmap threshold to 32 MiB (and the trim threshold to 64 MiB, so freed
 heap stays mapped for the next temporary) keeps those arrays on the heap: on the 450-stride
 synthetic walk the inverse-dynamics computation made ~3,500 minor page faults per run with
-glibc's defaults and ~1,250 with these settings, and ran ~8 % faster (measured with
-``bench/bench_id.py`` in the same session, interleaved).  The cost is at most 64 MiB of freed
+glibc's defaults and ~1,250 with these settings, and ran ~5 % faster (median of six alternating
+processes: 2.87 vs 3.01 µs/frame, 2026-12-14).  The cost is at most 64 MiB of freed
 memory kept by the process.
 
 Only the entry points call :func:`tune_allocator` (``gaitlab`` console command, batch workers,

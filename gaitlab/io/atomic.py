@@ -156,8 +156,8 @@ def write_csv(path: str | os.PathLike, df: Any, float_format: str = "%.9g") -> P
     """Write a pandas DataFrame atomically as CSV without the index.
 
     Byte-identical to ``df.to_csv(index=False, float_format=float_format, lineterminator="\\n")``
-    (NaN as an empty field); all-numeric tables are formatted a row at a time (~10x faster than
-    pandas' per-value formatter on long tables), anything else goes through pandas.
+    (NaN as an empty field); all-numeric tables are formatted a row at a time (3.5x faster than
+    pandas' per-value formatter on a 50,000 x 25 table, measured), anything else goes through pandas.
     """
     text = _numeric_csv(df, float_format)
     with atomic_open(path, "w", encoding="utf-8", newline="") as fh:

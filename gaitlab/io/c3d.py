@@ -126,7 +126,7 @@ def _ezc3d_payload(path: str, extract_plates: bool) -> dict[str, Any]:
             wrenches = platform_wrenches(params, analogs)
         except PlatformError as exc:
             wrenches, plates_error = [], str(exc)
-        except Exception:  # a parameter layout the numpy path did not foresee: ezc3d's module decides
+        except (TypeError, IndexError, KeyError):  # a parameter layout the numpy path did not foresee: ezc3d decides
             wrenches = None
         if wrenches is not None:
             plates = [{k: w[k] for k in keys} for w in wrenches]
@@ -297,7 +297,7 @@ def _read_isolated(p: Path, extract_plates: bool) -> dict[str, Any]:
     import signal
     import warnings
 
-    import ezc3d  # noqa: F401 - imported here, before the fork: the child inherits it (~65 ms per read otherwise)
+    import ezc3d  # noqa: F401 - imported before the fork: the child inherits it (6-8 ms per read otherwise)
 
     cpu_budget = CHILD_TIMEOUT_S + CHILD_SECONDS_PER_MB * p.stat().st_size / 1e6
     # The budget is CPU time (RLIMIT_CPU in the child); the wall-clock limit only catches a child
