@@ -81,7 +81,7 @@ FILE_LABELS = {
 HEEL_MARKERS = ("{s}HEE", "{s}HEEL", "{s}_HEE", "{s}_HEEL", "{s} HEEL", "{s}.HEEL", "{s}_FCC", "{s}FCC", "{s}CAL",
                 "{s}CA")
 TOE_MARKERS = ("{s}TOE", "{s}_TOE", "{s}.TOE", "{s}MT2", "{s}TOE2", "{s}MT1", "{s}_MT_1", "{s}IMH", "{s}MT5",
-               "{s}_MT_5", "{s}_FM5", "{s}VMH", "{s} MET", "{s}MET")
+               "{s}_MT_5", "{s}_FM5", "{s}VMH", "{s} MET", "{s}MET", "{s}IIT")
 PELVIS_MARKERS = ("LASI", "RASI", "LPSI", "RPSI", "SACR", "L_ASIS", "R_ASIS", "L_PSIS", "R_PSIS", "LIAS", "RIAS",
                   "LIPS", "RIPS", "LASIS", "RASIS", "LPSIS", "RPSIS", "L ASIS", "R ASIS", "L.ASIS", "R.ASIS",
                   "L.PSIS", "R.PSIS", "SACRUM", "SACRAL")

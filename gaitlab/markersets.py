@@ -73,7 +73,7 @@ SETS: dict[str, MarkerSet] = {s.name: s for s in (
               "ME), malleoli (LM, MM), calcaneus (CA), first / fifth metatarsal heads (IMH, VMH)",
               {"asis": (("{s}ASIS",),), "psis": (("{s}PSIS",),), "knee": (("{s}LE", "{s}ME"), ("{s}LE",)),
                "ankle": (("{s}LM", "{s}MM"), ("{s}LM",)), "heel": (("{s}CA",),),
-               "toe": (("{s}SMH",), ("{s}IMH", "{s}VMH"), ("{s}VMH",)), "trunk": (("C7",),)}),
+               "toe": (("{s}SMH",), ("{s}IMH", "{s}VMH"), ("{s}VMH",), ("{s}IIT",)), "trunk": (("C7",),)}),
     MarkerSet("cluster-medial", "thigh / shank clusters with lateral and medial femoral condyle and malleolus "
               "markers (OpenSim example gait trials, Vicon Nexus 1.8): LFC / MFC, LMAL / MMAL, CAL, MT2",
               {"asis": (("{s}ASI",),), "psis": (("{s}PSI",),), "knee": (("{s}LFC", "{s}MFC"), ("{s}LFC",)),
@@ -239,7 +239,7 @@ def canonical_markers(markers: Mapping[str, np.ndarray], name: str, path: Any = 
     (a knee / ankle with lateral and medial markers gives ``{s}KNE`` / ``{s}KNE_2``, which the route
     averages); gaps (NaN) propagate.
     """
-    det = detect(list(markers), [get(name)], path)
+    det = _best_seen(detect(list(markers), [get(name)], path), markers)
     out: dict[str, np.ndarray] = {}
     for key, labels in det.used.items():
         parts = key.split(" ")
@@ -251,6 +251,32 @@ def canonical_markers(markers: Mapping[str, np.ndarray], name: str, path: Any = 
         else:
             out[target] = pts[0] if len(pts) == 1 else np.mean(pts, axis=0)
     return out, det
+
+
+def _seen_frames(markers: Mapping[str, np.ndarray], labels: Sequence[str]) -> int:
+    """Frames on which every marker of ``labels`` is seen (finite)."""
+    ok = np.all([np.isfinite(np.asarray(markers[lab], dtype=float)).all(axis=1) for lab in labels], axis=0)
+    return int(np.count_nonzero(ok))
+
+
+def _best_seen(det: Detection, markers: Mapping[str, np.ndarray]) -> Detection:
+    """The detection with each role's alternative (of those the file names) chosen as the one seen on the most
+    frames, the earlier on a tie: a landmark's first alternative, when its markers drop out where another's are
+    seen, does not cut the analysed frames to where it is seen (motonms Walking1: right IMH + VMH seen together
+    on 40 of 288 frames, the forefoot marker RIIT on 119, the right plate stance wholly among them)."""
+    lut = _lookup(markers)
+    used = dict(det.used)
+    for key in det.used:
+        parts = key.split(" ")
+        if parts[0] not in SIDES:
+            continue
+        side, role = parts[0], parts[1]
+        alts = [tuple(lut[lab.upper()] for lab in alt) for alt in det.set.labels(role, side)
+                if alt and all(lab.upper() in lut for lab in alt)]
+        if len(alts) > 1:
+            seen = [_seen_frames(markers, alt) for alt in alts]
+            used[key] = alts[int(np.argmax(seen))]
+    return det if used == dict(det.used) else Detection(det.set, det.legs, used)
 
 
 @contextlib.contextmanager

@@ -39,7 +39,7 @@ KNOWN: dict[str, dict[str, str]] = {
                                              "about LTIO RMS 0.22) and plate 2 is hit by both feet (right foot "
                                              "2.460-2.647 s during the left contact 1.960-2.673 s)",
     },
-    # §5: a full stance for every foot with a clean plate stance (80 of 99 feet)
+    # §5: a full stance for every foot with a clean plate stance (the MOtoNMS Walking1 / 3 / 5 feet pass since the toe is the alternative seen on the most frames)
     "stance": {
         "kgc__DM_ngait_og1.c3d": _REFUSED + " (NIH knee grand challenge: thigh / shank clusters, no epicondyle or "
                                             "malleolus markers; needs the static calibration)",
@@ -49,19 +49,8 @@ KNOWN: dict[str, dict[str, str]] = {
         "pyc3dserver__Walking_Hybrid_1_1.c3d": _REFUSED + " (no knee joint-line, ankle or toe marker)",
         "pyc3dserver__Walking_Hybrid_1_3.c3d": _REFUSED + " (as Walking_Hybrid_1_1)",
         "pyc3dserver__Walking_Hybrid_1_5.c3d": _REFUSED + " (as Walking_Hybrid_1_1)",
-        "motonms__Walking1.c3d": "markers complete on frames 199-235 of 288 only (3.32-3.92 s at 60 Hz): the right "
-                                 "plate stance 2.43-3.13 s lies wholly before them, the left 3.02-3.72 s starts "
-                                 "before them: HS / TO from the plates, no FF / MDF (no ankle angle there)",
-        "motonms__Walking3.c3d": "markers complete on frames 189-229 of 294 only (3.15-3.82 s at 60 Hz; plate stances "
-                                 "2.24-2.95 s right, 2.82-3.55 s left): as Walking1",
-        "motonms__Walking5.c3d": "markers complete on frames 179-220 of 276 only (2.98-3.67 s at 60 Hz; plate stances "
-                                 "2.12-2.81 s right, 2.70-3.39 s left): as Walking1",
     },
     # §5: marker events: 229 of 235 plate events found within 60 ms, none false in stance
     "event": {
-        "motonms__Walking1.c3d": "right HS 2.432 s / TO 3.129 s on plate 0 not found: the right toe markers RIMH / "
-                                 "RVMH are visible on 46 / 54 of 288 frames (RCA 134)",
-        "motonms__Walking3.c3d": "right HS / TO on plate 0 not found: RIMH / RVMH visible on 47 / 48 of 294 frames",
-        "motonms__Walking5.c3d": "right HS / TO on plate 0 not found: RIMH / RVMH visible on 65 / 62 of 276 frames",
     },
 }
