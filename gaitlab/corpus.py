@@ -669,6 +669,135 @@ def centre_miss_reasons(id_results: dict[str, Any]) -> dict[str, str]:
                f"centre (bar {JOINT_CENTRE_MEDIAN_MM:g} mm)" for k, d in meas.items() if d.get("failed")}
 
 
+#: Markers taken as the thigh's technical frame in :func:`centre_diagnosis` (the three most rigid with the knee).
+THIGH_FRAME_MARKERS = 3
+
+
+def _frame3(a: Any, b: Any, c: Any) -> tuple[Any, Any]:
+    """Origin (n, 3) and rotation (n, 3, 3) of a technical frame on three markers (n, 3)."""
+    import numpy as np
+
+    x = b - a
+    x = x / np.linalg.norm(x, axis=1, keepdims=True)
+    z = np.cross(x, c - a)
+    z = z / np.linalg.norm(z, axis=1, keepdims=True)
+    return (a + b + c) / 3.0, np.stack([x, np.cross(z, x), z], axis=2)
+
+
+def _rigid_with(markers: dict[str, Any], points: Sequence[Any], exclude: set[str], k: int) -> list[str]:
+    """The ``k`` markers whose distances to ``points`` ((n, 3) m each) vary least (seen on half the frames)."""
+    import numpy as np
+
+    score = {}
+    for name, v in markers.items():
+        if name in exclude:
+            continue
+        dists = [np.linalg.norm(v - pt, axis=1) for pt in points]
+        ok = np.all([np.isfinite(d) for d in dists], axis=0)
+        if ok.sum() >= max(3, ok.size // 2):
+            score[name] = float(sum(np.std(d[ok]) for d in dists))
+    return sorted(score, key=score.__getitem__)[:k]
+
+
+def centre_diagnosis(path: Path, id_dir: Path, marker_set: str, missed: Sequence[str]) -> dict[str, str]:
+    """Where the lab's centre sits for each joint-side whose centre misses the bar, measured on the trial.
+
+    Hip: the lab's and the model's centre in the pelvis frame of the hip regressions (anterior, up, lateral;
+    median and SD over the analysed frames, :func:`gaitlab.kinematics.point_in_pelvis`) and the trial's own
+    functional hip centre (SCoRE, :func:`gaitlab.kinematics.hjc_functional`, thigh frame on the markers most rigid
+    with the knee) and its sagittal distance to both.  Knee / ankle: distance to the lateral marker and the angle
+    proximal centre - centre - lateral marker of the lab's centre and of the model's
+    (:func:`gaitlab.kinematics.chord_geometry`; the chord function gives the offset and 90°).
+
+    Parameters
+    ----------
+    path : Path
+        The recording.
+    id_dir : Path
+        Its id output (``centres.csv``: the model's lab-frame centres over the analysed frames).
+    marker_set : str
+        The set the id stage detected (its roles give the pelvis and lateral markers).
+    missed : sequence of str
+        ``"left hip"``, ...
+    """
+    import numpy as np
+    import pandas as pd
+
+    from gaitlab import markersets
+    from gaitlab.id_reference import lab_centres
+    from gaitlab.io.read import read_trial
+    from gaitlab.kinematics import chord_geometry, hjc_functional, pelvis_frame, point_in_pelvis
+
+    trial = read_trial(path)
+    cen = pd.read_csv(id_dir / "centres.csv")
+    idx = np.clip(np.round(cen["time"].to_numpy() * trial.point_rate).astype(int), 0, trial.n_frames - 1)
+    raw = {k: np.asarray(v, dtype=float) for k, v in trial.markers.items()}
+    canon = raw if marker_set in ("pig", "") else markersets.canonical_markers(raw, marker_set, path)[0]
+    mk = {k: v[idx] for k, v in canon.items()}
+    lab = {k: v[idx] for k, (_, v) in lab_centres(trial).items()}
+    keys = [c[:-6] for c in cen.columns if c.endswith("_lab_x")]
+    xl = np.vstack([cen[[f"{k}_lab_{a}" for a in "xyz"]].to_numpy(dtype=float) for k in keys])
+    xs = np.vstack([cen[[f"{k}_x", f"{k}_z"]].to_numpy(dtype=float) for k in keys])
+    fin = np.isfinite(xl).all(axis=1) & np.isfinite(xs).all(axis=1)
+    sag = np.linalg.lstsq(xl[fin], xs[fin], rcond=None)[0]  # (3, 2): lab -> sagittal (x, z), the rotation's rows
+
+    def model(key: str) -> Any:
+        return cen[[f"{key}_lab_x", f"{key}_lab_y", f"{key}_lab_z"]].to_numpy(dtype=float)
+
+    def mm(v: Any) -> str:
+        return " / ".join(f"{x * 1e3:+.1f}" for x in v)
+
+    out: dict[str, str] = {}
+    for item in missed:
+        side, joint = item.split(" ")
+        s, S = side[0], side[0].upper()
+        key = f"{s}_{joint}"
+        if key not in lab or f"{key}_lab_x" not in cen:
+            continue
+        try:
+            if joint == "hip":
+                psis = (0.5 * (mk["LPSI"] + mk["RPSI"]) if "LPSI" in mk and "RPSI" in mk else mk["SACR"])
+                la, ra = mk["LASI"], mk["RASI"]
+                flip = np.array([1.0, 1.0 if side == "left" else -1.0, 1.0])
+                lab_p = point_in_pelvis(la, ra, psis, lab[key])[:, [0, 2, 1]] * flip[[0, 2, 1]]
+                mod_p = point_in_pelvis(la, ra, psis, model(key))[:, [0, 2, 1]] * flip[[0, 2, 1]]
+                text = (f"in the pelvis frame (anterior / up / lateral, mm) the lab's centre is at "
+                        f"{mm(np.nanmedian(lab_p, axis=0))} (SD {mm(np.nanstd(lab_p, axis=0))}), the model's at "
+                        f"{mm(np.nanmedian(mod_p, axis=0))}")
+                allm = mk | {k: v[idx] for k, v in raw.items()}
+                names = _rigid_with(allm, [mk[f"{S}KNE"], model(f"{s}_knee"), model(key)],
+                                    {f"{S}KNE", f"{S}KNE_2"} | {k for k in raw if k.upper().endswith(("KNE", "FC"))},
+                                    THIGH_FRAME_MARKERS)
+                if len(names) == THIGH_FRAME_MARKERS:
+                    o, ex, ey, ez = pelvis_frame(la, ra, psis)
+                    t_o, t_r = _frame3(*(allm[n] for n in names))
+                    c_p, _, sv = hjc_functional(np.stack([ex, ey, ez], axis=2), o, t_r, t_o)
+                    f = o + c_p[0] * ex + c_p[1] * ey + c_p[2] * ez
+                    d_lab = np.nanmedian(np.linalg.norm((f - lab[key]) @ sag, axis=1))
+                    d_mod = np.nanmedian(np.linalg.norm((f - model(key)) @ sag, axis=1))
+                    fp = c_p[[0, 2, 1]] * flip[[0, 2, 1]]
+                    text += (f"; the trial's functional centre (SCoRE, thigh frame {' / '.join(names)}) at {mm(fp)}, "
+                             f"{d_lab * 1e3:.1f} mm from the lab's and {d_mod * 1e3:.1f} mm from the model's "
+                             f"(sagittal, median)")
+                out[item] = text
+            else:
+                prox = {"knee": "hip", "ankle": "knee"}[joint]
+                lateral = mk[f"{S}{'KNE' if joint == 'knee' else 'ANK'}"]
+                parts = []
+                for who, c_, p_ in (("lab's", lab[key], lab.get(f"{s}_{prox}")),
+                                    ("model's", model(key), model(f"{s}_{prox}"))):
+                    if p_ is None:
+                        continue
+                    d, ang = chord_geometry(p_, lateral, c_)
+                    parts.append(f"the {who} centre is {np.nanmedian(d) * 1e3:.1f} mm (SD {np.nanstd(d) * 1e3:.1f}) "
+                                 f"from the lateral marker, angle proximal centre - centre - marker "
+                                 f"{np.rad2deg(np.nanmedian(ang)):.1f}°")
+                out[item] = "; ".join(parts) + " (the chord function: the offset and 90°)"
+        except (KeyError, ValueError, InputError):
+            continue
+    return out
+
+
 def stance_miss_reasons(phases_dir: Path, stance_feet: Sequence[str], full_feet: Sequence[str],
                         stances: Sequence[Sequence[Any]], phases_error: str = "") -> dict[str, str]:
     """Feet with a clean plate stance but no full stance in ``phases``: which of HS / FF / MDF / TO its
@@ -784,8 +913,15 @@ def run_trial(path: Path, outdir: Path, *, stages: Sequence[str] = STAGES, time_
     if any(o.stage == "phases" and o.status == "ok" for o in outcomes):
         row.update(full_stances(outdir / "phases") or {})
     ph_err = next((o.error for o in outcomes if o.stage == "phases" and o.status != "ok"), "")
+    why: dict[str, str] = {}
+    missed = list(centre_miss_reasons(idres))
+    if missed and (outdir / "id" / "centres.csv").is_file():
+        try:
+            why = centre_diagnosis(Path(path), outdir / "id", str(idres.get("marker_set") or ""), missed)
+        except (InputError, OSError, KeyError, ValueError) as exc:
+            why = dict.fromkeys(missed, f"not diagnosed ({_one_line(exc)})")
     row.update(_bar_detail(idres, bench.results if bench else {}, outdir / "phases", row["full_stance_sides"],
-                           ph_err))
+                           ph_err, why))
     row["seconds"] = round(sum(o.seconds for o in outcomes), 2)
     row["outcomes"] = [o.to_dict() for o in outcomes]
     return row
@@ -796,8 +932,10 @@ MARKER_EVENTS = "marker-events"
 
 
 def _bar_detail(idres: dict[str, Any], bench: dict[str, Any], phases_dir: Path,
-                full_sides: Sequence[str], phases_error: str = "") -> dict[str, Any]:
-    """A trial's numbers against issue 13's bars and, per miss, the reason measured in that trial."""
+                full_sides: Sequence[str], phases_error: str = "",
+                centre_why: dict[str, str] | None = None) -> dict[str, Any]:
+    """A trial's numbers against issue 13's bars and, per miss, the reason measured in that trial
+    (``centre_why``: :func:`centre_diagnosis` of the centre misses)."""
     import numpy as np
 
     out: dict[str, Any] = {}
@@ -812,7 +950,8 @@ def _bar_detail(idres: dict[str, Any], bench: dict[str, Any], phases_dir: Path,
     out["pig_ceiling_within"] = sum(bool(d["ceiling_within"]) for d in sides.values() if d["judged"])
     out["pig_ceiling_n"] = sum(d["ceiling_within"] is not None for d in sides.values() if d["judged"])
     warns = bench.get("plate_warnings") or []
-    reasons = [f"centre {k}: {v}" for k, v in centre_miss_reasons(idres).items()]
+    why = centre_why or {}
+    reasons = [f"centre {k}: {v}" + (f"; {why[k]}" if k in why else "") for k, v in centre_miss_reasons(idres).items()]
     reasons += [f"moment {k}: {v}" for k, v in pig_miss_reasons(idres, warns, bench.get("pig_force_runs"),
                                                                 bench.get("plate_contacts")).items()]
     stance_feet = bench.get("clean_stance_feet") or []

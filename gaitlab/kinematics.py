@@ -263,6 +263,77 @@ def hjc_harrington(lasis: np.ndarray, rasis: np.ndarray, mid_psis: np.ndarray) -
     return out
 
 
+def point_in_pelvis(lasis: np.ndarray, rasis: np.ndarray, mid_psis: np.ndarray, point: np.ndarray) -> np.ndarray:
+    """A point in the pelvis frame of :func:`pelvis_frame` (the frame of the hip regressions).
+
+    Parameters
+    ----------
+    lasis, rasis, mid_psis, point
+        (n, 3) lab positions, m.
+
+    Returns
+    -------
+    (n, 3) m: anterior, left, up from the mid-ASIS (a regression's hip centre is constant in it; a lab's
+    virtual hip centre is too when the lab placed it by a pelvis-fixed rule).
+    """
+    origin, ex, ey, ez = pelvis_frame(lasis, rasis, mid_psis)
+    d = np.asarray(point, dtype=float) - origin
+    return np.column_stack([np.sum(d * ex, axis=1), np.sum(d * ey, axis=1), np.sum(d * ez, axis=1)])
+
+
+def chord_geometry(proximal: np.ndarray, lateral: np.ndarray, centre: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """How a joint centre sits relative to its lateral marker: what :func:`chord_joint_centre` fixes.
+
+    The chord function puts the centre ``J`` at ``|J - C| = offset`` from the lateral marker ``C`` with the
+    angle ``A - J - C`` (``A`` the proximal joint centre) a right angle; a centre placed otherwise (a static
+    trial's point carried by a segment frame, a medial-marker midpoint) shows another distance or angle.
+
+    Parameters
+    ----------
+    proximal, lateral, centre
+        (n, 3) lab positions, m (``A``, ``C``, ``J``).
+
+    Returns
+    -------
+    ``(|J - C|, angle A-J-C)``: (n,) m and (n,) rad (π / 2 on the chord).
+    """
+    a, c, j = (np.asarray(x, dtype=float) for x in (proximal, lateral, centre))
+    ja, jc = a - j, c - j
+    dist = np.linalg.norm(jc, axis=1)
+    cos_ = np.sum(ja * jc, axis=1) / (np.linalg.norm(ja, axis=1) * dist)
+    return dist, np.arccos(np.clip(cos_, -1.0, 1.0))
+
+
+def hjc_functional(pelvis_rot: np.ndarray, pelvis_origin: np.ndarray, thigh_rot: np.ndarray,
+                   thigh_origin: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Functional hip joint centre by the symmetrical centre of rotation estimation (SCoRE; Ehrig, Taylor, Duda &
+    Heller 2006, J. Biomech. 39:2798-2809): the point fixed in both the pelvis and the thigh frames, by linear least
+    squares over the frames.
+
+    Parameters
+    ----------
+    pelvis_rot, thigh_rot
+        (n, 3, 3) rotations of the pelvis and thigh (technical) frames, columns the frame axes in the lab.
+    pelvis_origin, thigh_origin
+        (n, 3) their origins, m.
+
+    Returns
+    -------
+    ``(c_pelvis, c_thigh, singular_values)``: the centre in the pelvis frame (3,) m and in the thigh frame (3,) m,
+    and the (6,) singular values of the system (a small last one: a motion close to one axis, the centre poorly
+    placed along it).  Frames with a NaN are left out.
+    """
+    ok = (np.isfinite(pelvis_rot).all(axis=(1, 2)) & np.isfinite(thigh_rot).all(axis=(1, 2))
+          & np.isfinite(pelvis_origin).all(axis=1) & np.isfinite(thigh_origin).all(axis=1))
+    if ok.sum() < 2:
+        raise InputError(None, f"{int(ok.sum())} frames with both frames defined; expected at least 2",
+                         field="markers")
+    a = np.concatenate([pelvis_rot[ok], -thigh_rot[ok]], axis=2).reshape(-1, 6)
+    b = (thigh_origin[ok] - pelvis_origin[ok]).reshape(-1)
+    sol, _, _, sv = np.linalg.lstsq(a, b, rcond=None)
+    return sol[:3], sol[3:], sv
+
+
 def hjc_davis(lasis: np.ndarray, rasis: np.ndarray, mid_psis: np.ndarray, leg_length: Mapping[str, float], *,
               asis_trochanter: Mapping[str, float] | None = None, inter_asis: float | None = None,
               marker_diameter: float = PIG_MARKER_DIAMETER_MM * 1e-3,

@@ -14,16 +14,28 @@ _REFUSED = ("no marker set gaitlab knows: phases (like id) refuses the trial, so
 KNOWN: dict[str, dict[str, str]] = {
     # §3: joint-centre median <= 5 mm on every trial with the lab's virtual points (35 of 38 meet it)
     "centre": {
-        "opensim__test_walking.c3d": "hips: gaitlab's Harrington 2007 hip centre is 42 / 44 mm (L / R median) from "
-                                     "the lab's LHJC / RHJC; knees and ankles within 5 mm",
-        "opensim__walking5.c3d": "hips: gaitlab's Harrington 2007 hip centre sits 42 / 45 mm above the lab's "
-                                 "LHJC / RHJC (median lab-frame offset z +41.8 / +44.6 mm, along the walk +3.2 / "
-                                 "-3.2 mm, lateral -25.5 / +17.2 mm): a different hip regression in the lab's "
-                                 "Nexus 1.8 model; knees and ankles within 5 mm",
+        "opensim__test_walking.c3d": "hips, as walking5 (the same subject and session: the lab's LHJC - RHJC "
+                                     "distance is 188.19 mm in both): gaitlab's Harrington 2007 centre 42 / 44 mm "
+                                     "(L / R median) above the lab's; knees and ankles within 5 mm",
+        "opensim__walking5.c3d": "hips: the lab's LHJC / RHJC are fixed in the pelvis frame of the regressions (SD of "
+                                 "the vertical 0.0 mm) at anterior / up / lateral -45 / -111 / +99 mm (L) and "
+                                 "-39 / -113 / +89 mm (R): L / R asymmetric by 10 mm laterally, so placed by a "
+                                 "subject calibration, not by a pelvic-width regression (Harrington 2007, gaitlab's "
+                                 "by construction for a set with ASIS / PSIS and no documented model — the file "
+                                 "names FULLBODY_2009, Nexus 1.8.2 — gives -55 / -70 / +73 mm, 42 / 45 mm above; "
+                                 "Davis 1991 with Plug-in Gait's angles and the ASIS - medial malleolus leg length "
+                                 "-47 / -97 / +56 mm, still 14 / 17 mm off); the trial's own functional centre "
+                                 "(SCoRE on the thigh clusters) is 30 / 35 mm from the lab's too (corpus "
+                                 "miss_reasons); knees and ankles within 5 mm",
         "pyc3dserver__pyCGM2_lower_limb_CGM24_Walking01.c3d":
-            "ankles 6.7 / 9.7 mm (L / R median) from CGM 2.4's AJC: both sit 43 mm from the ANK marker (chord "
-            "radius equal) but in another direction (median lab-frame offset L x -4.3, z -4.1 mm; R x -4.0, "
-            "z -7.1 mm): CGM 2.4 builds its shank frame from its own tibial markers (TIAP / TIAD)",
+            "ankles 6.7 / 9.7 mm (L / R median) from the file's LTIO / RTIO: they are 43.0 mm (SD 0.0) from ANK, "
+            "= (AnkleWidth 72 + marker 14) / 2, as gaitlab's chord centre, but at 99.0 / 103.4 deg from the knee "
+            "centre instead of the chord's 90 (corpus miss_reasons), fixed in the (FEO, ANK, TIB) triad (summed "
+            "component SD 0.2 / 0.1 mm), 11.1 / 14.1 mm up the shank axis from ANK where a chord puts it "
+            "offset^2 / |FEO - ANK| = 4.6 mm: a static-trial "
+            "centre carried by the shank frame (pyCGM2 reconstructs calibrated centres in the technical frames), "
+            "the static not in the corpus; the chord with any rotation offset in +-40 deg gets no closer than "
+            "6.7 / 9.9 mm (3-D)",
     },
     # §4: 204 of 210 joint-sides within the bars (97 %); the trials with a side outside
     "moment": {
@@ -39,7 +51,8 @@ KNOWN: dict[str, dict[str, str]] = {
                                              "about LTIO RMS 0.22) and plate 2 is hit by both feet (right foot "
                                              "2.460-2.647 s during the left contact 1.960-2.673 s)",
     },
-    # §5: a full stance for every foot with a clean plate stance (the MOtoNMS Walking1 / 3 / 5 feet pass since the toe is the alternative seen on the most frames)
+    # §5: a full stance for every foot with a clean plate stance (the MOtoNMS Walking1 / 3 / 5 feet pass since the
+    # toe is the alternative seen on the most frames)
     "stance": {
         "kgc__DM_ngait_og1.c3d": _REFUSED + " (NIH knee grand challenge: thigh / shank clusters, no epicondyle or "
                                             "malleolus markers; needs the static calibration)",
