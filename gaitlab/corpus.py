@@ -30,7 +30,17 @@ from pathlib import Path
 from typing import Any
 from urllib.parse import quote
 
+from gaitlab import datasets
+from gaitlab import events as ev
+from gaitlab.cli.ingest import info_dict
 from gaitlab.errors import DatasetMissing, GaitlabError, InputError
+from gaitlab.io.atomic import atomic_write_text, write_json
+from gaitlab.io.read import read_trial
+from gaitlab.kinematics import detect_marker_set
+from gaitlab.stages import id as id_stage
+from gaitlab.stages import ingest as ingest_stage
+from gaitlab.stages import phases as phases_stage
+from gaitlab.stages import stiffness as stiffness_stage
 from gaitlab.trial import WALKING_MASS_RANGE_KG
 
 #: The installed gaitlab package: a crash is located at its innermost frame inside it (not by a substring of the
@@ -141,8 +151,6 @@ def trial_files(names: Sequence[str] | None = None) -> list[Path]:
     InputError
         When a name is not a corpus file.
     """
-    from gaitlab import datasets
-
     known = [f.path for f in datasets.get(DATASET).files if f.path.endswith(".c3d")]
     if names is None:
         names = known
@@ -154,8 +162,6 @@ def trial_files(names: Sequence[str] | None = None) -> list[Path]:
 
 def index_facts() -> dict[str, dict[str, str]]:
     """The index rows by file name (from the local ``CORPUS.tsv``; empty when it is absent)."""
-    from gaitlab import datasets
-
     try:
         return {r["file"]: r for r in read_index(datasets.path(DATASET, INDEX))}
     except DatasetMissing:
@@ -167,6 +173,26 @@ def lab_of(file: str, facts: dict[str, str] | None = None) -> str:
     source = file.split("__", 1)[0] if "__" in file else "?"
     system = " ".join((facts or {}).get("manufacturer", "").split()) or "system not named"
     return f"{source} / {system}"
+
+
+def survey(files: Sequence[str | Path]) -> list[dict[str, Any]]:
+    """Per file: its labels, and the marker set detected (built-in kinematics sets first) or the error.
+
+    Parameters
+    ----------
+    files
+        Recordings (any format :func:`gaitlab.io.read.read_trial` reads).
+    """
+    rows = []
+    for f in files:
+        trial = read_trial(Path(f))
+        names = list(trial.markers)
+        try:
+            found, err = detect_marker_set(names), ""
+        except InputError as exc:
+            found, err = "", exc.message
+        rows.append({"file": Path(f).name, "labels": names, "set": found, "error": err})
+    return rows
 
 
 # ----------------------------------------------------------------------------------------------- running
@@ -262,13 +288,6 @@ def call_stage(stage: str, fn: Callable[[], dict[str, Any]], budget: Callable[[]
 
 def _stage_functions(path: Path, out: Path, mass: Callable[[], float | None], marker_map: str | Path | None = None
                      ) -> dict[str, Callable[[], dict[str, Any]]]:
-    from gaitlab.cli.ingest import info_dict
-    from gaitlab.io.atomic import write_json
-    from gaitlab.stages import id as id_stage
-    from gaitlab.stages import ingest as ingest_stage
-    from gaitlab.stages import phases as phases_stage
-    from gaitlab.stages import stiffness as stiffness_stage
-
     def info() -> dict[str, Any]:
         d = info_dict(str(path))
         (out / "info").mkdir(parents=True, exist_ok=True)
@@ -508,9 +527,6 @@ def marker_event_benchmark(path: Path) -> dict[str, Any]:
         The recording (C3D).
     """
     import warnings as _w
-
-    from gaitlab import events as ev
-    from gaitlab.io.read import read_trial
 
     with _w.catch_warnings():
         _w.simplefilter("ignore")
@@ -929,8 +945,6 @@ def write_table(rows: Sequence[dict[str, Any]], path: Path) -> list[str]:
     """``table.csv``: one row per trial, columns :data:`TABLE_FIRST` then the rest (sorted); atomic."""
     import io
 
-    from gaitlab.io.atomic import atomic_write_text
-
     cols = [c for c in TABLE_FIRST if any(c in r for r in rows)]
     cols += sorted({k for r in rows for k in r if k not in cols and k != "outcomes"})
     buf = io.StringIO()
@@ -944,8 +958,6 @@ def write_table(rows: Sequence[dict[str, Any]], path: Path) -> list[str]:
 
 def write_html(rows: Sequence[dict[str, Any]], tot: dict[str, Any], path: Path) -> None:
     """``index.html``: the totals and one row per trial (what ran, why not, the checks by kind); atomic."""
-    from gaitlab.io.atomic import atomic_write_text
-
     def frac(r: dict[str, Any], a: str, b: str) -> str:
         return f"{r[a]} / {r[b]}" if r.get(b) else ""
 
@@ -1019,8 +1031,6 @@ def run(files: Sequence[str | Path], outdir: str | Path, *, stages: Sequence[str
     dict
         ``{"totals": ..., "rows": [...]}`` as written to ``results.json``.
     """
-    from gaitlab.io.atomic import write_json
-
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
     facts = index_facts()
@@ -1040,3 +1050,10 @@ def run(files: Sequence[str | Path], outdir: str | Path, *, stages: Sequence[str
               "marker_map": None if marker_map is None else str(marker_map)}
     write_json(outdir / "results.json", result)
     return result
+
+
+if __name__ == "__main__":  # pragma: no cover - the survey script
+    import sys
+
+    for r in survey(sys.argv[1:]):
+        print(f"{r['file']}: {r['set'] or 'UNKNOWN'}" + (f" -- {r['error']}" if r["error"] else ""))

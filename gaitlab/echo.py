@@ -1156,29 +1156,7 @@ class EchoController:
         return self.gain * estimate + self.offset
 
 
-# ================================================================== stiffness map, checks (stage)
-def default_stiffness_map(angle: np.ndarray) -> tuple[float, float]:
-    """Gain and offset mapping the angle range linearly onto the AVSPA CP-spring stiffness range.
-
-    ``angle`` (n,) rad.  Range: :data:`gaitlab.prosthesis.avspa.K_RANGE_CP_NM_DEG` (AVSPA Fig. 8,
-    N·m/°) converted to N·m/rad; most dorsiflexed -> stiffest.  Returns (gain N·m/rad per rad,
-    offset N·m/rad).  A gaitlab choice — the paper only states that the relation is linear.
-
-    Parameters
-    ----------
-    angle
-        The target angles (n,) the map spans, rad.
-    """
-    from gaitlab.prosthesis.avspa import K_RANGE_CP_NM_DEG
-
-    k_lo, k_hi = (np.degrees(1.0) * k for k in K_RANGE_CP_NM_DEG)  # N·m/deg -> N·m/rad
-    a_lo, a_hi = float(np.min(angle)), float(np.max(angle))
-    if a_hi - a_lo < 1e-9:
-        return 0.0, float(k_lo)
-    gain = (k_hi - k_lo) / (a_hi - a_lo)
-    return float(gain), float(k_lo - gain * a_lo)
-
-
+# ================================================================== checks (stage)
 #: Fewer training windows than this (about 60 s at 80 Hz) gets a warning: few strides to learn from.
 FEW_TRAINING_WINDOWS = 5000
 

@@ -66,7 +66,7 @@ class MarkerSet:
 
 
 #: The sets of the real-trial corpus beyond those :mod:`gaitlab.kinematics` knows (survey of the labels
-#: of all 51 trials: ``python -m gaitlab.markersets FILES``).
+#: of all 51 trials: ``python -m gaitlab.corpus FILES``, :func:`gaitlab.corpus.survey`).
 SETS: dict[str, MarkerSet] = {s.name: s for s in (
     MarkerSet("ior", "IORgait / CAST anatomical landmarks (Cappozzo et al. 1995, Clin. Biomech. 10:171-178; "
               "Leardini et al. 2007, Gait Posture 26:560-571): ASIS, PSIS, lateral / medial epicondyles (LE, "
@@ -424,27 +424,3 @@ def read_marker_map(path: str | Path) -> MarkerSet:
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise InputError(p, f"not valid TOML ({exc}); expected a marker map", field="--marker-map") from None
     return marker_map(data, p)
-
-
-def survey(files: Sequence[str | Path]) -> list[dict[str, Any]]:
-    """Per file: its labels, and the set detected (built-in kinematics sets first) or the error."""
-    from gaitlab.io.read import read_trial
-    from gaitlab.kinematics import detect_marker_set
-
-    rows = []
-    for f in files:
-        trial = read_trial(Path(f))
-        names = list(trial.markers)
-        try:
-            found, err = detect_marker_set(names), ""
-        except InputError as exc:
-            found, err = "", exc.message
-        rows.append({"file": Path(f).name, "labels": names, "set": found, "error": err})
-    return rows
-
-
-if __name__ == "__main__":  # pragma: no cover - the survey script
-    import sys
-
-    for r in survey(sys.argv[1:]):
-        print(f"{r['file']}: {r['set'] or 'UNKNOWN'}" + (f" -- {r['error']}" if r["error"] else ""))

@@ -53,6 +53,8 @@ from scipy.interpolate import CubicSpline
 
 from gaitlab.dynamics import FootLoad, IDResult, inverse_dynamics, rnea_batch, rnea_loop
 from gaitlab.errors import InputError
+from gaitlab.io.atomic import write_csv, write_json
+from gaitlab.io.c3d import write_c3d
 from gaitlab.model.anthropometry import WINTER_HEIGHT_FRACTIONS, segment_parameters
 from gaitlab.model.sagittal import BodyParameters, SagittalModel, build_model, rotate
 from gaitlab.trial import Event, ForcePlate, Subject, Trial
@@ -795,9 +797,6 @@ def check(walk_: SynthWalk) -> dict[str, float]:
 def write_demo(directory: str | Path, n_strides: int = 3) -> dict[str, Any]:
     """Write the embedded demo trial: ``walk.c3d`` plus ``truth.csv`` (generating moments) into ``directory``."""
     import pandas as pd
-
-    from gaitlab.io.atomic import write_csv, write_json
-    from gaitlab.io.c3d import write_c3d
 
     d = Path(directory)
     d.mkdir(parents=True, exist_ok=True)

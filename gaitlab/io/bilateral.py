@@ -28,6 +28,11 @@ import numpy as np
 
 from gaitlab.datasets import sha256_file
 from gaitlab.errors import InputError
+from gaitlab.io import mvnx, xsens
+from gaitlab.io.opensim import read_storage
+from gaitlab.io.read import read_trial
+from gaitlab.kinematics import kinematics_from_trial
+from gaitlab.signal import fill_gaps, find_gaps
 
 SIDES = ("left", "right")
 PIG_ANKLE = {"left": ("LAnkleAngles", "LAnkleAnglesV"), "right": ("RAnkleAngles", "RAnkleAnglesV")}
@@ -102,8 +107,6 @@ def load_bilateral(path: str | os.PathLike, sensor_map: str | os.PathLike | dict
 
 
 def _load_xsens(p: Path, sensor_map: str | os.PathLike | dict | None, principal_axes: bool) -> Bilateral:
-    from gaitlab.io import xsens
-
     if sensor_map is None:
         raise InputError(p, "a directory of Xsens exports needs a sensor map; expected --sensor-map FILE "
                          "with lines like 'shank_r = 00B4227D'", field="sensor-map")
@@ -126,8 +129,6 @@ def _load_xsens(p: Path, sensor_map: str | os.PathLike | dict | None, principal_
 
 
 def _load_mvnx(p: Path) -> Bilateral:
-    from gaitlab.io import mvnx
-
     rec = mvnx.read_mvnx_recording(p)
     angles = {}
     for side, joint in (("left", "jLeftAnkle"), ("right", "jRightAnkle")):
@@ -152,8 +153,6 @@ def load_opensim(p: Path) -> Bilateral:
     rad); a file without it is refused, as is one without both ankle columns (the error names the
     columns found) or with non-uniform time steps.
     """
-    from gaitlab.io.opensim import read_storage
-
     cols = list(OPENSIM_ANKLE.values())
     df, header = read_storage(p, to_radians=False)
     missing = [c for c in cols if c not in df.columns]
@@ -187,9 +186,6 @@ def load_opensim(p: Path) -> Bilateral:
 
 
 def _load_trial(p: Path) -> Bilateral:
-    from gaitlab.io.read import read_trial
-    from gaitlab.signal import fill_gaps, find_gaps
-
     trial = read_trial(p)
     sha = trial.provenance.get("sha256") or (sha256_file(p) if p.is_file() else
                                              hashlib.sha256(str(p).encode()).hexdigest())
@@ -233,8 +229,6 @@ def marker_ankle_angles(trial: Any, path: Path) -> dict[str, np.ndarray]:
     path
         Its file, for error messages.
     """
-    from gaitlab.kinematics import kinematics_from_trial
-
     try:
         kin = kinematics_from_trial(trial)
     except InputError as exc:

@@ -94,6 +94,27 @@ MODES = ("passive", "semi-active", "active")
 SIDES = {"cp": I_CP_M4, "cd": I_CD_M4}
 
 
+def default_stiffness_map(angle: np.ndarray) -> tuple[float, float]:
+    """Gain and offset mapping the angle range linearly onto the AVSPA CP-spring stiffness range.
+
+    ``angle`` (n,) rad.  Range: :data:`K_RANGE_CP_NM_DEG` (AVSPA Fig. 8,
+    N·m/°) converted to N·m/rad; most dorsiflexed -> stiffest.  Returns (gain N·m/rad per rad,
+    offset N·m/rad).  A gaitlab choice — the paper only states that the relation is linear (the command law is
+    :func:`gaitlab.echo.stiffness_command`).
+
+    Parameters
+    ----------
+    angle
+        The target angles (n,) the map spans, rad.
+    """
+    k_lo, k_hi = (np.degrees(1.0) * k for k in K_RANGE_CP_NM_DEG)  # N·m/deg -> N·m/rad
+    a_lo, a_hi = float(np.min(angle)), float(np.max(angle))
+    if a_hi - a_lo < 1e-9:
+        return 0.0, float(k_lo)
+    gain = (k_hi - k_lo) / (a_hi - a_lo)
+    return float(gain), float(k_lo - gain * a_lo)
+
+
 # ----------------------------------------------------------------------------- stiffness law
 
 def leaf_stiffness(x: np.ndarray | float, a: float, inertia: float, n: int = N_SPRING_PAIRS,

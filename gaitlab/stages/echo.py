@@ -39,6 +39,7 @@ from gaitlab import echo
 from gaitlab.errors import InputError
 from gaitlab.io.bilateral import SIDES, Bilateral, is_opensim_storage, load_bilateral, marker_ankle_angles
 from gaitlab.io.echo_model import load_model, model_paths, save_model
+from gaitlab.prosthesis import avspa
 from gaitlab.report import echo_figures as figs
 
 __all__ = ["Bilateral", "load_bilateral", "load_model", "marker_ankle_angles", "model_paths", "save_model"]
@@ -179,7 +180,7 @@ def train(input: str | os.PathLike | list, model_path: str | os.PathLike, *, pre
                              f"({len(x)} samples at {cfg.rate:g} Hz)") from None
         res.update(bilateral=bil, x=x, y=y, split=split, scored=scored, n_train_samples=n)
         results.append(res)
-    gain, offset = echo.default_stiffness_map(
+    gain, offset = avspa.default_stiffness_map(
         np.concatenate([y[:n] for (_, y), n in zip(pairs, n_train, strict=True)]))
     recs = [_record(b, len(x), n, train_fraction, principal_axes, r["period_s"])
             for b, (x, _), n, r in zip(bils, pairs, n_train, results, strict=True)]
