@@ -53,8 +53,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from gaitlab import __version__
+from gaitlab import __version__, datasets
+from gaitlab.datasets import sha256_file
 from gaitlab.errors import DatasetMissing, InputError
+from gaitlab.io.atomic import paths_relative_to, remove_stale_temporaries, to_json, write_json
 
 log = logging.getLogger("gaitlab.pipeline")
 
@@ -93,8 +95,6 @@ class Pipeline:
 
 # ---------------------------------------------------------------------------------- loading
 def _resolve_input(pfile: Path, key: str, spec: Any) -> Path:
-    from gaitlab import datasets
-
     if isinstance(spec, str):
         if "\x00" in spec or not spec.strip():
             raise InputError(pfile, f"input '{key}' path {spec!r} is empty or holds a NUL character",
@@ -178,8 +178,6 @@ def load(path: str | os.PathLike, overrides: dict[str, Any] | None = None) -> Pi
 
 # ---------------------------------------------------------------------------------- hashing
 def _hash_path(p: Path, memo: dict[Path, str]) -> str:
-    from gaitlab.datasets import sha256_file
-
     if p in memo:
         return memo[p]
     if p.is_file():
@@ -334,8 +332,6 @@ def _remove_leftovers(out: Path) -> None:
     """Delete what a killed run leaves behind: stage folders being built (``.<stage>.tmp-<pid>``),
     replaced folders not yet deleted (``.<stage>.old-<pid>``) and atomic-write temporaries of
     ``results.json`` / ``provenance.json``.  None of them is ever visible under a final name."""
-    from gaitlab.io.atomic import remove_stale_temporaries
-
     for stale in (*out.glob(".*.tmp-*"), *out.glob(".*.old-*")):
         if stale.is_dir() and not stale.is_symlink():
             shutil.rmtree(stale, ignore_errors=True)
@@ -415,16 +411,12 @@ def run(pipeline: Pipeline | str | os.PathLike, out: str | os.PathLike, *, only:
                                 inputs={k: str(v) for k, v in pl.inputs.items()})
                 log.info("%s: running %s on %s with %s", st.name, st.kind, inp, opts)
                 try:
-                    from gaitlab.io.atomic import paths_relative_to
-
                     with paths_relative_to(out):  # results name upstream folders relative to OUT
                         fn(inp, tmp, **opts)
                 except BaseException:
                     shutil.rmtree(tmp, ignore_errors=True)
                     raise
                 dt = time.perf_counter() - t0
-                from gaitlab.io.atomic import write_json
-
                 write_json(tmp / MANIFEST, {"key": key, "stage": st.kind, "name": st.name, "source": key_src})
                 _swap_into_place(tmp, final)
                 reports.append(StageReport(st.name, st.kind, "ran", dt, key))
@@ -437,8 +429,6 @@ def run(pipeline: Pipeline | str | os.PathLike, out: str | os.PathLike, *, only:
     finally:
         if bar is not None:
             bar.__exit__(None, None, None)
-    from gaitlab.io.atomic import to_json, write_json
-
     combined = {"pipeline": pl.name, "gaitlab_version": __version__, "stages": results}
     text = to_json(combined)
     rpath = out / "results.json"
