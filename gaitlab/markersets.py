@@ -68,6 +68,14 @@ class MarkerSet:
 #: The sets of the real-trial corpus beyond those :mod:`gaitlab.kinematics` knows (survey of the labels
 #: of all 51 trials: ``python -m gaitlab.markersets FILES``).
 SETS: dict[str, MarkerSet] = {s.name: s for s in (
+    MarkerSet("uwa-reltech", "UWA lower-body model (Besier et al. 2003, J. Biomech. 36:1159-1168): thigh / shank "
+              "triads TH1-3 / TB1-3 carrying the static trial's femoral condyles and malleoli (PROCESSING "
+              "*RelTech, rebuilt by CAST: gaitlab.io.reltech -> {s}LFC_cast ...; knee centre on the helical knee "
+              "axis), ASI, PSI / SACR, CAL, MT1 + MT5",
+              {"asis": (("{s}ASI",),), "psis": (("{s}PSI",),), "sacrum": (("SACR",),),
+               "knee": (("{s}KJC_cast",), ("{s}LFC_cast", "{s}MFC_cast")),
+               "ankle": (("{s}LMAL_cast", "{s}MMAL_cast"),), "heel": (("{s}CAL",),),
+               "toe": (("{s}MT1", "{s}MT5"),), "trunk": (("C7",),)}),
     MarkerSet("ior", "IORgait / CAST anatomical landmarks (Cappozzo et al. 1995, Clin. Biomech. 10:171-178; "
               "Leardini et al. 2007, Gait Posture 26:560-571): ASIS, PSIS, lateral / medial epicondyles (LE, "
               "ME), malleoli (LM, MM), calcaneus (CA), first / fifth metatarsal heads (IMH, VMH)",

@@ -138,7 +138,7 @@ def test_corpus_sets_detected(shared):
 
     want = {"motonms__Walking1.c3d": "ior", "opensim__walking5.c3d": "cluster-medial",
             "pyc3dserver__codamotion_gaitwands_19970212.c3d": "codamotion",
-            "pyc3dserver__Capture0002.c3d": "helen-hayes-lower"}
+            "pyc3dserver__Capture0002.c3d": "helen-hayes-lower", "motonms__Fast_Walking.c3d": "uwa-reltech"}
     for f, name in want.items():
         det = ms.detect(list(read_trial(shared("corpus", f)).markers))
         assert det.name == name and det.legs == ("left", "right"), f

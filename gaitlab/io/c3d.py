@@ -44,6 +44,7 @@ import numpy as np
 from gaitlab.errors import InputError
 from gaitlab.io.c3d_guard import C3DLayout, inspect_c3d
 from gaitlab.io.forceplates import PlatformError, platform_wrenches
+from gaitlab.io.reltech import uwa_landmarks
 from gaitlab.trial import Event, ForcePlate, Subject, Trial, make_provenance, progression_rotation
 
 #: Extra address space allowed to the ezc3d child process beyond its size at fork (bytes).
@@ -772,6 +773,9 @@ def trial_from_raw(p: Path, raw: dict[str, Any], *, fz_threshold: float = 20.0,
                      + ", ".join(raw["analogs_unwrapped"]) + " (steps of more than half the 16-bit range)")
     rot = _lab_rotation(markers_raw, plates_raw, raw["points"].shape[2], rotate_to_lab, notes)
     markers = {k: v @ rot.T for k, v in markers_raw.items()}
+    # landmarks of a UWA static calibration stored in PROCESSING (*RelTech), rebuilt from the triads (CAST)
+    markers.update({k: v @ rot.T for k, v in uwa_landmarks(params, markers_raw, to_m, notes).items()
+                    if k not in markers})
     plates = [_plate(p, k, pl, rot, analog_rate or rate, fz_threshold, subtract_baseline, notes)
               for k, pl in enumerate(plates_raw)]
     model_outputs, model_units = _model_outputs(model_raw, virtual_raw, params, to_m, rot, notes)

@@ -45,7 +45,6 @@ KNOWN: dict[str, dict[str, str]] = {
                                             "malleolus markers; needs the static calibration)",
         "kgc__jw_ngait_og3.c3d": _REFUSED + " (NIH knee grand challenge clusters, as og1)",
         "ktk__BTS.c3d": _REFUSED + " (BTS: no malleolus marker; labels l knee 1, l bar 1 / 2, l heel, l met)",
-        "motonms__Fast_Walking.c3d": _REFUSED + " (thigh / shank clusters only)",
         "pyc3dserver__Walking_Hybrid_1_1.c3d": _REFUSED + " (no knee joint-line, ankle or toe marker)",
         "pyc3dserver__Walking_Hybrid_1_3.c3d": _REFUSED + " (as Walking_Hybrid_1_1)",
         "pyc3dserver__Walking_Hybrid_1_5.c3d": _REFUSED + " (as Walking_Hybrid_1_1)",

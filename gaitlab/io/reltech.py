@@ -1,0 +1,114 @@
+"""The UWA lower-body model's static calibration, stored in a C3D's ``PROCESSING`` group, as landmark trajectories.
+
+Vicon Nexus trials processed with the UWA (University of Western Australia) lower-body model carry, as subject
+parameters, the anatomical landmarks of the static trial expressed in the technical frame of each thigh / shank
+triad (``LLFCpointerRelTechX/Y/Z``: lateral femoral condyle digitised with a pointer, in the left thigh triad
+LTH1-3; ``LLMALAnatRelTech``: lateral malleolus, in the shank triad LTB1-3; ``LKHA1`` / ``LKHA2``: two points of
+the mean helical knee axis, in the thigh triad).  The dynamic trial holds the triads only.  This module rebuilds
+the landmarks in every frame (CAST, :mod:`gaitlab.calibration`) so the ``uwa-reltech`` marker set of
+:mod:`gaitlab.markersets` reads them like markers.  The frame rule (:func:`gaitlab.calibration.uwa_triad_frame`)
+is the model's (UWALBStatic.mod); on ``motonms__Fast_Walking.c3d`` it is also, of every three-marker frame rule,
+the one under which the stored hip centre keeps the steadiest distance to the pelvis markers and the malleoli to
+the foot markers (all four segments; measured 2026-12-17).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from gaitlab import calibration
+
+#: Suffix of the rebuilt landmarks' labels (``LLFC_cast``): never a label a lab uses for a physical marker.
+SUFFIX = "_cast"
+#: landmark -> (PROCESSING parameter stems tried in order, triad prefix); ``{s}`` = L / R.
+LANDMARKS: dict[str, tuple[tuple[str, ...], str]] = {
+    "LFC": (("{s}LFCpointerRelTech", "{s}LFCAnatRelTech"), "TH"),
+    "MFC": (("{s}MFCpointerRelTech", "{s}MFCAnatRelTech"), "TH"),
+    "LMAL": (("{s}LMALAnatRelTech",), "TB"),
+    "MMAL": (("{s}MMALAnatRelTech",), "TB"),
+    "KHA1": (("{s}KHA1",), "TH"),
+    "KHA2": (("{s}KHA2",), "TH"),
+}
+
+
+def _vector(proc: Mapping[str, Any], stem: str) -> np.ndarray | None:
+    """PROCESSING ``stem`` + X / Y / Z as a (3,) vector in the file's point unit (None unless all three are)."""
+    lut = {str(k).upper(): k for k in proc}
+    out = []
+    for axis in "XYZ":
+        key = lut.get(f"{stem}{axis}".upper())
+        if key is None:
+            return None
+        try:
+            out.append(float(np.asarray(proc[key], dtype=float).ravel()[0]))
+        except (TypeError, ValueError, IndexError):
+            return None
+    v = np.array(out)
+    return v if np.isfinite(v).all() and np.any(v != 0.0) else None
+
+
+def _flag(proc: Mapping[str, Any], name: str) -> float:
+    lut = {str(k).upper(): k for k in proc}
+    key = lut.get(name.upper())
+    try:
+        return float(np.asarray(proc[key], dtype=float).ravel()[0]) if key is not None else 0.0
+    except (TypeError, ValueError, IndexError):
+        return 0.0
+
+
+def uwa_landmarks(params: Mapping[str, Any], markers: Mapping[str, np.ndarray], to_m: float,
+                  notes: list[str] | None = None) -> dict[str, np.ndarray]:
+    """The UWA calibration landmarks rebuilt in every frame, plus each side's knee centre.
+
+    Parameters
+    ----------
+    params
+        The C3D parameters (group -> name -> value); only ``PROCESSING`` is read.
+    markers
+        label -> (n, 3) m in the file's lab frame (the triads ``{s}TH1-3`` / ``{s}TB1-3``).
+    to_m
+        Metres per point unit (the parameters are in the file's point unit).
+    notes
+        Provenance notes, appended to.
+
+    Returns
+    -------
+    label -> (n, 3) m, the file's lab frame: ``{s}LFC_cast``, ``{s}MFC_cast``, ``{s}LMAL_cast``, ``{s}MMAL_cast``
+    and ``{s}KJC_cast`` (the condyle midpoint, projected on the helical knee axis ``{s}KHA1`` - ``{s}KHA2`` when
+    the file's ``HelicalKnee`` is 1 or 2, as the UWA model does); empty without UWA parameters.  NaN in frames
+    where a triad marker is missing.
+    """
+    proc = params.get("PROCESSING") or {}
+    if not proc:
+        return {}
+    lut = {k.upper(): k for k in markers}
+    out: dict[str, np.ndarray] = {}
+    for s in ("L", "R"):
+        pts: dict[str, np.ndarray] = {}
+        for name, (stems, triad) in LANDMARKS.items():
+            local = next((v for v in (_vector(proc, st.format(s=s)) for st in stems) if v is not None), None)
+            labels = [lut.get(f"{s}{triad}{i}") for i in (1, 2, 3)]
+            if local is None or any(lab is None for lab in labels):
+                continue
+            o, axes = calibration.uwa_triad_frame(*(np.asarray(markers[lab], dtype=float) for lab in labels
+                                                    if lab is not None))
+            pts[name] = calibration.to_global(o, axes, local * to_m)
+        if not {"LFC", "MFC", "LMAL", "MMAL"} <= set(pts):
+            continue
+        kjc = 0.5 * (pts["LFC"] + pts["MFC"])
+        helical = _flag(proc, "HelicalKnee") in (1.0, 2.0) and {"KHA1", "KHA2"} <= set(pts)
+        if helical:
+            kjc = calibration.project_on_line(kjc, pts["KHA1"], pts["KHA2"])
+        for name in ("LFC", "MFC", "LMAL", "MMAL"):
+            out[f"{s}{name}{SUFFIX}"] = pts[name]
+        out[f"{s}KJC{SUFFIX}"] = kjc
+        if notes is not None:
+            shift = np.nanmedian(np.linalg.norm(kjc - 0.5 * (pts["LFC"] + pts["MFC"]), axis=1)) * 1000.0
+            notes.append(f"{s} condyles, malleoli and knee centre rebuilt from the UWA static calibration in "
+                         f"PROCESSING ({s}LFC / {s}MFC in the {s}TH1-3 triad, {s}LMAL / {s}MMAL in {s}TB1-3; CAST)"
+                         + (f"; knee centre on the helical knee axis {s}KHA1-{s}KHA2 ({shift:.1f} mm from the "
+                            "condyle midpoint, median)" if helical else "; knee centre = condyle midpoint"))
+    return out

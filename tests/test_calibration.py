@@ -1,0 +1,182 @@
+"""gaitlab.calibration (CAST landmarks, technical frames) and gaitlab.io.reltech (UWA static calibration)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from gaitlab import calibration as cal
+from gaitlab.io import reltech
+
+
+def _rotations(n, seed=0):
+    """n random proper rotations (3, 3) and translations (3,)."""
+    rng = np.random.default_rng(seed)
+    q = rng.normal(size=(n, 4))
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    w, x, y, z = q.T
+    R = np.stack([np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
+                  np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
+                  np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1)], 1)
+    return R, rng.normal(scale=0.5, size=(n, 3))
+
+
+def _move(R, t, pts):
+    """pts (k, 3) moved by each (R, t): (n, k, 3)."""
+    return np.einsum("nij,kj->nki", R, pts) + t[:, None, :]
+
+
+def test_segment_frame_plug_in_gait_pelvis():
+    """Known answer: Plug-in Gait's pelvis [PELO, LASI - RASI, PELO - SACR, yzx] on a subject facing +X, Z up is
+    x forward, y left, z up (origin the mid-ASIS)."""
+    lasi, rasi, sacr = np.array([[0.1, 0.12, 1.0]]), np.array([[0.1, -0.12, 1.0]]), np.array([[-0.08, 0.0, 1.02]])
+    pelo = 0.5 * (lasi + rasi)
+    o, axes = cal.segment_frame(pelo, lasi - rasi, pelo - sacr, "yzx")
+    np.testing.assert_allclose(o, pelo)
+    np.testing.assert_allclose(axes[0, :, 1], [0, 1, 0], atol=1e-12)
+    assert axes[0, 0, 0] > 0.99 and axes[0, 2, 2] > 0.99
+    np.testing.assert_allclose(axes[0].T @ axes[0], np.eye(3), atol=1e-12)
+    assert np.linalg.det(axes[0]) == pytest.approx(1.0)
+    # the UWA pelvis [PELO, RASI - LASI, SACR - PELO, zyx] on the same markers: z right, y up, x forward
+    _, uwa = cal.segment_frame(pelo, rasi - lasi, sacr - pelo, "zyx")
+    np.testing.assert_allclose(uwa[0, :, 2], [0, -1, 0], atol=1e-12)
+    assert uwa[0, 2, 1] > 0.99 and uwa[0, 0, 0] > 0.99
+    with pytest.raises(ValueError):
+        cal.segment_frame(pelo, lasi, rasi, "xxz")
+
+
+def test_uwa_triad_frame_known_answer():
+    """Markers 1-3 at (0, 1, 0), (1, 0, 0), (0, -1, 0): origin their centroid (1/3, 0, 0); y = M1 - M3 direction
+    (+Y); z parallel to (M2 - O) × (M1 - M3) = (2/3, 0, 0) × (0, 2, 0) = +Z; x = y × z = +X."""
+    m1, m2, m3 = (np.array([v], dtype=float) for v in ([0, 1, 0], [1, 0, 0], [0, -1, 0]))
+    o, axes = cal.uwa_triad_frame(m1, m2, m3)
+    np.testing.assert_allclose(o, [[1 / 3, 0, 0]])
+    np.testing.assert_allclose(axes[0], np.eye(3), atol=1e-12)
+
+
+def test_local_global_round_trip_and_moving_frame():
+    """A point fixed in a triad follows it exactly when the triad moves rigidly (known transforms)."""
+    R, t = _rotations(20)
+    triad = np.array([[0.0, 0.1, 0.0], [0.05, 0.0, 0.01], [0.0, -0.1, 0.0]])
+    pts = _move(R, t, triad)
+    o, axes = cal.uwa_triad_frame(pts[:, 0], pts[:, 1], pts[:, 2])
+    o0, axes0 = cal.uwa_triad_frame(*(triad[i][None] for i in range(3)))
+    landmark = np.array([0.03, -0.2, 0.05])
+    local = cal.to_local(o0, axes0, landmark[None])[0]
+    np.testing.assert_allclose(cal.to_global(o, axes, local), np.einsum("nij,j->ni", R, landmark) + t, atol=1e-12)
+    np.testing.assert_allclose(cal.to_local(o, axes, cal.to_global(o, axes, np.tile(local, (20, 1)))),
+                               np.tile(local, (20, 1)), atol=1e-12)
+
+
+def test_rigid_fit_recovers_known_transform_with_a_marker_missing():
+    """Söderkvist-Wedin on a 4-marker cluster moved by known (R, t): exact, also with one marker missing in some
+    frames; NaN with only two markers seen."""
+    R, t = _rotations(30, seed=1)
+    ref = np.array([[0.0, 0.0, 0.0], [0.1, 0.0, 0.0], [0.0, 0.08, 0.0], [0.02, 0.03, 0.06]])
+    pts = _move(R, t, ref)
+    pts[5:10, 2] = np.nan
+    pts[12, :2] = np.nan
+    Rf, tf = cal.rigid_fit(ref, pts)
+    ok = np.ones(30, bool)
+    ok[12] = False
+    np.testing.assert_allclose(Rf[ok], R[ok], atol=1e-12)
+    np.testing.assert_allclose(tf[ok], t[ok], atol=1e-12)
+    assert np.isnan(Rf[12]).all() and np.isnan(tf[12]).all()
+
+
+def test_cast_calibrate_then_reconstruct_exactly():
+    """CAST: a landmark seen with the cluster in frames 0-7 only is rebuilt in every frame exactly (rigid cluster
+    moved by known transforms)."""
+    R, t = _rotations(40, seed=2)
+    ref = np.array([[0.0, 0.0, 0.0], [0.12, 0.01, 0.0], [0.01, 0.09, 0.02]])
+    landmark = np.array([0.05, -0.3, 0.04])
+    cluster = _move(R, t, ref)
+    truth = np.einsum("nij,j->ni", R, landmark) + t
+    seen = truth.copy()
+    seen[8:] = np.nan
+    ref_out, local, rms, n = cal.calibrate_landmark(cluster, seen)
+    assert n == 8 and rms < 1e-12
+    np.testing.assert_allclose(cal.reconstruct_landmark(cluster, ref_out, local), truth, atol=1e-12)
+    with pytest.raises(ValueError):
+        cal.calibrate_landmark(cluster, np.full((40, 3), np.nan))
+    with pytest.raises(ValueError):
+        cal.reference_configuration(np.full((3, 3, 3), np.nan))
+
+
+def test_project_on_line():
+    """The foot of the perpendicular from (1, 2, 3) to the x axis is (1, 0, 0)."""
+    np.testing.assert_allclose(cal.project_on_line(np.array([[1.0, 2, 3]]), np.array([[5.0, 0, 0]]),
+                                                   np.array([[7.0, 0, 0]])), [[1, 0, 0]])
+
+
+def _uwa_trial(n=25, helical=1.0):
+    """Synthetic UWA trial: left thigh / shank triads moved by known transforms; the landmarks' triad-frame
+    coordinates (mm) as the model writes them into PROCESSING."""
+    R, t = _rotations(n, seed=3)
+    thigh = np.array([[0.0, 0.1, 0.05], [0.04, 0.0, 0.06], [0.0, -0.1, 0.05]])
+    shank = thigh + [0.0, 0.0, -0.4]
+    o0, a0 = cal.uwa_triad_frame(*(thigh[i][None] for i in range(3)))
+    s0, b0 = cal.uwa_triad_frame(*(shank[i][None] for i in range(3)))
+    world = {"LFC": np.array([0.0, 0.05, -0.2]), "MFC": np.array([0.0, -0.05, -0.2]),
+             "KHA1": np.array([0.01, 0.1, -0.21]), "KHA2": np.array([0.01, -0.1, -0.21]),
+             "LMAL": np.array([0.0, 0.035, -0.6]), "MMAL": np.array([0.01, -0.035, -0.6])}
+    proc: dict[str, object] = {"HelicalKnee": [helical]}
+    for name, p in world.items():
+        o, a = (s0, b0) if "MAL" in name else (o0, a0)
+        local = cal.to_local(o, a, p[None])[0] * 1000.0
+        stem = {"LFC": "LLFCpointerRelTech", "MFC": "LMFCpointerRelTech", "KHA1": "LKHA1", "KHA2": "LKHA2",
+                "LMAL": "LLMALAnatRelTech", "MMAL": "LMMALAnatRelTech"}[name]
+        for axis, v in zip("XYZ", local, strict=True):
+            proc[stem + axis] = [float(v)]
+    markers = {}
+    for i in range(3):
+        markers[f"LTH{i + 1}"] = np.einsum("nij,j->ni", R, thigh[i]) + t
+        markers[f"LTB{i + 1}"] = np.einsum("nij,j->ni", R, shank[i]) + t
+    truth = {k: np.einsum("nij,j->ni", R, v) + t for k, v in world.items()}
+    return {"PROCESSING": proc}, markers, truth
+
+
+def test_uwa_landmarks_rebuilt_from_processing():
+    """Known answer: the landmarks written in the triad frames (mm) come back at their true lab positions (m) in
+    every frame; the knee centre is the condyle midpoint projected on the helical axis (HelicalKnee = 1), or the
+    midpoint itself (HelicalKnee = 0); a note says so."""
+    params, markers, truth = _uwa_trial()
+    notes: list[str] = []
+    out = reltech.uwa_landmarks(params, markers, 1e-3, notes)
+    assert sorted(out) == ["LKJC_cast", "LLFC_cast", "LLMAL_cast", "LMFC_cast", "LMMAL_cast"]
+    for k in ("LFC", "MFC", "LMAL", "MMAL"):
+        np.testing.assert_allclose(out[f"L{k}_cast"], truth[k], atol=1e-12)
+    mid = 0.5 * (truth["LFC"] + truth["MFC"])
+    want = cal.project_on_line(mid, truth["KHA1"], truth["KHA2"])
+    np.testing.assert_allclose(out["LKJC_cast"], want, atol=1e-12)
+    # the midpoint (0, 0, -0.2) is 14.1 mm from the axis (x = 0.01, z = -0.21), so the projection moves it
+    assert np.linalg.norm(out["LKJC_cast"] - mid, axis=1) == pytest.approx(np.full(25, np.hypot(0.01, 0.01)))
+    assert "helical knee axis" in notes[0]
+    params0, markers0, _ = _uwa_trial(helical=0.0)
+    np.testing.assert_allclose(reltech.uwa_landmarks(params0, markers0, 1e-3)["LKJC_cast"], mid, atol=1e-12)
+
+
+def test_uwa_landmarks_absent_without_parameters_or_triad():
+    params, markers, _ = _uwa_trial()
+    assert reltech.uwa_landmarks({}, markers, 1e-3) == {}
+    del markers["LTB2"]  # no shank triad: no malleoli, so nothing for the leg
+    assert reltech.uwa_landmarks(params, markers, 1e-3) == {}
+
+
+def test_uwa_landmarks_on_the_motonms_trial(shared):
+    """motonms__Fast_Walking.c3d (UWA model, Nexus 1.5): the reader rebuilds both legs' condyles, malleoli and knee
+    centres; the condyles keep the digitised knee width (|LFC - MFC| of the parameters: 97.6 / 106.1 mm) in every
+    frame the triad is seen, and the knee centre sits between the condyles' ends (within half the knee width of
+    their midpoint)."""
+    from gaitlab.io.read import read_trial
+
+    trial = read_trial(shared("corpus", "motonms__Fast_Walking.c3d"))
+    m = trial.markers
+    for s, width in (("L", 97.6), ("R", 106.1)):
+        d = np.linalg.norm(m[f"{s}LFC_cast"] - m[f"{s}MFC_cast"], axis=1) * 1000.0
+        seen = np.isfinite(d)
+        assert seen.sum() > 300
+        np.testing.assert_allclose(d[seen], width, atol=0.06)
+        mid = 0.5 * (m[f"{s}LFC_cast"] + m[f"{s}MFC_cast"])
+        assert np.nanmax(np.linalg.norm(m[f"{s}KJC_cast"] - mid, axis=1)) * 1000.0 < width / 2
+    assert any("UWA static calibration" in n for n in trial.provenance["notes"])
