@@ -39,7 +39,8 @@ KNOWN: dict[str, dict[str, str]] = {
                                              "about LTIO RMS 0.22) and plate 2 is hit by both feet (right foot "
                                              "2.460-2.647 s during the left contact 1.960-2.673 s)",
     },
-    # §5: a full stance for every foot with a clean plate stance (the MOtoNMS Walking1 / 3 / 5 feet pass since the toe is the alternative seen on the most frames)
+    # §5: a full stance for every foot with a clean plate stance (the MOtoNMS Walking1 / 3 / 5 feet pass
+    # since the toe is the alternative seen on the most frames)
     "stance": {
         "kgc__DM_ngait_og1.c3d": _REFUSED + " (NIH knee grand challenge: thigh / shank clusters, no epicondyle or "
                                             "malleolus markers; needs the static calibration)",
