@@ -51,14 +51,13 @@ KNOWN: dict[str, dict[str, str]] = {
                                              "about LTIO RMS 0.22) and plate 2 is hit by both feet (right foot "
                                              "2.460-2.647 s during the left contact 1.960-2.673 s)",
     },
-    # §5: a full stance for every foot with a clean plate stance (the MOtoNMS Walking1 / 3 / 5 feet pass since the
-    # toe is the alternative seen on the most frames)
+    # §5: a full stance for every foot with a clean plate stance (the MOtoNMS Walking1 / 3 / 5 feet pass
+    # since the toe is the alternative seen on the most frames)
     "stance": {
         "kgc__DM_ngait_og1.c3d": _REFUSED + " (NIH knee grand challenge: thigh / shank clusters, no epicondyle or "
                                             "malleolus markers; needs the static calibration)",
         "kgc__jw_ngait_og3.c3d": _REFUSED + " (NIH knee grand challenge clusters, as og1)",
         "ktk__BTS.c3d": _REFUSED + " (BTS: no malleolus marker; labels l knee 1, l bar 1 / 2, l heel, l met)",
-        "motonms__Fast_Walking.c3d": _REFUSED + " (thigh / shank clusters only)",
         "pyc3dserver__Walking_Hybrid_1_1.c3d": _REFUSED + " (no knee joint-line, ankle or toe marker)",
         "pyc3dserver__Walking_Hybrid_1_3.c3d": _REFUSED + " (as Walking_Hybrid_1_1)",
         "pyc3dserver__Walking_Hybrid_1_5.c3d": _REFUSED + " (as Walking_Hybrid_1_1)",
