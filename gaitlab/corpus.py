@@ -622,8 +622,10 @@ def pig_miss_reasons(id_results: dict[str, Any], plate_warnings: Sequence[str] =
     """Why each joint-side of ``id``'s results misses the PiG-moment bars, from what the checks measured.
 
     Per missed joint-side: gaitlab's r / RMS next to the ceiling's (the plate wrench about the lab's own
-    centre, issue 13 §4); when the ceiling misses the bar too, the lab's moment is not the sagittal moment
-    of the plate wrench (a 3-D effect of that size); a plate the other foot also stands on is named.
+    centre, issue 13 §4); when the ceiling misses the bar too, the lab's moment differs from the sagittal moment
+    of the plate wrench about its own centre by that much (no cause is claimed beyond it; when the other foot
+    shares the plate during the contact, the plate wrench is not this foot's alone, and that is said instead of
+    calling it a 3-D effect); a plate the other foot also stands on is named.
 
     Parameters
     ----------
@@ -647,8 +649,11 @@ def pig_miss_reasons(id_results: dict[str, Any], plate_warnings: Sequence[str] =
                f"RMS {_fmt(d.get('ceiling_rms_Nm_kg'))}")
         runs = (force_runs or {}).get(side)
         n_plates = (plate_contacts or {}).get(side, 0)
+        shared = [w for w in plate_warnings if "also stands on it" in w and side in w]
         if d["ceiling_within"] is False:
-            txt += " -- the ceiling misses too: the lab's moment is not the sagittal plate-wrench moment (3-D effect)"
+            txt += (" -- the ceiling misses too: the lab's moment is not the sagittal moment of the plate wrench about "
+                    "the lab's centre" + (" while the other foot shares the plate (the wrench is not this foot's "
+                                          "alone then)" if shared else " (3-D effect)"))
         elif runs is not None and len(runs) != n_plates:
             txt += (f"; mid-stance RMS vs PiG {_fmt(d.get('mid_stance_rms_Nm_kg'))} -- Plug-in Gait loads this foot "
                     f"in {len(runs)} runs ({', '.join(map(str, runs))} frames) where gaitlab's plate events give it "
@@ -657,7 +662,6 @@ def pig_miss_reasons(id_results: dict[str, Any], plate_warnings: Sequence[str] =
         elif d["ceiling_within"]:
             txt += (f"; mid-stance RMS vs PiG {_fmt(d.get('mid_stance_rms_Nm_kg'))} -- the ceiling meets the bars: "
                     "gaitlab's own error")
-        shared = [w for w in plate_warnings if "also stands on it" in w and side in w]
         if shared:
             txt += "; " + "; ".join(shared)
         out[key] = txt

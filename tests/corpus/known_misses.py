@@ -41,7 +41,8 @@ KNOWN: dict[str, dict[str, str]] = {
     "moment": {
         "biomechzoo__HC055A34.c3d": "left / right hip: the ceiling misses the bar too (plate wrench about LFEP r "
                                     "0.91 RMS 0.30, about RFEP r 0.51 RMS 0.24 N·m/kg): the lab's hip moment is not "
-                                    "the sagittal plate-wrench moment (3-D effect)",
+                                    "the sagittal plate-wrench moment — a 90° turn: the pelvis heading (LASI - RASI) "
+                                    "turns 25° / 39° during the left / right plate contact",
         "moissenet__walkNorm_NP1012a07.c3d": "right hip / knee / ankle: Plug-in Gait's RGroundReactionForce is on "
                                              "in 2 runs (22 frames at 0.96-1.10 s, 6-11 N/kg, while the right foot "
                                              "swings and the left stands on plate 3; then 86 frames on plate 0) "
@@ -62,7 +63,7 @@ KNOWN: dict[str, dict[str, str]] = {
         "pyc3dserver__Walking_Hybrid_1_3.c3d": _REFUSED + " (as Walking_Hybrid_1_1)",
         "pyc3dserver__Walking_Hybrid_1_5.c3d": _REFUSED + " (as Walking_Hybrid_1_1)",
     },
-    # §5: marker events: 229 of 235 plate events found within 60 ms, none false in stance
+    # §5: marker events: 235 of 235 plate events found within 60 ms, none false in stance (run of 02:06 UTC)
     "event": {
     },
 }

@@ -243,7 +243,8 @@ def test_score_events_matches_misses_and_false_in_stance():
 
 def test_pig_miss_reasons_tell_ceiling_from_gaitlab():
     """A missed joint-side names gaitlab's r / RMS and the ceiling's; a ceiling missing the bar too is a 3-D
-    effect, one meeting it gaitlab's own error; a plate both feet stand on is named."""
+    effect — unless the other foot shares the plate, which is said instead —, one meeting it gaitlab's own error;
+    a plate both feet stand on is named."""
     def chk(side, joint, stat, measured, ok, cr, crms):
         return {"name": f"Plug-in Gait {side} {joint} moment {stat} (PiG stance, PiG low-passed at gaitlab's cutoff)",
                 "measured": measured, "pass": ok, "tolerance": 0.1, "ceiling_r": cr, "ceiling_rms_Nm_kg": crms,
@@ -257,7 +258,9 @@ def test_pig_miss_reasons_tell_ceiling_from_gaitlab():
     why = corpus.pig_miss_reasons(res, ["plate 1: the left foot also stands on it (1.0-1.2 s), right"])
     assert set(why) == {"right knee", "right hip"}
     assert "gaitlab's own error" in why["right knee"] and "r 0.50" in why["right knee"]
-    assert "3-D effect" in why["right hip"] and "also stands on it" in why["right hip"]
+    assert "shares the plate" in why["right hip"] and "also stands on it" in why["right hip"]
+    assert "3-D effect" not in why["right hip"]
+    assert "3-D effect" in corpus.pig_miss_reasons(res)["right hip"]
     why = corpus.pig_miss_reasons(res, [], {"right": [22, 86], "left": [80]}, {"right": 1, "left": 1})
     assert "2 runs (22, 86 frames)" in why["right knee"] and "gaitlab's own error" not in why["right knee"]
     assert corpus.pig_force_runs({"RGroundReactionForce": np.r_[np.zeros((5, 3)), np.ones((4, 3)), np.zeros((2, 3)),
