@@ -271,7 +271,7 @@ def _best_seen(det: Detection, markers: Mapping[str, np.ndarray]) -> Detection:
     """The detection with each role's alternative (of those the file names) chosen as the one seen on the most
     frames, the earlier on a tie: a landmark's first alternative, when its markers drop out where another's are
     seen, does not cut the analysed frames to where it is seen (motonms Walking1: right IMH + VMH seen together
-    on 40 of 288 frames, the forefoot marker RIIT on 119, the right plate stance wholly among them)."""
+    on 41 of 288 frames, the forefoot marker RIIT on 119, the right plate stance wholly among them)."""
     lut = _lookup(markers)
     used = dict(det.used)
     for key in det.used:

@@ -24,7 +24,7 @@ def test_all_seen_keeps_the_first_alternative():
 
 
 def test_alternative_seen_on_more_frames_wins():
-    """Right IMH missing on 12 of 20 frames (motonms Walking1: IMH + VMH seen together on 40 of 288): VMH alone,
+    """Right IMH missing on 12 of 20 frames (motonms Walking1: IMH + VMH seen together on 41 of 288): VMH alone,
     seen on all 20, wins (on its tie with RIIT it is listed first); with VMH also missing on 5, RIIT (all 20)."""
     m = _markers()
     m["RIMH"][:12] = np.nan
