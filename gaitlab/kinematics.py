@@ -455,6 +455,37 @@ def pig_wand_rotation(offset: float, side: str) -> float:
     return PIG_WAND_ROTATION_SIGN[side] * float(offset)
 
 
+#: An ``{S}AnkleAbAdd`` below this (rad) is zero: Nexus Plug-in Gait writes 0 as ~1e-17 (the corpus' PiG trials).
+ANKLE_ABADD_ZERO_RAD = 1e-9
+#: Sign of Plug-in Gait / CGM 2.x's ``{S}AnkleAbAdd`` (PROCESSING, rad) as the rotation of the chord's ankle centre
+#: about the lateral malleolus marker, axis ``(KJC - ANK) × (AJC - ANK)`` (in the frontal plane of the shank),
+#: per side (:func:`rotate_about`).  Measured, not assumed: on corpus/pyc3dserver__pyCGM2_lower_limb_CGM24_Walking01
+#: (AnkleAbAdd +8.9° / -13.2° L / R) the file's LTIO / RTIO are reproduced to 0.05 / 0.04 mm (median) with -offset
+#: on the left and +offset on the right (the chord alone: 6.7 / 9.7 mm sagittal); Nexus Plug-in Gait trials store 0.
+ANKLE_ABADD_SIGN = {"left": -1.0, "right": 1.0}
+
+
+def rotate_about(points: np.ndarray, centre: np.ndarray, axis: np.ndarray, angle: float) -> np.ndarray:
+    """Rotate ``points`` about the line through ``centre`` along ``axis`` by ``angle`` (rad, right-handed; Rodrigues).
+
+    Parameters
+    ----------
+    points, centre, axis
+        (n, 3) m (``axis`` any length).
+    angle
+        rad.
+
+    Returns
+    -------
+    (n, 3) m.
+    """
+    k = np.asarray(axis, dtype=float)
+    k = k / np.linalg.norm(k, axis=1, keepdims=True)
+    v = np.asarray(points, dtype=float) - centre
+    c, s = np.cos(angle), np.sin(angle)
+    return centre + v * c + np.cross(k, v) * s + k * np.sum(k * v, axis=1, keepdims=True) * (1.0 - c)
+
+
 # ----------------------------------------------------------------------------- the result
 
 
@@ -749,6 +780,7 @@ def sagittal_kinematics(markers: Mapping[str, np.ndarray], rate: float, *, marke
                         foot_offset: Mapping[str, float] | float = 0.0, progression: str | np.ndarray = "auto",
                         joint_widths: Mapping[str, Mapping[str, float]] | None = None,
                         wand_rotations: Mapping[str, Mapping[str, float]] | None = None,
+                        ankle_abadd: Mapping[str, float] | None = None,
                         marker_diameter: float = PIG_MARKER_DIAMETER_MM * 1e-3,
                         path: Any = None) -> SagittalKinematics:
     """Sagittal kinematics from marker trajectories.
@@ -786,6 +818,10 @@ def sagittal_kinematics(markers: Mapping[str, np.ndarray], rate: float, *, marke
         With ``joint_widths``: ``{"knee": {side: rad}, "ankle": {side: rad}}``, the chord rotation β of
         each joint (:func:`pig_wand_rotation` of Plug-in Gait's thigh / shank rotation offsets); 0 when
         absent.
+    ankle_abadd
+        With ``joint_widths``: ``{side: rad}``, the rotation of the chord's ankle centre about the ANK marker in the
+        shank's frontal plane (:data:`ANKLE_ABADD_SIGN` times Plug-in Gait / CGM 2.x ``{S}AnkleAbAdd``); none when
+        absent.
     marker_diameter
         m, for the chord offsets.
     path
@@ -817,7 +853,8 @@ def sagittal_kinematics(markers: Mapping[str, np.ndarray], rate: float, *, marke
     for side in legs:
         for role in ("knee", "ankle", "heel", "toe"):
             raw[f"{side[0]}_{role}"] = _need(rot, rl, ms, side, role, path)
-    _knee_ankle_centres(raw, rot, rl, ms, legs, joint_widths, wand_rotations, marker_diameter, path, notes)
+    _knee_ankle_centres(raw, rot, rl, ms, legs, joint_widths, wand_rotations, marker_diameter, path, notes,
+                        ankle_abadd)
     legs = _legs_seen(raw, rl, ms, legs, legs_requested, path, notes)
     trunk = None
     for side in (legs + tuple(x for x in SIDES if x not in legs)):
@@ -945,7 +982,7 @@ def _hip_centres(rot: Mapping[str, np.ndarray], ms: str, legs: tuple[str, ...],
 def _knee_ankle_centres(raw: dict[str, np.ndarray], rot: Mapping[str, np.ndarray], rl: dict[str, str], ms: str,
                         legs: tuple[str, ...], joint_widths: Mapping[str, Mapping[str, float]] | None,
                         wand_rotations: Mapping[str, Mapping[str, float]] | None, marker_diameter: float, path: Any,
-                        notes: list[str]) -> None:
+                        notes: list[str], ankle_abadd: Mapping[str, float] | None = None) -> None:
     """Replace the lateral knee / ankle markers in ``raw`` by the joint centres (medial midpoint or chord)."""
     if ms == "pig" and joint_widths is None:
         for side in legs:
@@ -974,9 +1011,16 @@ def _knee_ankle_centres(raw: dict[str, np.ndarray], rot: Mapping[str, np.ndarray
         beta = {j: float((wand_rotations or {}).get(j, {}).get(side, 0.0)) for j in ("knee", "ankle")}
         raw[f"{s}_knee"] = chord_joint_centre(raw[f"{s}_hip"], thi, raw[f"{s}_knee"], kw / 2 + marker_diameter / 2,
                                               beta["knee"])
-        raw[f"{s}_ankle"] = chord_joint_centre(raw[f"{s}_knee"], tib, raw[f"{s}_ankle"],
-                                               aw / 2 + marker_diameter / 2, beta["ankle"])
+        ank = raw[f"{s}_ankle"]
+        raw[f"{s}_ankle"] = chord_joint_centre(raw[f"{s}_knee"], tib, ank, aw / 2 + marker_diameter / 2, beta["ankle"])
+        abadd = float((ankle_abadd or {}).get(side, 0.0))
+        if abadd:
+            axis = np.cross(raw[f"{s}_knee"] - ank, raw[f"{s}_ankle"] - ank)
+            raw[f"{s}_ankle"] = rotate_about(raw[f"{s}_ankle"], ank, axis, abadd)
     notes.append("knee and ankle centres by the Plug-in Gait chord function (THI / TIB wands, joint widths)")
+    if ankle_abadd and any(ankle_abadd.values()):
+        notes.append("ankle centres rotated about ANK by the ankle ab / adduction offsets (AnkleAbAdd): "
+                     + ", ".join(f"{side} {np.rad2deg(v):.1f}°" for side, v in ankle_abadd.items()))
     if wand_rotations and any(v for j in wand_rotations.values() for v in j.values()):
         notes.append("chord function with the thigh / shank wand rotation offsets: "
                      + ", ".join(f"{side} {j} {np.rad2deg(v):.1f}°" for j, d in wand_rotations.items()
@@ -1263,6 +1307,7 @@ def plug_in_gait_options(markers: Mapping[str, np.ndarray], measurements: Mappin
         ``hjc="davis"`` with ``hjc_params`` (Plug-in Gait's θ, β) when both leg lengths are recorded;
         ``wand_rotations`` from the recorded thigh / shank rotation offsets (``thigh_rotation_{side}``,
         ``shank_rotation_{side}``; Plug-in Gait's ``{S}ThighRotation`` / ``{S}ShankRotation``);
+        ``ankle_abadd`` from ``ankle_abadd_{side}`` (``{S}AnkleAbAdd``) where it is not zero;
         ``joint_widths`` when knee and ankle widths are recorded for every leg, else recovered from the
         virtual points (width = 2 (median |KNE - FEO| - marker radius), the subject measurement Nexus used);
         ``marker_diameter``.  Empty options: markers-only centres (Harrington hip, KNE / ANK).
@@ -1314,6 +1359,10 @@ def plug_in_gait_options(markers: Mapping[str, np.ndarray], measurements: Mappin
                      for j, seg in (("knee", "thigh"), ("ankle", "shank"))}
         if any(rotations.values()):
             opts["wand_rotations"] = rotations
+        abadd = {s: ANKLE_ABADD_SIGN[s] * m[f"ankle_abadd_{s}"] for s in legs
+                 if abs(m.get(f"ankle_abadd_{s}", 0.0)) > ANKLE_ABADD_ZERO_RAD}
+        if abadd:
+            opts["ankle_abadd"] = abadd
     elif widths:
         notes.append(f"{source} not used: the thigh / shank wand markers (THI, TIB) are missing")
     return opts, notes

@@ -148,6 +148,7 @@ SUBJECT_MEASUREMENTS = {
     "static_plantar_flexion_{side}": "rad",  # foot offset from a static trial (Plug-in Gait StaticPlantFlex)
     "thigh_rotation_{side}": "rad",     # thigh wand rotation offset (Plug-in Gait ThighRotation, static KAD)
     "shank_rotation_{side}": "rad",     # shank wand rotation offset (Plug-in Gait ShankRotation)
+    "ankle_abadd_{side}": "rad",        # ankle centre ab / adduction offset (Plug-in Gait / CGM 2.x AnkleAbAdd)
 }
 
 

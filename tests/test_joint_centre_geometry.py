@@ -8,12 +8,15 @@ from scipy.spatial.transform import Rotation
 
 from gaitlab.errors import InputError
 from gaitlab.kinematics import (
+    ANKLE_ABADD_SIGN,
     chord_geometry,
     chord_joint_centre,
     hjc_functional,
     hjc_harrington,
     pelvis_frame,
+    pig_wand_rotation,
     point_in_pelvis,
+    rotate_about,
 )
 
 
@@ -68,3 +71,29 @@ def test_functional_centre_recovers_a_ball_joint():
     assert sv.shape == (6,) and sv[-1] > 0
     with pytest.raises(InputError, match="expected at least 2"):
         hjc_functional(rp[:1], o[:1], rt[:1], t_o[:1])
+
+
+def test_rotate_about_known_answer():
+    """(1, 0, 0) about the z axis through the origin by 90 deg -> (0, 1, 0); a point on the axis stays."""
+    pts = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 2.0]])
+    out = rotate_about(pts, np.zeros((2, 3)), np.array([[0.0, 0.0, 3.0]] * 2), np.pi / 2)
+    assert np.allclose(out, [[0.0, 1.0, 0.0], [0.0, 0.0, 2.0]], atol=1e-15)
+
+
+def test_cgm24_ankle_centre_from_chord_and_ankle_abadd(shared):
+    """Reference data (corpus/pyc3dserver__pyCGM2_lower_limb_CGM24_Walking01.c3d, pyCGM2 CGM 2.4): the chord
+    centre (the file's FEO, TIB, ANK; AnkleWidth; ShankRotation as the wand rotation) rotated about ANK by the
+    file's AnkleAbAdd (ANKLE_ABADD_SIGN) is the file's LTIO / RTIO within 0.1 mm (median; measured 0.05 / 0.04);
+    the chord alone is 6.7 / 9.9 mm off (3-D)."""
+    from gaitlab.io.read import read_trial
+
+    trial = read_trial(shared("corpus", "pyc3dserver__pyCGM2_lower_limb_CGM24_Walking01.c3d"))
+    m, v, meas = trial.markers, trial.model_outputs, trial.subject.measurements
+    for side, S in (("left", "L"), ("right", "R")):
+        k, c, b = v[f"{S}FEO"], m[f"{S}ANK"], m[f"{S}TIB"]
+        off = meas[f"ankle_width_{side}"] / 2 + 0.007
+        j0 = chord_joint_centre(k, b, c, off, pig_wand_rotation(meas[f"shank_rotation_{side}"], side))
+        j = rotate_about(j0, c, np.cross(k - c, j0 - c), ANKLE_ABADD_SIGN[side] * meas[f"ankle_abadd_{side}"])
+        err = np.nanmedian(np.linalg.norm(j - v[f"{S}TIO"], axis=1))
+        assert err < 1e-4
+        assert np.nanmedian(np.linalg.norm(j0 - v[f"{S}TIO"], axis=1)) > 6e-3

@@ -1068,6 +1068,10 @@ PIG_PROCESSING = {
     "RThighRotation": ("thigh_rotation_right", 1.0, -math.pi, math.pi),
     "LShankRotation": ("shank_rotation_left", 1.0, -math.pi, math.pi),
     "RShankRotation": ("shank_rotation_right", 1.0, -math.pi, math.pi),
+    # ankle abduction / adduction offset of the ankle centre (Plug-in Gait / CGM 2.x, rad; CGM 2.4's static with
+    # medial malleoli sets it): used by the chord function of the ankle (gaitlab.kinematics.ANKLE_ABADD_SIGN)
+    "LAnkleAbAdd": ("ankle_abadd_left", 1.0, -math.pi, math.pi),
+    "RAnkleAbAdd": ("ankle_abadd_right", 1.0, -math.pi, math.pi),
 }
 
 

@@ -12,7 +12,7 @@ _REFUSED = ("no marker set gaitlab knows: phases (like id) refuses the trial, so
             "needs an ankle centre)")
 
 KNOWN: dict[str, dict[str, str]] = {
-    # §3: joint-centre median <= 5 mm on every trial with the lab's virtual points (35 of 38 meet it)
+    # §3: joint-centre median <= 5 mm on every trial with the lab's virtual points (36 of 38 meet it)
     "centre": {
         "opensim__test_walking.c3d": "hips, as walking5 (the same subject and session: the lab's LHJC - RHJC "
                                      "distance is 188.19 mm in both): gaitlab's Harrington 2007 centre 42 / 44 mm "
@@ -27,15 +27,6 @@ KNOWN: dict[str, dict[str, str]] = {
                                  "-47 / -97 / +56 mm, still 14 / 17 mm off); the trial's own functional centre "
                                  "(SCoRE on the thigh clusters) is 30 / 35 mm from the lab's too (corpus "
                                  "miss_reasons); knees and ankles within 5 mm",
-        "pyc3dserver__pyCGM2_lower_limb_CGM24_Walking01.c3d":
-            "ankles 6.7 / 9.7 mm (L / R median) from the file's LTIO / RTIO: they are 43.0 mm (SD 0.0) from ANK, "
-            "= (AnkleWidth 72 + marker 14) / 2, as gaitlab's chord centre, but at 99.0 / 103.4 deg from the knee "
-            "centre instead of the chord's 90 (corpus miss_reasons), fixed in the (FEO, ANK, TIB) triad (summed "
-            "component SD 0.2 / 0.1 mm), 11.1 / 14.1 mm up the shank axis from ANK where a chord puts it "
-            "offset^2 / |FEO - ANK| = 4.6 mm: a static-trial "
-            "centre carried by the shank frame (pyCGM2 reconstructs calibrated centres in the technical frames), "
-            "the static not in the corpus; the chord with any rotation offset in +-40 deg gets no closer than "
-            "6.7 / 9.9 mm (3-D)",
     },
     # §4: 204 of 210 joint-sides within the bars (97 %); the trials with a side outside
     "moment": {
