@@ -20,7 +20,8 @@ def _diagnosis(shared, tmp_path, name: str, missed: list[str]) -> dict[str, str]
 
 def test_cgm24_ankle_centres_are_rotated_chord_centres(shared, tmp_path):
     """pyCGM2 CGM 2.4: the file's LTIO / RTIO are 43.0 mm from ANK, as the chord's, but at 99.0 / 103.4 deg from
-    the knee centre (the chord: 90); the model's, rotated by the file's AnkleAbAdd, sit there too (within the text's 0.1 deg rounding)."""
+    the knee centre (the chord: 90); the model's, rotated by the file's AnkleAbAdd, sit there too (within the
+    text's 0.1 deg rounding)."""
     why = _diagnosis(shared, tmp_path, "pyc3dserver__pyCGM2_lower_limb_CGM24_Walking01.c3d",
                      ["left ankle", "right ankle"])
     for side, lab_angle in (("left", 99.0), ("right", 103.4)):
