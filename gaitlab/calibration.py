@@ -253,3 +253,58 @@ def project_on_line(point: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarr
     p, a, b = (np.asarray(v, dtype=float) for v in (point, a, b))
     d = _unit(b - a)
     return a + np.sum((p - a) * d, axis=-1, keepdims=True) * d
+
+
+def functional_centre(reference1: np.ndarray, cluster1: np.ndarray, reference2: np.ndarray, cluster2: np.ndarray,
+                      *, hinge: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """The joint centre of two segments from their clusters' motion (SCoRE; Ehrig et al. 2006, J. Biomech.
+    39:2798-2809).
+
+    The point fixed in both segments that moves least between them: ``c1`` (segment 1's reference
+    configuration) and ``c2`` (segment 2's) minimising ``sum_frames |R1 c1 + t1 - (R2 c2 + t2)|²`` (rigid fits
+    :func:`rigid_fit`; coordinates relative to each reference configuration's centroid).  For a hinge-like joint
+    (the knee and ankle in walking) the point is free along the axis: ``hinge`` drops the least-determined
+    direction of the least-squares problem, the axis of rotation (SARA; Ehrig et al. 2007, J. Biomech.
+    40:2150-2157), which keeps the solution nearest both clusters' centroids; the centre's position along the
+    axis (the medio-lateral direction) stays undetermined, its position across the axis (the sagittal plane)
+    does not.
+
+    Parameters
+    ----------
+    reference1, reference2
+        (k1, 3), (k2, 3) the clusters' reference configurations (:func:`reference_configuration`).
+    cluster1, cluster2
+        (n, k1, 3), (n, k2, 3) the clusters per frame (NaN where missing).
+    hinge
+        Drop the axis direction (see above).
+
+    Returns
+    -------
+    (centre (n, 3): the mean of the two segments' estimates per frame (NaN where either cluster has fewer than
+    three markers), c1 (3,), c2 (3,) in the reference configurations, rms (same unit) of the two estimates'
+    distance over the frames used).
+
+    Raises
+    ------
+    ValueError
+        Fewer than ten frames show both clusters.
+    """
+    ref1, ref2 = np.asarray(reference1, dtype=float), np.asarray(reference2, dtype=float)
+    m1, m2 = ref1.mean(axis=0), ref2.mean(axis=0)
+    R1, t1 = rigid_fit(ref1 - m1, cluster1)
+    R2, t2 = rigid_fit(ref2 - m2, cluster2)
+    ok = np.isfinite(R1).all(axis=(1, 2)) & np.isfinite(R2).all(axis=(1, 2))
+    if ok.sum() < 10:
+        raise ValueError(f"{int(ok.sum())} frames show both clusters; expected at least 10")
+    A = np.concatenate([R1[ok], -R2[ok]], axis=2).reshape(-1, 6)
+    b = (t2[ok] - t1[ok]).reshape(-1)
+    u, s, vt = np.linalg.svd(A, full_matrices=False)
+    keep = s > s[0] * 1e-12
+    if hinge:
+        keep[-1] = False
+    x = vt[keep].T @ ((u[:, keep].T @ b) / s[keep])
+    c1, c2 = x[:3], x[3:]
+    p1 = np.einsum("nij,j->ni", R1, c1) + t1
+    p2 = np.einsum("nij,j->ni", R2, c2) + t2
+    rms = float(np.sqrt(np.mean(np.sum((p1[ok] - p2[ok]) ** 2, axis=1))))
+    return 0.5 * (p1 + p2), c1 + m1, c2 + m2, rms

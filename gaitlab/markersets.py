@@ -19,7 +19,7 @@ import contextlib
 import contextvars
 import tomllib
 from collections.abc import Iterator, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -58,12 +58,23 @@ class MarkerSet:
     hip_regression: str = "harrington"
     #: Davis et al. 1991 only: leg length per side (m), ASIS to medial malleolus.
     leg_length: Mapping[str, float] | None = None
+    #: role -> what a trial of this set must add for the role when it is missing (said in the error), e.g. the
+    #: static calibration a cluster-only set needs.
+    needs: Mapping[str, str] = field(default_factory=dict)
+    #: Static calibration (CAST, :mod:`gaitlab.calibration`): landmark label -> (its cluster's labels, the
+    #: cluster's reference configuration (k, 3) m, the landmark in it (3,) m), from a marker map's ``[static]``
+    #: trial; a walking trial without the landmark has it rebuilt from the cluster.
+    calibration: Mapping[str, tuple[tuple[str, ...], np.ndarray, np.ndarray]] = field(default_factory=dict)
 
     def labels(self, role: str, side: str) -> Alternatives:
         """The role's alternatives with the side prefix filled in."""
         pre = self.prefixes.get(side, "")
         return tuple(tuple(lab.format(s=pre) for lab in alt) for alt in self.roles.get(role, ()))
 
+
+#: What a cluster-only set needs for a knee / ankle centre (CAST: Cappozzo et al. 1995).
+_STATIC_NEEDS = ("the {landmarks} markers of a static calibration trial, to carry on the {segments} cluster "
+                 "(CAST); the walking trial has none (give the static trial in a marker map's [static] table)")
 
 #: The sets of the real-trial corpus beyond those :mod:`gaitlab.kinematics` knows (survey of the labels
 #: of all 51 trials: ``python -m gaitlab.markersets FILES``).
@@ -92,6 +103,31 @@ SETS: dict[str, MarkerSet] = {s.name: s for s in (
               {"asis": (("{s}ASIS",),), "psis": (("{s}PSIS",),), "knee": (("{s}Knee",),), "ankle": (("{s}Ankle",),),
                "heel": (("{s}Heel",),), "toe": (("{s}Toe",),)},
               prefixes={"left": "L.", "right": "R."}),
+    MarkerSet("nih-kgc", "NIH knee grand challenge set (Fregly et al. 2012, J. Orthop. Res. 30:503-513; Vicon "
+              "Nexus, AnyBody AMMR): LAsis / LPsis, thigh and shank clusters (LThighSuperior / Inferior / Lateral, "
+              "LShankSuperior / Inferior / Lateral), LPatella, LHeel, LToe and midfoot markers; no epicondyle or "
+              "malleolus marker in the walking trials",
+              {"asis": (("{s}Asis",),), "psis": (("{s}Psis",),), "sacrum": (("Sacral",),),
+               "heel": (("{s}Heel",),), "toe": (("{s}Toe",),)},
+              needs={"knee": _STATIC_NEEDS.format(joint="knee", landmarks="femoral epicondyle", segments="thigh"),
+                     "ankle": _STATIC_NEEDS.format(joint="ankle", landmarks="malleolus", segments="shank")}),
+    MarkerSet("cluster-hybrid", "Qualisys 'hybrid' set (c3d.org sample 26): L_ASIS, SACRUM, thigh / shank clusters "
+              "L_THIGH_1-4 / L_SHANK_1-4, L_HEEL, L_MT_1, L_MT_5; the knee and ankle landmarks only in the static "
+              "trial",
+              {"asis": (("{s}ASIS",),), "sacrum": (("SACRUM",),), "heel": (("{s}HEEL",),),
+               "toe": (("{s}MT_1", "{s}MT_5"),)},
+              prefixes={"left": "L_", "right": "R_"},
+              needs={"knee": _STATIC_NEEDS.format(joint="knee", landmarks="femoral epicondyle", segments="thigh"),
+                     "ankle": _STATIC_NEEDS.format(joint="ankle", landmarks="malleolus", segments="shank")}),
+    MarkerSet("bts", "BTS SMART lower-case labels (Davis et al. 1991 protocol): r asis, sacrum, r bar 1 / r bar 2 "
+              "(thigh / shank wands), r knee 1 (lateral epicondyle), RATT (tibial tuberosity), SCR1 / SCR2 (shank), "
+              "r mall / r ankle (lateral malleolus), r heel, r met (fifth metatarsal head)",
+              {"asis": (("{s} asis",),), "sacrum": (("sacrum",),), "knee": (("{s} knee 1",),),
+               "ankle": (("{s} mall",), ("{s} ankle",)), "heel": (("{s} heel",),), "toe": (("{s} met",),),
+               "trunk": (("c7",),)},
+              prefixes={"left": "l", "right": "r"},
+              needs={"ankle": "a lateral malleolus marker; no published rule places the ankle centre from the knee, "
+                              "tibial tuberosity, shank and foot markers alone"}),
     MarkerSet("helen-hayes-lower", "Helen Hayes-style lower-case labels with a knee joint-line marker (c3d.org "
               "sample 26): l_asis, sacrum, l_knjntln, l_ankle, l_heel, l_toe",
               {"asis": (("{s}asis",),), "sacrum": (("sacrum",),), "knee": (("{s}knjntln",),),
@@ -176,6 +212,8 @@ def _wanted(ms: MarkerSet, role_side: str) -> str:
     else:
         side, role = role_side.split(" ", 1)
         alts = ms.labels(role, side)
+        if role in ms.needs:
+            return (" or ".join(" + ".join(a) for a in alts) + ": " if alts else "") + ms.needs[role]
     return " or ".join(" + ".join(a) for a in alts) or "(no label in this set)"
 
 
@@ -192,9 +230,10 @@ def detect(names: Sequence[str] | Mapping[str, Any], sets: Sequence[MarkerSet] |
     if sets is None:
         active = _ACTIVE.get()
         sets = [active] if active is not None else list(SETS.values())
-    lut = _lookup(names)
+    lut0 = _lookup(names)
     best: tuple[int, MarkerSet, list[str]] | None = None
     for ms in sets:
+        lut = {**lut0, **{k.upper(): k for k in calibrated(ms, lut0) if k.upper() not in lut0}}
         used, legs, missing = _roles_found(ms, lut)
         if legs:  # the leg roles of an incomplete leg are left out
             keep = {k: v for k, v in used.items()
@@ -204,7 +243,10 @@ def detect(names: Sequence[str] | Mapping[str, Any], sets: Sequence[MarkerSet] |
             best = (len(used), ms, missing)
     assert best is not None  # sets is never empty
     _, ms, missing = best
-    wanted = "; ".join(f"{m} ({_wanted(ms, m)})" for m in missing)
+    why: dict[str, list[str]] = {}  # roles with the same want share one phrase
+    for m in missing:
+        why.setdefault(_wanted(ms, m), []).append(m)
+    wanted = "; ".join(f"{', '.join(roles)} ({w})" for w, roles in why.items())
     labels = sorted(str(n) for n in names)
     raise InputError(path, f"no known marker set is complete for either leg (Plug-in Gait, ISB, leg2d, Winter, "
                      f"{', '.join(SETS)}); closest '{ms.name}' still needs {wanted}; the file's labels "
@@ -230,6 +272,46 @@ def get(name: str) -> MarkerSet:
                          field="marker_set") from None
 
 
+def calibrated(ms: MarkerSet, lut: Mapping[str, str]) -> list[str]:
+    """The landmarks of ``ms``'s static calibration a trial can rebuild: those whose cluster has at least
+    three markers among the trial's labels (``lut``: upper-case label -> label)."""
+    from gaitlab.calibration import MIN_CLUSTER_MARKERS
+
+    return [lab for lab, (cluster, _, _) in ms.calibration.items()
+            if sum(c.upper() in lut for c in cluster) >= MIN_CLUSTER_MARKERS]
+
+
+def rebuild_landmarks(markers: Mapping[str, np.ndarray], ms: MarkerSet) -> dict[str, np.ndarray]:
+    """The trial's markers plus the static-calibration landmarks of ``ms`` it lacks, rebuilt from their clusters
+    (CAST: :func:`gaitlab.calibration.reconstruct_landmark`).
+
+    Parameters
+    ----------
+    markers
+        label -> (n, 3) m, lab frame.
+    ms
+        The set (its :attr:`MarkerSet.calibration`).
+
+    Returns
+    -------
+    label -> (n, 3) m: a rebuilt landmark is NaN in frames where its cluster has fewer than three markers; a
+    landmark the trial has is kept as measured.
+    """
+    from gaitlab.calibration import reconstruct_landmark
+
+    out = dict(markers)
+    lut = _lookup(markers)
+    for lab in calibrated(ms, lut):
+        if lab.upper() in lut:
+            continue
+        cluster, ref, local = ms.calibration[lab]
+        n = next(iter(markers.values())).shape[0]
+        pts = np.stack([np.asarray(markers[lut[c.upper()]], dtype=float) if c.upper() in lut
+                        else np.full((n, 3), np.nan) for c in cluster], axis=1)
+        out[lab] = reconstruct_landmark(pts, ref, local)
+    return out
+
+
 def canonical_markers(markers: Mapping[str, np.ndarray], name: str, path: Any = None
                       ) -> tuple[dict[str, np.ndarray], Detection]:
     """The trial's markers as the Plug-in Gait labels the kinematics route reads (:data:`CANONICAL`).
@@ -247,6 +329,7 @@ def canonical_markers(markers: Mapping[str, np.ndarray], name: str, path: Any = 
     (a knee / ankle with lateral and medial markers gives ``{s}KNE`` / ``{s}KNE_2``, which the route
     averages); gaps (NaN) propagate.
     """
+    markers = rebuild_landmarks(markers, get(name))
     det = detect(list(markers), [get(name)], path)
     out: dict[str, np.ndarray] = {}
     for key, labels in det.used.items():
@@ -394,7 +477,85 @@ def marker_map(data: Mapping[str, Any], path: Any = None) -> MarkerSet:
         if not all(0.3 <= v <= 1.5 for v in leg_length.values()):
             raise bad(f"{leg_length}; expected 0.3-1.5 m (ASIS to medial malleolus)", "hip.leg_length")
     desc = str(data.get("description", f"marker map {path}" if path else "marker map"))
-    return MarkerSet(name.strip(), desc, roles, dict(sides), reg, leg_length)
+    ms = MarkerSet(name.strip(), desc, roles, dict(sides), reg, leg_length)
+    if "static" not in data:
+        return ms
+    cal = static_calibration(data["static"], ms, path)
+    src = data["static"].get("file")
+    return replace(ms, calibration=cal, description=f"{desc}; knee / ankle landmarks of the static trial {src} "
+                   "carried on the thigh / shank clusters (CAST)")
+
+
+#: Marker-map ``[static]`` keys: the static trial and, per segment, the cluster that carries its landmarks.
+STATIC_KEYS = ("file", "thigh", "shank")
+
+
+def static_calibration(table: Any, ms: MarkerSet, path: Any = None
+                       ) -> dict[str, tuple[tuple[str, ...], np.ndarray, np.ndarray]]:
+    """A marker map's ``[static]`` table calibrated: each knee / ankle landmark of the static trial in the
+    reference configuration of the thigh / shank cluster (CAST, Cappozzo et al. 1995).
+
+    Parameters
+    ----------
+    table
+        ``{"file": static trial (relative to the map's folder), "thigh": [cluster labels], "shank": [...]}``
+        (``{s}`` for the side prefix).
+    ms
+        The map's set (roles, side prefixes).
+    path
+        The marker map (for errors and the relative file).
+
+    Raises
+    ------
+    InputError
+        A bad table, an unreadable static trial, a landmark or cluster marker missing from it, or no frame of
+        it showing a landmark with three of its cluster's markers.
+    """
+    from gaitlab.calibration import calibrate_landmark, reference_configuration
+    from gaitlab.io.read import read_trial
+
+    def bad(msg: str, fld: str) -> InputError:
+        return InputError(path, msg, field=f"static.{fld}")
+
+    if not isinstance(table, Mapping) or not isinstance(table.get("file"), str):
+        raise bad("missing; expected [static] file = \"STATIC.c3d\" with thigh = [...] and shank = [...]", "file")
+    unknown = sorted(set(table) - set(STATIC_KEYS))
+    if unknown:
+        raise bad(f"{unknown} not understood; expected some of {list(STATIC_KEYS)}", unknown[0])
+    f = Path(table["file"])
+    if not f.is_absolute() and path is not None:
+        f = Path(path).parent / f
+    trial = read_trial(f)
+    lut = _lookup(trial.markers)
+    out: dict[str, tuple[tuple[str, ...], np.ndarray, np.ndarray]] = {}
+    for segment, joint in (("thigh", "knee"), ("shank", "ankle")):
+        cl = table.get(segment)
+        if cl is None:
+            continue
+        if not isinstance(cl, list) or len(cl) < 3 or not all(isinstance(c, str) for c in cl):
+            raise bad(f"{cl!r}; expected a list of at least three cluster labels", segment)
+        for side in SIDES:
+            landmarks = {lab for alt in ms.labels(joint, side) for lab in alt}
+            cluster = tuple(c.format(s=ms.prefixes[side]) for c in cl)
+            lost = [c for c in cluster if c.upper() not in lut]
+            if lost:
+                raise bad(f"cluster markers {lost} not in the static trial {f.name}", segment)
+            pts = np.stack([trial.markers[lut[c.upper()]] for c in cluster], axis=1)
+            try:
+                ref = reference_configuration(pts)
+            except ValueError:
+                raise bad(f"no frame of {f.name} shows all of {list(cluster)}", segment) from None
+            for lab in sorted(landmarks):
+                if lab.upper() not in lut:
+                    continue
+                try:
+                    ref, local, _, _ = calibrate_landmark(pts, trial.markers[lut[lab.upper()]], ref)
+                except ValueError:
+                    raise bad(f"no frame of {f.name} shows {lab} with three of {list(cluster)}", segment) from None
+                out[lab] = (cluster, ref, local)
+    if not out:
+        raise bad(f"the static trial {f.name} has none of the knee / ankle landmarks the map names", "file")
+    return out
 
 
 def read_marker_map(path: str | Path) -> MarkerSet:

@@ -180,3 +180,54 @@ def test_uwa_landmarks_on_the_motonms_trial(shared):
         mid = 0.5 * (m[f"{s}LFC_cast"] + m[f"{s}MFC_cast"])
         assert np.nanmax(np.linalg.norm(m[f"{s}KJC_cast"] - mid, axis=1)) * 1000.0 < width / 2
     assert any("UWA static calibration" in n for n in trial.provenance["notes"])
+
+
+def test_cast_rebuilds_the_labs_condyles_and_malleoli(shared):
+    """Real-data check, opensim__walking5.c3d (thigh / shank triads TH1-3 / TB1-3, condyles and malleoli seen in
+    450 of 1103 frames): calibrated on the first fifth of the frames that show them, the landmarks rebuilt from
+    the triads in the other 360 frames stay close to the measured ones.  Measured 2026-12-17: condyles median
+    1.9-2.2 mm, 95th percentile 3.1-3.5 mm; malleoli median 0.25-1.1 mm, 95th 1.0-1.6 mm (the cluster's
+    soft-tissue motion relative to the bone landmarks); bars: condyles median <= 2.5, p95 <= 4 mm; malleoli
+    median <= 1.5, p95 <= 2 mm."""
+    from gaitlab.io.read import read_trial
+
+    m = read_trial(shared("corpus", "opensim__walking5.c3d")).markers
+    for s in "LR":
+        for lm, triad, med_bar, p95_bar in (("LFC", "TH", 2.5, 4.0), ("MFC", "TH", 2.5, 4.0),
+                                            ("LMAL", "TB", 1.5, 2.0), ("MMAL", "TB", 1.5, 2.0)):
+            cluster = np.stack([m[f"{s}{triad}{i}"] for i in (1, 2, 3)], axis=1)
+            landmark = m[f"{s}{lm}"]
+            idx = np.flatnonzero(np.isfinite(landmark[:, 0]) & np.isfinite(cluster).all(axis=(1, 2)))
+            calib, rest = idx[: idx.size // 5], idx[idx.size // 5:]
+            seen = landmark.copy()
+            seen[rest] = np.nan
+            ref, local, _, n = cal.calibrate_landmark(cluster, seen, cal.reference_configuration(cluster[calib]))
+            err = np.linalg.norm(cal.reconstruct_landmark(cluster, ref, local)[rest] - landmark[rest], axis=1) * 1e3
+            assert n == calib.size and rest.size > 300
+            assert np.median(err) <= med_bar and np.percentile(err, 95) <= p95_bar, (s, lm, np.median(err))
+
+
+def test_functional_centre_of_a_known_hinge():
+    """SCoRE / SARA known answer: two clusters turning about a hinge (axis y through (0.1, *, 0.4)) by 0-60°,
+    the whole leg moving rigidly: the centre found lies on the axis (its x, z exact), the two estimates agree."""
+    n = 50
+    flex = np.deg2rad(np.linspace(0.0, 60.0, n))
+    hinge = np.array([0.1, 0.0, 0.4])
+    thigh = hinge + np.array([[0.02, 0.05, 0.15], [-0.03, 0.06, 0.2], [0.0, 0.07, 0.1]])
+    shank = hinge + np.array([[0.02, 0.05, -0.15], [-0.03, 0.06, -0.2], [0.01, 0.04, -0.1]])
+    c, s_ = np.cos(flex), np.sin(flex)
+    Ry = np.zeros((n, 3, 3))
+    Ry[:, 0, 0], Ry[:, 0, 2], Ry[:, 1, 1], Ry[:, 2, 0], Ry[:, 2, 2] = c, s_, 1.0, -s_, c
+    R1, _ = _rotations(1, seed=4)
+    R = np.repeat(R1, n, axis=0)  # one overall orientation, a moving origin
+    t = np.linspace([0.0, 0.0, 0.0], [1.2, 0.1, 0.05], n)
+    shank_local = hinge + np.einsum("nij,kj->nki", Ry, shank - hinge)
+    th = _move(R, t, thigh)
+    sh = np.einsum("nij,nkj->nki", R, shank_local) + t[:, None, :]
+    centre, _, _, rms = cal.functional_centre(th[0], th, sh[0], sh)
+    assert rms < 1e-9
+    local = np.einsum("nji,nj->ni", R, centre - t)  # back in the leg's own frame
+    np.testing.assert_allclose(local[:, [0, 2]], np.tile(hinge[[0, 2]], (n, 1)), atol=1e-9)
+    np.testing.assert_allclose(local[:, 1], local[0, 1], atol=1e-9)
+    with pytest.raises(ValueError):
+        cal.functional_centre(th[0], th[:5], sh[0], sh[:5])

@@ -36,14 +36,17 @@ def test_detect_is_case_insensitive_and_keeps_file_spelling():
 
 
 def test_unknown_set_lists_missing_roles_and_labels():
-    """Thigh / shank clusters only (no epicondyle or malleolus markers): the error names the closest set, the
-    roles it still needs with the labels it would accept, and the file's labels."""
+    """Thigh / shank clusters only (no epicondyle or malleolus markers): the error names the closest set (the
+    Qualisys hybrid set), the roles it still needs with the labels it would accept or, for the knee / ankle of a
+    cluster-only set, the static calibration they need (roles that need the same, once), and the file's labels."""
     names = ["L_ASIS", "R_ASIS", "SACRUM", "L_THIGH_1", "L_SHANK_1", "L_HEEL", "L_MT_1", "R_HEEL"]
     with pytest.raises(InputError) as e:
         ms.detect(names, path="t.c3d")
     msg = e.value.one_line()
-    assert "closest 'helen-hayes-lower' still needs left knee (l_knjntln)" in msg
-    assert "left ankle (l_ankle)" in msg and "left toe (l_toe)" in msg
+    assert "closest 'cluster-hybrid' still needs left knee, right knee (the femoral epicondyle markers of a " \
+           "static calibration trial" in msg
+    assert "left ankle, right ankle (the malleolus markers" in msg and "left toe (L_MT_1 + L_MT_5)" in msg
+    assert msg.count("femoral epicondyle") == 1
     assert "L_THIGH_1" in msg and "--marker-map" in msg and msg.startswith("t.c3d: markers:")
     assert "\n" not in msg
 
@@ -227,3 +230,85 @@ def test_id_phases_and_stiffness_take_a_marker_map(shared, tmp_path):
         res = json.loads((out / "results.json").read_text())
         assert res["marker_map"] == {"name": "uwa", "description": f"marker map {p}", "file": str(p)}
         assert res.get("marker_set") == "uwa" if cmd == "id" else any("uwa marker set" in w for w in res["warnings"])
+
+
+_HYBRID_MAP = """
+name = "hybrid"
+[sides]
+left = "L_"
+right = "R_"
+[roles]
+asis = "{s}ASIS"
+sacrum = "SACRUM"
+knee_lateral = "{s}KNEE_LAT"
+knee_medial = "{s}KNEE_MED"
+ankle_lateral = "{s}ANK_LAT"
+ankle_medial = "{s}ANK_MED"
+heel = "{s}HEEL"
+toe = ["{s}MT_1", "{s}MT_5"]
+[static]
+file = "static.c3d"
+thigh = ["{s}THIGH_1", "{s}THIGH_2", "{s}THIGH_3", "{s}THIGH_4"]
+shank = ["{s}SHANK_1", "{s}SHANK_2", "{s}SHANK_3", "{s}SHANK_4"]
+"""
+
+
+def _hybrid_leg(side_y):
+    """Points of one leg standing (m, Z up): clusters, landmarks, foot."""
+    y = side_y
+    pts = {"THIGH_1": [0.05, y + 0.06, 0.75], "THIGH_2": [0.0, y + 0.08, 0.7], "THIGH_3": [0.06, y + 0.07, 0.62],
+           "THIGH_4": [0.01, y + 0.09, 0.58], "SHANK_1": [0.05, y + 0.06, 0.38], "SHANK_2": [0.0, y + 0.07, 0.33],
+           "SHANK_3": [0.05, y + 0.06, 0.25], "SHANK_4": [0.01, y + 0.07, 0.2], "KNEE_LAT": [0.0, y + 0.05, 0.5],
+           "KNEE_MED": [0.0, y - 0.05, 0.5], "ANK_LAT": [0.0, y + 0.035, 0.08], "ANK_MED": [0.01, y - 0.035, 0.09],
+           "HEEL": [-0.05, y, 0.05], "MT_1": [0.15, y - 0.03, 0.02], "MT_5": [0.14, y + 0.03, 0.02]}
+    return {k: np.asarray(v, dtype=float) for k, v in pts.items()}
+
+
+def test_marker_map_static_calibration_rebuilds_knee_and_ankle(tmp_path):
+    """Known answer (CAST through a marker map's [static] table): the static trial holds the clusters and the
+    epicondyle / malleolus markers; the walking trial only the clusters, each leg moved by known rigid motions.
+    With the map, detection is complete and the knee / ankle points are the true landmarks in every frame."""
+    from gaitlab.io.c3d import write_c3d
+    from gaitlab.trial import Trial
+
+    legs = {"L_": _hybrid_leg(0.1), "R_": _hybrid_leg(-0.1)}
+    pelvis = {"L_ASIS": [0.1, 0.12, 0.95], "R_ASIS": [0.1, -0.12, 0.95], "SACRUM": [-0.08, 0.0, 0.97]}
+    static = {f"{p}{k}": np.tile(v, (20, 1)) for p, leg in legs.items() for k, v in leg.items()}
+    static |= {k: np.tile(v, (20, 1)) for k, v in pelvis.items()}
+    write_c3d(Trial(point_rate=100.0, markers=static), tmp_path / "static.c3d")
+    (tmp_path / "map.toml").write_text(_HYBRID_MAP)
+    mm = ms.read_marker_map(tmp_path / "map.toml")
+    assert sorted(mm.calibration) == sorted(f"{p}{k}" for p in legs for k in ("KNEE_LAT", "KNEE_MED", "ANK_LAT",
+                                                                                  "ANK_MED"))
+    assert "static trial static.c3d" in mm.description
+    n = 30
+    ang = np.deg2rad(np.linspace(0, 40, n))
+    walk: dict[str, np.ndarray] = {}
+    truth: dict[str, np.ndarray] = {}
+    for p, leg in legs.items():
+        for k, v in leg.items():  # the leg swings about the y axis through the hip and walks forward
+            d = v - [0.0, 0.0, 0.9]
+            x = np.cos(ang) * d[0] + np.sin(ang) * d[2] + np.linspace(0, 1, n)
+            z = -np.sin(ang) * d[0] + np.cos(ang) * d[2] + 0.9
+            traj = np.column_stack([x, np.full(n, v[1]), z])
+            (truth if k in ("KNEE_LAT", "KNEE_MED", "ANK_LAT", "ANK_MED") else walk)[f"{p}{k}"] = traj
+    walk |= {k: np.tile(v, (n, 1)) + np.column_stack([np.linspace(0, 1, n), np.zeros((n, 2))])
+             for k, v in pelvis.items()}
+    with ms.using(mm):
+        det = ms.detect(list(walk))
+        assert det.name == "hybrid" and det.legs == ("left", "right")
+        out, _ = ms.canonical_markers(walk, "hybrid")
+    np.testing.assert_allclose(out["LKNE"], truth["L_KNEE_LAT"], atol=1e-6)
+    np.testing.assert_allclose(out["LKNE_2"], truth["L_KNEE_MED"], atol=1e-6)
+    np.testing.assert_allclose(out["RANK"], truth["R_ANK_LAT"], atol=1e-6)
+    np.testing.assert_allclose(out["RANK_2"], truth["R_ANK_MED"], atol=1e-6)
+    from gaitlab.kinematics import sagittal_kinematics
+
+    with ms.using(mm):  # through the kinematics route: the knee centre is the rebuilt epicondyles' midpoint
+        kin = sagittal_kinematics(walk, 100.0, progression="none")
+    assert kin.marker_set == "hybrid"
+    np.testing.assert_allclose(kin.joint_centres_3d["l_knee"], 0.5 * (truth["L_KNEE_LAT"] + truth["L_KNEE_MED"]),
+                               atol=1e-6)
+    with pytest.raises(InputError, match="cluster markers"):  # a cluster marker the static trial lacks
+        (tmp_path / "bad.toml").write_text(_HYBRID_MAP.replace("{s}THIGH_4", "{s}THIGH_9"))
+        ms.read_marker_map(tmp_path / "bad.toml")

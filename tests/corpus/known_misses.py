@@ -8,8 +8,8 @@ follows the code).
 
 from __future__ import annotations
 
-_REFUSED = ("no marker set gaitlab knows: phases (like id) refuses the trial, so no FF / MDF (the ankle angle "
-            "needs an ankle centre)")
+_REFUSED = ("no marker set is complete for a leg: phases (like id) refuses the trial, so no FF / MDF (the ankle "
+            "angle needs an ankle centre)")
 
 KNOWN: dict[str, dict[str, str]] = {
     # §3: joint-centre median <= 5 mm on every trial with the lab's virtual points (35 of 38 meet it)
@@ -41,11 +41,20 @@ KNOWN: dict[str, dict[str, str]] = {
     },
     # §5: a full stance for every foot with a clean plate stance (80 of 99 feet)
     "stance": {
-        "kgc__DM_ngait_og1.c3d": _REFUSED + " (NIH knee grand challenge: thigh / shank clusters, no epicondyle or "
-                                            "malleolus markers; needs the static calibration)",
-        "kgc__jw_ngait_og3.c3d": _REFUSED + " (NIH knee grand challenge clusters, as og1)",
-        "ktk__BTS.c3d": _REFUSED + " (BTS: no malleolus marker; labels l knee 1, l bar 1 / 2, l heel, l met)",
-        "pyc3dserver__Walking_Hybrid_1_1.c3d": _REFUSED + " (no knee joint-line, ankle or toe marker)",
+        "kgc__DM_ngait_og1.c3d": _REFUSED + " (closest set 'nih-kgc': pelvis, thigh / shank clusters, patella and "
+                                            "foot markers but no epicondyle or malleolus marker in any frame; the "
+                                            "subject's static trial DM_staticfor1.c3d is in AnyBody/knee-grand-"
+                                            "challenge-4th (TKA_AnyMoCap_MultiTrials/Subjects/gc6/Trials), not in the "
+                                            "shared data; with it a marker map's [static] table rebuilds them, CAST)",
+        "kgc__jw_ngait_og3.c3d": _REFUSED + " (closest set 'nih-kgc', as og1; no static trial of subject jw is listed "
+                                            "in the stored index of that repository)",
+        "ktk__BTS.c3d": _REFUSED + " (closest set 'bts': no lateral malleolus marker; labels l / r knee 1, LATT / "
+                                   "RATT, SCL1-2 / SCR1-2, bar 1 / 2, heel, met; no published rule places the ankle "
+                                   "centre from these alone)",
+        "pyc3dserver__Walking_Hybrid_1_1.c3d": _REFUSED + " (closest set 'cluster-hybrid': thigh / shank clusters "
+                                                          "L_THIGH_1-4 / L_SHANK_1-4 only, no knee or ankle landmark; "
+                                                          "the static trials Standing_Hybrid_1.c3d / _2.c3d of c3d.org "
+                                                          "sample 26 are not in the shared data)",
         "pyc3dserver__Walking_Hybrid_1_3.c3d": _REFUSED + " (as Walking_Hybrid_1_1)",
         "pyc3dserver__Walking_Hybrid_1_5.c3d": _REFUSED + " (as Walking_Hybrid_1_1)",
         "motonms__Walking1.c3d": "markers complete on frames 199-235 of 288 only (3.32-3.92 s at 60 Hz): the right "
