@@ -767,6 +767,8 @@ def _named_set(markers: Mapping[str, np.ndarray], name: str, hjc: str, hjc_param
     notes.append(det.note())
     if det.set.hip_regression == "davis" and hjc == "harrington":
         hjc, hjc_params = "davis", {"leg_length": dict(det.set.leg_length or {})}
+    if hjc == "harrington" and any(k.endswith(" hip") for k in det.used):  # the set's (lab's) own hip centres
+        hjc = "set"
     return canon, "pig", hjc, hjc_params
 
 
@@ -850,6 +852,9 @@ def _hip_centres(rot: Mapping[str, np.ndarray], ms: str, legs: tuple[str, ...],
     if hjc == "harrington":
         hips = hjc_harrington(la, ra, mid_psis)
         notes.append("hip joint centres: Harrington et al. 2007 regression (PW, PD)")
+    elif hjc == "set":  # a gaitlab.markersets set's per-side 'hip' points (the lab's calibration)
+        hips = {side: rot[markersets.CANONICAL["hip"].format(s=side[0].upper())] for side in legs}
+        notes.append("hip joint centres: the marker set's own (the lab's calibration in the file)")
     elif hjc == "davis":
         if not hjc_params or "leg_length" not in hjc_params:
             raise InputError(path, "hjc='davis' needs hjc_params['leg_length'] = {'left': m, 'right': m}",

@@ -10,7 +10,9 @@ exist), so the route, its hip regression and its checks are the same for every s
 Roles (:data:`ROLES`), per side unless noted: ``asis``; ``psis`` or the single ``sacrum``; ``knee`` and
 ``ankle`` (lateral + medial markers, or lateral only: in the sagittal plane the lateral marker projects
 near the joint centre); ``heel``; ``toe`` (second metatarsal head, or the mean of the first and fifth);
-optional ``trunk`` (single).  The hip centre comes from a named regression (:data:`HIP_REGRESSIONS`).
+optional ``trunk`` (single).  The hip centre comes from a named regression (:data:`HIP_REGRESSIONS`), or from
+the set's optional per-side ``hip`` role where the file holds the lab's own hip centre (the UWA model's
+functional one).
 """
 
 from __future__ import annotations
@@ -29,7 +31,7 @@ from gaitlab.errors import InputError
 
 SIDES = ("left", "right")
 #: Roles of a marker set; ``sacrum`` and ``trunk`` are single markers, the others one per side.
-ROLES = ("asis", "psis", "sacrum", "knee", "ankle", "heel", "toe", "trunk")
+ROLES = ("asis", "psis", "sacrum", "knee", "ankle", "heel", "toe", "trunk", "hip")
 SINGLE_ROLES = ("sacrum", "trunk")
 #: Roles every leg needs (besides the pelvis: both ASIS and both PSIS or the sacrum).
 LEG_ROLES = ("knee", "ankle", "heel", "toe")
@@ -40,7 +42,7 @@ HIP_REGRESSIONS = ("harrington", "davis")
 #: Plug-in Gait labels each role is written to for the kinematics route (``{s}`` = L / R); a second knee /
 #: ankle marker (the medial one) goes to ``*_2``, which the route averages with the first.
 CANONICAL = {"asis": "{s}ASI", "psis": "{s}PSI", "sacrum": "SACR", "knee": "{s}KNE", "ankle": "{s}ANK",
-             "heel": "{s}HEE", "toe": "{s}TOE", "trunk": "C7"}
+             "heel": "{s}HEE", "toe": "{s}TOE", "trunk": "C7", "hip": "{s}HJC_set"}
 
 #: A role's alternatives: each a tuple of labels whose mean is the role's point; the first alternative
 #: whose labels are all present wins.  ``{s}`` is the side prefix of the set.
@@ -82,11 +84,12 @@ SETS: dict[str, MarkerSet] = {s.name: s for s in (
     MarkerSet("uwa-reltech", "UWA lower-body model (Besier et al. 2003, J. Biomech. 36:1159-1168): thigh / shank "
               "triads TH1-3 / TB1-3 carrying the static trial's femoral condyles and malleoli (PROCESSING "
               "*RelTech, rebuilt by CAST: gaitlab.io.reltech -> {s}LFC_cast ...; knee centre on the helical knee "
-              "axis), ASI, PSI / SACR, CAL, MT1 + MT5",
+              "axis; hip centre the model's functional one, OptimalHip in the pelvis), ASI, PSI / SACR, CAL, "
+              "MT1 + MT5",
               {"asis": (("{s}ASI",),), "psis": (("{s}PSI",),), "sacrum": (("SACR",),),
                "knee": (("{s}KJC_cast",), ("{s}LFC_cast", "{s}MFC_cast")),
                "ankle": (("{s}LMAL_cast", "{s}MMAL_cast"),), "heel": (("{s}CAL",),),
-               "toe": (("{s}MT1", "{s}MT5"),), "trunk": (("C7",),)}),
+               "toe": (("{s}MT1", "{s}MT5"),), "trunk": (("C7",),), "hip": (("{s}HJC_cast",),)}),
     MarkerSet("ior", "IORgait / CAST anatomical landmarks (Cappozzo et al. 1995, Clin. Biomech. 10:171-178; "
               "Leardini et al. 2007, Gait Posture 26:560-571): ASIS, PSIS, lateral / medial epicondyles (LE, "
               "ME), malleoli (LM, MM), calcaneus (CA), first / fifth metatarsal heads (IMH, VMH)",
@@ -202,6 +205,10 @@ def _roles_found(ms: MarkerSet, lut: Mapping[str, str]) -> tuple[dict[str, tuple
     trunk = _find(lut, ms.labels("trunk", "left"))
     if trunk:
         used["trunk"] = trunk
+    for side in legs:  # optional: the set's own hip centre (the lab's calibration), used instead of a regression
+        hip = _find(lut, ms.labels("hip", side))
+        if hip:
+            used[f"{side} hip"] = hip
     return used, legs, missing
 
 

@@ -231,3 +231,19 @@ def test_functional_centre_of_a_known_hinge():
     np.testing.assert_allclose(local[:, 1], local[0, 1], atol=1e-9)
     with pytest.raises(ValueError):
         cal.functional_centre(th[0], th[:5], sh[0], sh[:5])
+
+
+def test_uwa_optimal_hip_in_the_pelvis_frame():
+    """Known answer: a level pelvis facing +X (Y left, Z up), mid-ASIS (0.1, 0, 1.0); the UWA pelvis frame is x
+    forward, y up, z right, so LOptimalHip = (-40, -105, -92) mm lies at (0.06, 0.092, 0.895) m.  With only SACR
+    (no PSIS pair) the same; without OptimalHip = 1, nothing."""
+    n = 4
+    m = {"LASI": [0.1, 0.12, 1.0], "RASI": [0.1, -0.12, 1.0], "LPSI": [-0.08, 0.05, 1.0], "RPSI": [-0.08, -0.05, 1.0]}
+    markers = {k: np.tile(v, (n, 1)) for k, v in m.items()}
+    proc = {"OptimalHip": [1.0], "LOptimalHipX": [-40.0], "LOptimalHipY": [-105.0], "LOptimalHipZ": [-92.0]}
+    np.testing.assert_allclose(reltech.optimal_hip(proc, markers, "L", 1e-3), np.tile([0.06, 0.092, 0.895], (n, 1)),
+                               atol=1e-12)
+    sacr = {"LASI": markers["LASI"], "RASI": markers["RASI"], "SACR": np.tile([-0.08, 0.0, 1.0], (n, 1))}
+    np.testing.assert_allclose(reltech.optimal_hip(proc, sacr, "L", 1e-3)[0], [0.06, 0.092, 0.895], atol=1e-12)
+    assert reltech.optimal_hip({**proc, "OptimalHip": [0.0]}, markers, "L", 1e-3) is None
+    assert reltech.optimal_hip(proc, markers, "R", 1e-3) is None

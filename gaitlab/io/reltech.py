@@ -59,6 +59,30 @@ def _flag(proc: Mapping[str, Any], name: str) -> float:
         return 0.0
 
 
+def optimal_hip(proc: Mapping[str, Any], markers: Mapping[str, np.ndarray], side: str, to_m: float
+                ) -> np.ndarray | None:
+    """The UWA model's functional hip centre (``OptimalHip`` = 1: ``{s}OptimalHip`` in the pelvis frame), (n, 3) m.
+
+    The model's pelvis (UWALBDynamic.mod): origin the mid-ASIS, ``[PELO, RASI - LASI, SACR - PELO, zyx]``
+    (:func:`gaitlab.calibration.segment_frame`), SACR the mid-PSIS where both PSIS markers exist, else the SACR
+    marker.  None when the file's ``OptimalHip`` is not 1 or the parameter / a pelvis marker is missing.
+    """
+    local = _vector(proc, f"{side}OptimalHip")
+    lut = {k.upper(): k for k in markers}
+    if _flag(proc, "OptimalHip") != 1.0 or local is None or not {"LASI", "RASI"} <= set(lut):
+        return None
+    la, ra = (np.asarray(markers[lut[k]], dtype=float) for k in ("LASI", "RASI"))
+    if {"LPSI", "RPSI"} <= set(lut):
+        sacr = 0.5 * (np.asarray(markers[lut["LPSI"]], dtype=float) + np.asarray(markers[lut["RPSI"]], dtype=float))
+    elif "SACR" in lut:
+        sacr = np.asarray(markers[lut["SACR"]], dtype=float)
+    else:
+        return None
+    pelo = 0.5 * (la + ra)
+    o, axes = calibration.segment_frame(pelo, ra - la, sacr - pelo, "zyx")
+    return calibration.to_global(o, axes, local * to_m)
+
+
 def uwa_landmarks(params: Mapping[str, Any], markers: Mapping[str, np.ndarray], to_m: float,
                   notes: list[str] | None = None) -> dict[str, np.ndarray]:
     """The UWA calibration landmarks rebuilt in every frame, plus each side's knee centre.
@@ -78,7 +102,8 @@ def uwa_landmarks(params: Mapping[str, Any], markers: Mapping[str, np.ndarray], 
     -------
     label -> (n, 3) m, the file's lab frame: ``{s}LFC_cast``, ``{s}MFC_cast``, ``{s}LMAL_cast``, ``{s}MMAL_cast``
     and ``{s}KJC_cast`` (the condyle midpoint, projected on the helical knee axis ``{s}KHA1`` - ``{s}KHA2`` when
-    the file's ``HelicalKnee`` is 1 or 2, as the UWA model does); empty without UWA parameters.  NaN in frames
+    the file's ``HelicalKnee`` is 1 or 2, as the UWA model does), ``{s}HJC_cast`` (:func:`optimal_hip`) where the
+    file has it; empty without UWA parameters.  NaN in frames
     where a triad marker is missing.
     """
     proc = params.get("PROCESSING") or {}
@@ -105,6 +130,9 @@ def uwa_landmarks(params: Mapping[str, Any], markers: Mapping[str, np.ndarray], 
         for name in ("LFC", "MFC", "LMAL", "MMAL"):
             out[f"{s}{name}{SUFFIX}"] = pts[name]
         out[f"{s}KJC{SUFFIX}"] = kjc
+        hjc = optimal_hip(proc, markers, s, to_m)
+        if hjc is not None:
+            out[f"{s}HJC{SUFFIX}"] = hjc
         if notes is not None:
             shift = np.nanmedian(np.linalg.norm(kjc - 0.5 * (pts["LFC"] + pts["MFC"]), axis=1)) * 1000.0
             notes.append(f"{s} condyles, malleoli and knee centre rebuilt from the UWA static calibration in "
