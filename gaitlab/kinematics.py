@@ -767,8 +767,8 @@ def _named_set(markers: Mapping[str, np.ndarray], name: str, hjc: str, hjc_param
     notes.append(det.note())
     if det.set.hip_regression == "davis" and hjc == "harrington":
         hjc, hjc_params = "davis", {"leg_length": dict(det.set.leg_length or {})}
-    if hjc == "harrington" and any(k.endswith(" hip") for k in det.used):  # the set's (lab's) own hip centres
-        hjc = "set"
+    if hjc == "harrington" and all(f"{side} hip" in det.used for side in det.legs):
+        hjc = "set"  # every leg has the set's (the lab's) own hip centre
     return canon, "pig", hjc, hjc_params
 
 

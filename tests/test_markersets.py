@@ -312,3 +312,23 @@ def test_marker_map_static_calibration_rebuilds_knee_and_ankle(tmp_path):
     with pytest.raises(InputError, match="cluster markers"):  # a cluster marker the static trial lacks
         (tmp_path / "bad.toml").write_text(_HYBRID_MAP.replace("{s}THIGH_4", "{s}THIGH_9"))
         ms.read_marker_map(tmp_path / "bad.toml")
+
+
+def test_uwa_set_uses_the_labs_hip_knee_and_ankle(shared):
+    """motonms__Fast_Walking.c3d through the kinematics route: set 'uwa-reltech'; the hip, knee and ankle centres
+    are exactly the UWA model's (rebuilt from PROCESSING by the reader): OptimalHip in the pelvis, the knee on
+    the helical axis, the malleoli midpoint -- not Harrington's hip (18 / 33 mm away on this trial)."""
+    from gaitlab.io.read import read_trial
+    from gaitlab.kinematics import apply_rotation, sagittal_kinematics
+
+    trial = read_trial(shared("corpus", "motonms__Fast_Walking.c3d"))
+    m = trial.markers
+    kin = sagittal_kinematics(m, trial.point_rate)
+    assert kin.marker_set == "uwa-reltech" and kin.legs == ("left", "right")
+    assert any("marker set's own" in n for n in kin.notes)
+    for s in "LR":
+        want = {"hip": m[f"{s}HJC_cast"], "knee": m[f"{s}KJC_cast"],
+                "ankle": 0.5 * (m[f"{s}LMAL_cast"] + m[f"{s}MMAL_cast"])}
+        for joint, pts in want.items():
+            np.testing.assert_allclose(kin.joint_centres_3d[f"{s.lower()}_{joint}"],
+                                       apply_rotation(pts, kin.rotation), atol=1e-12, equal_nan=True)
