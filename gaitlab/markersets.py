@@ -109,9 +109,12 @@ SETS: dict[str, MarkerSet] = {s.name: s for s in (
               prefixes={"left": "L.", "right": "R."}),
     MarkerSet("nih-kgc", "NIH knee grand challenge set (Fregly et al. 2012, J. Orthop. Res. 30:503-513; Vicon "
               "Nexus, AnyBody AMMR): LAsis / LPsis, thigh and shank clusters (LThighSuperior / Inferior / Lateral, "
-              "LShankSuperior / Inferior / Lateral), LPatella, LHeel, LToe and midfoot markers; no epicondyle or "
-              "malleolus marker in the walking trials",
+              "LShankSuperior / Inferior / Lateral), LPatella, LHeel, LToe and midfoot markers; the epicondyle / "
+              "malleolus markers LKneeLateral / LKneeMedial / LAnkleLateral / LAnkleMedial only in the static trial "
+              "(AnyBody/knee-grand-challenge-4th MarkerProtocol.GC6.any)",
               {"asis": (("{s}Asis",),), "psis": (("{s}Psis",),), "sacrum": (("Sacral",),),
+               "knee": (("{s}KneeLateral", "{s}KneeMedial"), ("{s}KneeLateral",)),
+               "ankle": (("{s}AnkleLateral", "{s}AnkleMedial"), ("{s}AnkleLateral",)),
                "heel": (("{s}Heel",),), "toe": (("{s}Toe",),)},
               needs={"knee": _STATIC_NEEDS.format(joint="knee", landmarks="femoral epicondyle", segments="thigh"),
                      "ankle": _STATIC_NEEDS.format(joint="ankle", landmarks="malleolus", segments="shank")}),

@@ -332,3 +332,19 @@ def test_uwa_set_uses_the_labs_hip_knee_and_ankle(shared):
         for joint, pts in want.items():
             np.testing.assert_allclose(kin.joint_centres_3d[f"{s.lower()}_{joint}"],
                                        apply_rotation(pts, kin.rotation), atol=1e-12, equal_nan=True)
+
+
+def test_nih_kgc_walking_trial_names_the_static_landmarks():
+    """The NIH knee grand challenge walking labels (clusters, no epicondyle / malleolus marker): set 'nih-kgc' is
+    the closest and the error names the static-trial landmarks (LKneeLateral ...) and the static calibration
+    they need; with those landmarks present the set is complete."""
+    names = [f"{s}{m}" for s in "LR" for m in ("Asis", "Psis", "ThighSuperior", "ThighInferior", "ThighLateral",
+                                               "ShankSuperior", "ShankInferior", "ShankLateral", "Heel", "Toe")]
+    with pytest.raises(InputError) as e:
+        ms.detect(names)
+    msg = e.value.one_line()
+    assert "closest 'nih-kgc' still needs left knee" in msg and "LKneeLateral + LKneeMedial" in msg
+    assert "static calibration trial" in msg
+    full = names + [f"{s}{m}" for s in "LR" for m in ("KneeLateral", "KneeMedial", "AnkleLateral", "AnkleMedial")]
+    det = ms.detect(full)
+    assert det.name == "nih-kgc" and det.used["left knee"] == ("LKneeLateral", "LKneeMedial")
