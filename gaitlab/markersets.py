@@ -285,7 +285,15 @@ def get(name: str) -> MarkerSet:
 
 def calibrated(ms: MarkerSet, lut: Mapping[str, str]) -> list[str]:
     """The landmarks of ``ms``'s static calibration a trial can rebuild: those whose cluster has at least
-    three markers among the trial's labels (``lut``: upper-case label -> label)."""
+    three markers among the trial's labels.
+
+    Parameters
+    ----------
+    ms
+        The set (its :attr:`MarkerSet.calibration`).
+    lut
+        The trial's labels, upper case -> as spelled.
+    """
     return [lab for lab, (cluster, _, _) in ms.calibration.items()
             if sum(c.upper() in lut for c in cluster) >= MIN_CLUSTER_MARKERS]
 

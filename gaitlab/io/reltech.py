@@ -66,6 +66,17 @@ def optimal_hip(proc: Mapping[str, Any], markers: Mapping[str, np.ndarray], side
     The model's pelvis (UWALBDynamic.mod): origin the mid-ASIS, ``[PELO, RASI - LASI, SACR - PELO, zyx]``
     (:func:`gaitlab.calibration.segment_frame`), SACR the mid-PSIS where both PSIS markers exist, else the SACR
     marker.  None when the file's ``OptimalHip`` is not 1 or the parameter / a pelvis marker is missing.
+
+    Parameters
+    ----------
+    proc
+        The C3D's ``PROCESSING`` parameters (name -> value).
+    markers
+        label -> (n, 3) m, the file's lab frame (LASI, RASI, LPSI + RPSI or SACR).
+    side
+        ``"L"`` or ``"R"``.
+    to_m
+        Metres per point unit (the parameter is in the file's point unit).
     """
     local = _vector(proc, f"{side}OptimalHip")
     lut = {k.upper(): k for k in markers}
