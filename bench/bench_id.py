@@ -34,8 +34,9 @@ LOOP_FRAMES = 5000
 
 
 def _compute(trial, cutoff: float | None) -> dict:
-    """The id stage's computation (:func:`gaitlab.stages.id.compute`, gaitlab preset) on an in-memory trial."""
-    from gaitlab.stages.id import PRESETS, compute
+    """The id stage's computation (:func:`gaitlab.dynamics.compute`, gaitlab preset) on an in-memory trial."""
+    from gaitlab.dynamics import compute
+    from gaitlab.model.presets import PRESETS
 
     res = compute(trial, PRESETS["gaitlab"], cutoff, float(trial.subject.mass)).result
     return {"moment": res.moment, "power": res.power}
@@ -52,10 +53,10 @@ def _pig_route() -> dict:
     import numpy as np
 
     from gaitlab import datasets
-    from gaitlab.dynamics import rnea_batch
+    from gaitlab.dynamics import compute, rnea_batch
     from gaitlab.errors import DatasetMissing
     from gaitlab.io.read import read_trial
-    from gaitlab.stages.id import PRESETS, compute
+    from gaitlab.model.presets import PRESETS
 
     entry = {"unit": "us/frame"}
     try:

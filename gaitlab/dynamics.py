@@ -13,6 +13,8 @@ Public API
 * :func:`foot_loads` — the plate loads of a trial per foot, filtered like the markers;
   :func:`events_from_contacts`.
 * :func:`phase_intervals`, :func:`prosthesis_effect` — summaries of ID results by gait phase.
+* :func:`compute` -> :class:`Computation` — the id stage's computation on a trial in memory: model
+  kinematics (:func:`gaitlab.kinematics.model_kinematics`), :func:`foot_loads`, :func:`inverse_dynamics`.
 
 Method
 ------
@@ -46,6 +48,8 @@ import numpy as np
 from gaitlab.errors import InputError
 from gaitlab.events import CONTACT_THRESHOLD_N
 from gaitlab.events import contact_runs as contacts
+from gaitlab.kinematics import model_kinematics, sagittal
+from gaitlab.model.presets import Preset
 from gaitlab.model.prosthesis import prosthesis_checks, prosthesis_parameters
 from gaitlab.model.sagittal import JOINTS, SagittalModel, build_model
 from gaitlab.signal import butter_lowpass, leg2d_filter
@@ -753,3 +757,95 @@ def prosthesis_dynamics(model: SagittalModel, intact: IDResult, loads: Mapping[s
     warnings = [] if effect["swing_intervals"] else [
         "no complete swing (Foot Off -> Foot Strike) of the prosthesis side: no swing change"]
     return pros, effect, prosthesis_checks(effect), warnings
+
+
+# ----------------------------------------------------------------------------- a trial
+@dataclass
+class Computation:
+    """What the id stage computes from one trial, before tables, figures and summaries.
+
+    Attributes
+    ----------
+    model
+        The fitted :class:`gaitlab.model.sagittal.SagittalModel`.
+    time
+        (n,) s of the analysed ``frames``.
+    frames
+        The analysed frames of the trial.
+    loads
+        Per foot (``"left"`` / ``"right"``), lab frame, N and N·m about the lab origin.
+    contacts
+        The plate contacts (``start`` / ``stop`` indices into the analysed frames).
+    result
+        The :class:`IDResult` (its ``q``, ``qd``, ``qdd`` are the model's kinematics).
+    cutoff, cutoff_source
+        The low-pass cutoff, Hz, and where it came from (preset, option, residual analysis).
+    marker_set
+        The marker set the kinematics used.
+    notes
+        Notes of the kinematics and the loads, for results.json.
+    rotation
+        (3, 3) lab -> progression frame, or None (see :func:`gaitlab.kinematics.sagittal`).
+    centres_3d
+        The measured joint centres, ``"l_knee"`` ... (n, 3) m, lab frame.
+    """
+
+    model: SagittalModel
+    time: np.ndarray
+    frames: slice
+    loads: dict[str, FootLoad]
+    contacts: list[dict]
+    result: IDResult
+    cutoff: float
+    cutoff_source: str
+    marker_set: str
+    notes: list[str]
+    rotation: np.ndarray | None = None
+    centres_3d: dict[str, np.ndarray] = field(default_factory=dict)
+
+    def model_centres(self) -> dict[str, np.ndarray]:
+        """The model's joint centres (forward kinematics of q): ``"pelvis"``, ``"l_hip"``, ``"l_knee"``, ...
+        (n, 2) m, sagittal frame (lab after :attr:`rotation`)."""
+        fk = self.model.joint_centres(self.result.q)
+        return {k: v for k, v in fk.items() if not k.startswith("theta")}
+
+    def measured_centres(self) -> dict[str, np.ndarray]:
+        """The measured joint centres the model was fitted to, ``"l_knee"`` ... (n, 2) m, sagittal frame."""
+        return {k: sagittal(v, self.rotation)[self.frames] for k, v in self.centres_3d.items()}
+
+
+def compute(trial: Any, pre: Preset, cutoff: float | None, body_mass: float, src: str | None = None,
+            preset_name: str = "gaitlab") -> Computation:
+    """The stage's computation on a trial in memory: model kinematics, plate loads per foot, batched ID.
+
+    :func:`gaitlab.stages.id.run`, :mod:`gaitlab.io.ankle` and ``bench/bench_id.py`` call this.
+
+    Parameters
+    ----------
+    trial
+        A :class:`gaitlab.trial.Trial` (SI units, lab frame).
+    pre
+        The model preset (:data:`gaitlab.model.presets.PRESETS`).
+    cutoff
+        Low-pass cutoff, Hz; ``None`` for the preset's (or residual analysis).
+    body_mass
+        kg.
+    src
+        The input's path, for messages.
+    preset_name
+        The preset's name (not used by the computation; the id stage passes it).
+    """
+    mk = model_kinematics(trial, pre, cutoff, body_mass, src)
+    t = trial.time[mk.frames]
+    loads, contacts, lnotes = foot_loads(trial, mk.model.legs, t, mk.feet, pre.filter, mk.cutoff, src,
+                                         rotation=mk.rotation, frames=mk.frames)
+    start = mk.frames.start or 0
+    if mk.frames != slice(None):
+        for c in contacts:  # contact indices relative to the analysed frames
+            c["start"], c["stop"] = max(0, c["start"] - start), max(0, min(t.size, c["stop"] - start))
+    # the leg2d route lists its own notes after the loads', the marker route before
+    notes = lnotes + mk.notes if mk.marker_set == "leg2d" and mk.rotation is None else mk.notes + lnotes
+    res = inverse_dynamics(mk.model, mk.q, mk.qd, mk.qdd, loads, time=t)
+    return Computation(model=mk.model, time=t, frames=mk.frames, loads=loads, contacts=contacts, result=res,
+                       cutoff=mk.cutoff, cutoff_source=mk.cutoff_source, marker_set=mk.marker_set, notes=list(notes),
+                       rotation=mk.rotation, centres_3d=mk.centres_3d)

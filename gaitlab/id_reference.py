@@ -15,7 +15,7 @@ import pandas as pd
 from gaitlab.dynamics import IDResult
 from gaitlab.errors import InputError
 from gaitlab.io.tables import read_leg2d_reference
-from gaitlab.kinematics import MIN_FRAMES
+from gaitlab.kinematics import MIN_FRAMES, sagittal
 from gaitlab.signal import butter_lowpass
 
 JOINTS = ("hip", "knee", "ankle")
@@ -192,12 +192,6 @@ def lab_centres(trial: Any) -> dict[str, tuple[str, np.ndarray]]:
             if hit is not None and np.isfinite(np.asarray(hit[1], dtype=float)).any():
                 out[f"{side[0]}_{joint}"] = (hit[0], np.asarray(hit[1], dtype=float))
     return out
-
-
-def sagittal(points: np.ndarray, rotation: np.ndarray | None) -> np.ndarray:
-    """(n, 3) lab points -> (n, 2) (x, z) m in the sagittal frame of the kinematics (after ``rotation``)."""
-    p = np.asarray(points, dtype=float)
-    return (p if rotation is None else p @ np.asarray(rotation).T)[:, [0, 2]]
 
 
 def centre_distances(model_centres: dict[str, np.ndarray], lab: dict[str, tuple[str, np.ndarray]],

@@ -212,6 +212,20 @@ def apply_rotation(x: np.ndarray, R: np.ndarray) -> np.ndarray:
     return np.asarray(x, dtype=float) @ np.asarray(R, dtype=float).T
 
 
+def sagittal(points: np.ndarray, rotation: np.ndarray | None) -> np.ndarray:
+    """(n, 3) lab points -> (n, 2) (x, z) m in the sagittal frame of the kinematics (after ``rotation``).
+
+    Parameters
+    ----------
+    points
+        (n, 3) m, lab frame.
+    rotation
+        (3, 3) lab -> progression frame (:func:`progression_rotation`), or None when the lab x is the progression.
+    """
+    p = np.asarray(points, dtype=float)
+    return (p if rotation is None else p @ np.asarray(rotation).T)[:, [0, 2]]
+
+
 # ----------------------------------------------------------------------------- hip joint centre
 
 

@@ -4,7 +4,7 @@
 ``{l,r}_ankle_angle`` rad dorsiflexion +, ``{l,r}_ankle_moment`` N·m internal plantarflexion +;
 ``events.csv``; ``results.json`` with ``mass``) or any recording / trial directory
 :func:`gaitlab.io.read.read_trial` reads (Plug-in Gait ankle angles and moments when present, else
-computed by the id stage's :func:`gaitlab.stages.id.compute`) into :class:`gaitlab.phases.Kinetics`;
+computed like the id stage, :func:`gaitlab.dynamics.compute`) into :class:`gaitlab.phases.Kinetics`;
 :func:`read_strides` adds the HS / TO events and the stride table both stages start from;
 :func:`read_phases_table` reads a phases stage's ``phases.csv``.
 """
@@ -20,6 +20,7 @@ import pandas as pd
 from gaitlab import events as ev
 from gaitlab import markersets
 from gaitlab import phases as ph
+from gaitlab.dynamics import compute as id_compute  # the one kinematics + kinetics entry (model, loads, ID)
 from gaitlab.errors import InputError
 from gaitlab.id_reference import pig_body_mass
 from gaitlab.io.events import dropped_labels_text, empty_events, read_events_csv
@@ -28,7 +29,6 @@ from gaitlab.io.tables import read_gaitmap_imu
 from gaitlab.markersets import MarkerSet
 from gaitlab.model.presets import PRESETS
 from gaitlab.phases import STRIDE_COLUMNS, Kinetics
-from gaitlab.stages.id import compute as id_compute  # the one kinematics + kinetics entry (model, loads, ID)
 from gaitlab.trial import WALKING_MASS_RANGE_KG, Trial
 
 SIDE_LETTER = {"left": "l", "right": "r"}

@@ -95,7 +95,7 @@ def centres_figure(path: Path, model: dict[str, np.ndarray], measured: dict[str,
                    lab: dict[str, np.ndarray], contacts: list[dict], legs: tuple[str, ...]) -> dict:
     """The model's joint centres (and the measured and lab centres) drawn on one frame, sagittal plane.
 
-    ``model``: :meth:`gaitlab.stages.id.Computation.model_centres`; ``measured``, ``lab``: ``"l_knee"`` ... (n, 2)
+    ``model``: :meth:`gaitlab.dynamics.Computation.model_centres`; ``measured``, ``lab``: ``"l_knee"`` ... (n, 2)
     m in the same frame; the frame drawn is the middle of the first plate contact (else of the record).
     """
     import matplotlib  # heavy: imported when figures are drawn

@@ -25,7 +25,6 @@ centres, sagittal and lab frame), ``results.json``, ``moments.png``, ``powers.pn
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -33,7 +32,7 @@ import numpy as np
 import pandas as pd
 
 from gaitlab import dynamics, markersets
-from gaitlab.dynamics import FootLoad, events_from_contacts, foot_loads, inverse_dynamics, joint_summary
+from gaitlab.dynamics import Computation, compute, events_from_contacts, joint_summary
 from gaitlab.errors import InputError
 from gaitlab.id_config import IDConfig
 from gaitlab.id_reference import (
@@ -45,16 +44,14 @@ from gaitlab.id_reference import (
     lab_checks,
     reference_checks,
     reference_file,
-    sagittal,
 )
 from gaitlab.id_result import IDResult
 from gaitlab.io.atomic import write_csv
 from gaitlab.io.id_figures import centres_figure, id_figures
 from gaitlab.io.read import read_trial
-from gaitlab.kinematics import MIN_FRAMES, model_kinematics
-from gaitlab.model.presets import PRESETS, Preset
+from gaitlab.kinematics import MIN_FRAMES, sagittal
+from gaitlab.model.presets import PRESETS
 from gaitlab.model.prosthesis import PROSTHESIS_EXTRA_MASS_KG
-from gaitlab.model.sagittal import SagittalModel
 from gaitlab.opensim_id import OPENSIM_SETUP_CUTOFF_HZ, run_opensim_id
 from gaitlab.results import OMIT
 
@@ -66,62 +63,6 @@ CENTRES_CAPTION = ("Joint centres of the model (forward kinematics of the fitted
                    "sagittal frame (without sliding hips both hips are the model's one hip point), "
                    "{side}_{joint}_lab_x / _y / _z m in the lab (y from the measured centre).")
 QUANTITIES = ("angle", "velocity", "moment", "power")
-
-
-@dataclass
-class Computation:
-    """What the id stage computes from one trial, before tables, figures and summaries.
-
-    ``time`` (n,) s of the analysed ``frames``; ``loads`` per foot (lab frame, N and N·m about the lab
-    origin); ``contacts`` the plate contacts (indices into the analysed frames); ``result`` the
-    :class:`gaitlab.dynamics.IDResult` (its ``q``, ``qd``, ``qdd`` are the model's kinematics).
-    """
-
-    model: SagittalModel
-    time: np.ndarray
-    frames: slice
-    loads: dict[str, FootLoad]
-    contacts: list[dict]
-    result: dynamics.IDResult
-    cutoff: float
-    cutoff_source: str
-    marker_set: str
-    notes: list[str]
-    rotation: np.ndarray | None = None
-    centres_3d: dict[str, np.ndarray] = field(default_factory=dict)
-
-    def model_centres(self) -> dict[str, np.ndarray]:
-        """The model's joint centres (forward kinematics of q): ``"pelvis"``, ``"l_hip"``, ``"l_knee"``, ...
-        (n, 2) m, sagittal frame (lab after :attr:`rotation`)."""
-        fk = self.model.joint_centres(self.result.q)
-        return {k: v for k, v in fk.items() if not k.startswith("theta")}
-
-    def measured_centres(self) -> dict[str, np.ndarray]:
-        """The measured joint centres the model was fitted to, ``"l_knee"`` ... (n, 2) m, sagittal frame."""
-        return {k: sagittal(v, self.rotation)[self.frames] for k, v in self.centres_3d.items()}
-
-
-def compute(trial: Any, pre: Preset, cutoff: float | None, body_mass: float, src: str | None = None,
-            preset_name: str = "gaitlab") -> Computation:
-    """The stage's computation on a trial in memory: model kinematics, plate loads per foot, batched ID.
-
-    ``cutoff`` Hz, ``None`` for the preset's (or residual analysis); ``body_mass`` kg; ``src`` the input's path
-    for messages.  :func:`run` and ``bench/bench_id.py`` both call this.
-    """
-    mk = model_kinematics(trial, pre, cutoff, body_mass, src)
-    t = trial.time[mk.frames]
-    loads, contacts, lnotes = foot_loads(trial, mk.model.legs, t, mk.feet, pre.filter, mk.cutoff, src,
-                                         rotation=mk.rotation, frames=mk.frames)
-    start = mk.frames.start or 0
-    if mk.frames != slice(None):
-        for c in contacts:  # contact indices relative to the analysed frames
-            c["start"], c["stop"] = max(0, c["start"] - start), max(0, min(t.size, c["stop"] - start))
-    # the leg2d route lists its own notes after the loads', the marker route before
-    notes = lnotes + mk.notes if mk.marker_set == "leg2d" and mk.rotation is None else mk.notes + lnotes
-    res = inverse_dynamics(mk.model, mk.q, mk.qd, mk.qdd, loads, time=t)
-    return Computation(model=mk.model, time=t, frames=mk.frames, loads=loads, contacts=contacts, result=res,
-                       cutoff=mk.cutoff, cutoff_source=mk.cutoff_source, marker_set=mk.marker_set, notes=list(notes),
-                       rotation=mk.rotation, centres_3d=mk.centres_3d)
 
 
 # ============================================================================ OpenSim route
