@@ -37,11 +37,11 @@ from gaitlab.errors import DatasetMissing, GaitlabError, InputError
 from gaitlab.io.atomic import atomic_write_text, write_json
 from gaitlab.io.read import read_trial
 from gaitlab.kinematics import detect_marker_set
+from gaitlab.model.anthropometry import WALKING_MASS_RANGE_KG
 from gaitlab.stages import id as id_stage
 from gaitlab.stages import ingest as ingest_stage
 from gaitlab.stages import phases as phases_stage
 from gaitlab.stages import stiffness as stiffness_stage
-from gaitlab.trial import WALKING_MASS_RANGE_KG
 
 #: The installed gaitlab package: a crash is located at its innermost frame inside it (not by a substring of the
 #: path, which a checkout folder named "gaitlab" also matches).
@@ -254,7 +254,7 @@ def file_mass(info: dict[str, Any]) -> float | None:
     m = (info.get("subject") or {}).get("mass")
     if m is None or not (isinstance(m, int | float) and math.isfinite(m)):
         return None
-    lo, hi = WALKING_MASS_RANGE_KG  # the range the kinetics stages accept (gaitlab.trial)
+    lo, hi = WALKING_MASS_RANGE_KG  # the range the kinetics stages accept (gaitlab.model.anthropometry)
     return float(m) if lo <= m <= hi else None
 
 

@@ -70,6 +70,9 @@ MARKER_EVENT_FOUND_PCT = 90.0
 #: (issue 4 §1; the data MANIFEST's rule "mask COP with |Fz| > ~20 N": below it the COP of Nexus /
 #: ezc3d exports is noise).  Every reader, stage and method that needs it imports this name.
 CONTACT_THRESHOLD_N = 20.0
+#: Hysteresis of the plate-contact Schmitt trigger, N: a contact ends below ``CONTACT_THRESHOLD_N - this``
+#: (docs/methods/events.md §2; a gaitlab choice, so plate noise near 20 N does not split a stance).
+CONTACT_HYSTERESIS_N = 10.0
 
 #: File event labels (case-insensitive) -> gaitlab label.
 FILE_LABELS = {
@@ -168,8 +171,8 @@ def from_file_events(events: Sequence[Event], path: PathLike = None) -> pd.DataF
 
 
 # ================================================================================ force plates
-def contacts(fz: np.ndarray, rate: float, threshold: float = CONTACT_THRESHOLD_N, hysteresis: float = 10.0,
-             min_contact: float = 0.1) -> list[tuple[float, float]]:
+def contacts(fz: np.ndarray, rate: float, threshold: float = CONTACT_THRESHOLD_N,
+             hysteresis: float = CONTACT_HYSTERESIS_N, min_contact: float = 0.1) -> list[tuple[float, float]]:
     """Foot contacts on one plate from its vertical force (Schmitt trigger).
 
     Parameters
@@ -283,7 +286,8 @@ def _assign_foot(dist: dict[str, float], speed: dict[str, float], max_distance: 
 
 def forceplate_events(plates: Sequence[ForcePlate], foot_points: dict[str, np.ndarray] | None = None,
                       point_rate: float | None = None, context: pd.DataFrame | None = None,
-                      threshold: float = CONTACT_THRESHOLD_N, hysteresis: float = 10.0, max_distance: float = 0.35,
+                      threshold: float = CONTACT_THRESHOLD_N, hysteresis: float = CONTACT_HYSTERESIS_N,
+                      max_distance: float = 0.35,
                       path: PathLike = None) -> tuple[pd.DataFrame, list[str]]:
     """HS / TO from force plates; each contact is assigned to a foot.
 

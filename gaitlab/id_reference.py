@@ -14,8 +14,10 @@ import pandas as pd
 
 from gaitlab.dynamics import IDResult
 from gaitlab.errors import InputError
+from gaitlab.events import CONTACT_THRESHOLD_N
 from gaitlab.io.tables import read_leg2d_reference
 from gaitlab.kinematics import MIN_FRAMES, sagittal
+from gaitlab.model.anthropometry import WALKING_MASS_RANGE_KG
 from gaitlab.signal import butter_lowpass
 
 JOINTS = ("hip", "knee", "ankle")
@@ -29,9 +31,6 @@ SYNTH_RMS_TOLERANCE_NM = 3.0
 #: side in PiG's stance frames: joint -> (r at least, RMS at most N·m/kg).
 PIG_MOMENT_BARS = {"ankle": (0.97, 0.10), "knee": (0.90, 0.20), "hip": (0.90, 0.20)}
 PIG_ANKLE_R_MIN, PIG_ANKLE_RMS_MAX_NM_KG = PIG_MOMENT_BARS["ankle"]
-#: |F| above which a foot counts as loaded (stance with measured GRF) in the Plug-in Gait comparison, N (PiG's
-#: own ``{S}GroundReactionForce`` times body mass; the foot's assigned plate load when the file has none).
-PIG_STANCE_FZ_N = 20.0
 #: Issue 13 §3: median sagittal distance between the model's joint centres and the lab's virtual points, mm.
 JOINT_CENTRE_MEDIAN_MAX_MM = 5.0
 #: The lab's virtual joint centres, by suffix of ``{S}`` (first present wins): Plug-in Gait / CGM ``HJC``,
@@ -159,7 +158,8 @@ def pig_body_mass(trial: Any) -> float | None:
     """The body mass Nexus normalised the Plug-in Gait outputs by, kg (None without them).
 
     Median over loaded frames (plate |F| > 300 N, PiG |GRF| > 5 N/kg) of |plate force| (N) / |PiG
-    ``{S}GroundReactionForce``| (N/kg), pooled over side x plate pairs (median of the pair medians).
+    ``{S}GroundReactionForce``| (N/kg), pooled over side x plate pairs (median of the pair medians); None
+    outside :data:`gaitlab.model.anthropometry.WALKING_MASS_RANGE_KG`.
     """
     grf = {k: v for k, v in trial.model_outputs.items()
            if k[:1] in "LR" and "GroundReactionForce" in k and trial.model_units.get(k) == "N/kg"}
@@ -177,7 +177,7 @@ def pig_body_mass(trial: Any) -> float | None:
     if not ratios:
         return None
     m = float(np.median(ratios))
-    return m if 20.0 < m < 300.0 else None
+    return m if WALKING_MASS_RANGE_KG[0] <= m <= WALKING_MASS_RANGE_KG[1] else None
 
 
 def lab_centres(trial: Any) -> dict[str, tuple[str, np.ndarray]]:
@@ -329,15 +329,15 @@ def _lowpass_finite(x: np.ndarray, rate: float, cutoff: float) -> np.ndarray:
 def pig_stance(trial: Any, side: str, frames: slice, loads: dict[str, Any], body_mass: float
                ) -> tuple[np.ndarray, str]:
     """(n,) bool stance frames of ``side`` as Plug-in Gait had them (its ``{S}GroundReactionForce`` above
-    :data:`PIG_STANCE_FZ_N`), else the foot's assigned plate load; and which was used."""
+    :data:`gaitlab.events.CONTACT_THRESHOLD_N`), else the foot's assigned plate load; and which was used."""
     S = SIDE_LETTERS[side]
     key = next((k for k in trial.model_outputs if k.upper().startswith(f"{S}GROUNDREACTIONFORCE")
                 and trial.model_units.get(k) == "N/kg"), None)
     if key is not None:
         g = np.linalg.norm(np.asarray(trial.model_outputs[key], dtype=float), axis=1)[frames]
         with np.errstate(invalid="ignore"):
-            return np.nan_to_num(g) * body_mass > PIG_STANCE_FZ_N, f"Plug-in Gait {key}"
-    return np.abs(loads[side].force[:, 1]) > PIG_STANCE_FZ_N, "assigned plate load"
+            return np.nan_to_num(g) * body_mass > CONTACT_THRESHOLD_N, f"Plug-in Gait {key}"
+    return np.abs(loads[side].force[:, 1]) > CONTACT_THRESHOLD_N, "assigned plate load"
 
 
 def pig_validation(res: IDResult, trial: Any, frames: slice, loads: dict[str, Any], body_mass: float,

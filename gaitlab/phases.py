@@ -43,6 +43,9 @@ PHASE_BOUNDS = {"CP": ("HS", "FF"), "CD": ("FF", "MDF"), "PP": ("MDF", "TO"), "S
                 "stance": ("HS", "TO")}
 #: Tolerance when comparing event times with sample times, s (C3D event times are float32).
 TIME_TOL = 1e-4
+#: Longest stride accepted, s (a gaitlab choice, about three walking strides of ~1.1 s): HS more than this
+#: apart are a missed HS, not one stride.  The phases and stiffness stages and :mod:`gaitlab.io.ankle` default to it.
+MAX_STRIDE_S = 3.0
 STRIDE_COLUMNS = (["side", "stride", "HS", "FF", "MDF", "TO", "HS_next", "cycle_s"]
                   + [f"{p}_s" for p in PHASES] + [f"{p}_pct" for p in PHASES] + ["stance_pct", "status", "reason",
                                                                                "complete"])
@@ -93,7 +96,7 @@ class Kinetics:
 
 
 def strides(events: pd.DataFrame, time: np.ndarray, angle: np.ndarray, side: str,
-            max_stride: float = 3.0, cycle: float | None = None) -> pd.DataFrame:
+            max_stride: float = MAX_STRIDE_S, cycle: float | None = None) -> pd.DataFrame:
     """Segment one side into strides and find FF and MDF on the ankle angle.
 
     Parameters
@@ -206,7 +209,7 @@ def _dropped(row: dict, reason: str) -> dict:
 
 
 def all_strides(events: pd.DataFrame, time: np.ndarray, angles: dict[str, np.ndarray],
-                max_stride: float = 3.0) -> pd.DataFrame:
+                max_stride: float = MAX_STRIDE_S) -> pd.DataFrame:
     """:func:`strides` for every side in ``angles`` (side -> (n,) rad), concatenated.
 
     A side without a complete stride checks its stances against the other sides' median stride.

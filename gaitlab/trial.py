@@ -39,10 +39,6 @@ from gaitlab.signal import find_gaps, resample
 
 FORMAT_VERSION = 1
 SIDES = ("left", "right")
-#: Plausible body mass of a walking subject, kg (a 10 kg child to a 300 kg bariatric adult): the
-#: range stages accept before normalising or scaling kinetics by it; outside it the mass is an
-#: entry or unit error.
-WALKING_MASS_RANGE_KG = (10.0, 300.0)
 
 
 @dataclass(frozen=True)

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from gaitlab.errors import InputError
+from gaitlab.events import CONTACT_THRESHOLD_N
 from gaitlab.io import tables
 from gaitlab.io.tables import (
     LEG2D_MARKERS,
@@ -58,8 +59,8 @@ def test_leg2d_force_plate(leg2d):
     assert np.nanmax(fp.force[:, 2]) == pytest.approx(702.20793)  # max ForY in the file
     np.testing.assert_allclose(fp.force[0], [-2.55215, 0.0, -0.30846])
     loaded = np.isfinite(fp.cop[:, 0])
-    assert np.all(np.abs(fp.force[loaded, 2]) >= tables.COP_THRESHOLD_N)
-    assert not np.any(np.isfinite(fp.cop[np.abs(fp.force[:, 2]) < tables.COP_THRESHOLD_N]))
+    assert np.all(np.abs(fp.force[loaded, 2]) >= CONTACT_THRESHOLD_N)
+    assert not np.any(np.isfinite(fp.cop[np.abs(fp.force[:, 2]) < CONTACT_THRESHOLD_N]))
     np.testing.assert_allclose(fp.cop[loaded, 0] * fp.force[loaded, 2], leg2d.analogs["FP2.MomZ"][loaded],
                                rtol=1e-12, atol=1e-12)
     # the COP lies under the foot: from heel - 5 cm to 5th metatarsal + 10 cm (the toes; measured:

@@ -27,9 +27,10 @@ from gaitlab.io.events import dropped_labels_text, empty_events, read_events_csv
 from gaitlab.io.read import read_trial
 from gaitlab.io.tables import read_gaitmap_imu
 from gaitlab.markersets import MarkerSet
+from gaitlab.model.anthropometry import WALKING_MASS_RANGE_KG
 from gaitlab.model.presets import PRESETS
 from gaitlab.phases import STRIDE_COLUMNS, Kinetics
-from gaitlab.trial import WALKING_MASS_RANGE_KG, Trial
+from gaitlab.trial import Trial
 
 SIDE_LETTER = {"left": "l", "right": "r"}
 
@@ -248,7 +249,7 @@ def select_sides(kin: Kinetics, side: str | None) -> list[str]:
 
 
 def read_strides(input: Path, side: str | None = None, events_from: str = "auto", imu: Path | None = None,
-                 mass: float | None = None, max_stride: float = 3.0, marker_map: MarkerSet | None = None
+                 mass: float | None = None, max_stride: float = ph.MAX_STRIDE_S, marker_map: MarkerSet | None = None
                  ) -> tuple[Kinetics, list[str], pd.DataFrame, pd.DataFrame, str, list[str], dict]:
     """Read the input, resolve events and segment stances and strides (shared with the stiffness stage).
 

@@ -42,6 +42,7 @@ from typing import Any
 import numpy as np
 
 from gaitlab.errors import InputError
+from gaitlab.events import CONTACT_THRESHOLD_N
 from gaitlab.io.c3d_guard import C3DLayout, inspect_c3d
 from gaitlab.io.forceplates import PlatformError, platform_wrenches
 from gaitlab.io.reltech import uwa_landmarks
@@ -696,8 +697,8 @@ def parse_event(label: str, context: str) -> tuple[str, str]:
 
 
 # ============================================================================ read
-def read_c3d(path: str | os.PathLike, *, fz_threshold: float = 20.0, subtract_baseline: bool | str = "auto",
-             rotate_to_lab: bool = True, isolate: bool = True) -> Trial:
+def read_c3d(path: str | os.PathLike, *, fz_threshold: float = CONTACT_THRESHOLD_N,
+             subtract_baseline: bool | str = "auto", rotate_to_lab: bool = True, isolate: bool = True) -> Trial:
     """Read a C3D file into a :class:`~gaitlab.trial.Trial` (SI units, gaitlab lab frame).
 
     Parameters
@@ -741,7 +742,7 @@ def read_c3d(path: str | os.PathLike, *, fz_threshold: float = 20.0, subtract_ba
                           rotate_to_lab=rotate_to_lab)
 
 
-def trial_from_raw(p: Path, raw: dict[str, Any], *, fz_threshold: float = 20.0,
+def trial_from_raw(p: Path, raw: dict[str, Any], *, fz_threshold: float = CONTACT_THRESHOLD_N,
                    subtract_baseline: bool | str = "auto", rotate_to_lab: bool = True) -> Trial:
     """Convert :func:`read_raw` output into a Trial (see :func:`read_c3d`).
 

@@ -29,9 +29,9 @@ from pathlib import Path
 import numpy as np
 
 from gaitlab.errors import InputError
+from gaitlab.events import CONTACT_THRESHOLD_N
 from gaitlab.io.opensim import read_trc
 from gaitlab.io.tables import (
-    COP_THRESHOLD_N,
     check_rate,
     parse_numeric,
     read_text,
@@ -103,7 +103,7 @@ def read_forces(path: str | Path) -> tuple[float, np.ndarray]:
 
 
 def read_cortex(trc_path: str | Path, forces_path: str | Path | None = None,
-                threshold: float = COP_THRESHOLD_N) -> Trial:
+                threshold: float = CONTACT_THRESHOLD_N) -> Trial:
     """Read a Cortex trial: markers from the ``.trc`` and, if present, plates from the ``.forces``.
 
     Parameters

@@ -29,9 +29,9 @@ import pandas as pd
 from scipy.interpolate import CubicSpline
 
 from gaitlab.errors import InputError
+from gaitlab.events import CONTACT_THRESHOLD_N
 from gaitlab.io.atomic import atomic_open
 from gaitlab.io.tables import (
-    COP_THRESHOLD_N,
     R_YUP_XFWD,
     check_rate,
     parse_number,
@@ -583,7 +583,7 @@ def _external_loads_datafile(xml_path: Path) -> Path:
     return (xml_path.parent / name).resolve()
 
 
-def read_grf_trial(mot_path: str | Path, xml_path: str | Path, threshold: float = COP_THRESHOLD_N) -> Trial:
+def read_grf_trial(mot_path: str | Path, xml_path: str | Path, threshold: float = CONTACT_THRESHOLD_N) -> Trial:
     """Ground reactions of an OpenSim GRF storage, mapped to bodies by its ExternalLoads XML.
 
     Parameters

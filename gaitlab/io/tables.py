@@ -25,6 +25,8 @@ import numpy as np
 import pandas as pd
 
 from gaitlab.errors import InputError
+from gaitlab.events import CONTACT_THRESHOLD_N
+from gaitlab.model.anthropometry import BODY_MASS_RANGE_KG
 from gaitlab.trial import Event, ForcePlate, Subject, Trial, make_provenance
 
 #: Largest text file any reader accepts (bytes).  The biggest real file used here is 1.8 MB.
@@ -32,8 +34,6 @@ MAX_TEXT_BYTES = 256 * 1024 * 1024
 #: Sampling rates outside this range (Hz) are refused as absurd.
 MIN_RATE_HZ = 0.1
 MAX_RATE_HZ = 100_000.0
-#: Default |vertical force| threshold (N) below which the centre of pressure is undefined (NaN).
-COP_THRESHOLD_N = 20.0
 #: Largest magnitude accepted for any number read from a text or XML file.  It is a range-safety limit,
 #: not a physical one: no quantity of a supported format comes near it (positions in mm, forces in N,
 #: moments in N·mm, sample counters and indices all stay below 1e10), every integer up to it is exact in
@@ -299,7 +299,7 @@ def rate_from_time(path: str | Path, t: np.ndarray, field: str = "time", rel_tol
     return check_rate(path, 1.0 / mean_dt, field=field)
 
 
-def cop_from_moment(force: np.ndarray, moment_y: np.ndarray, threshold: float = COP_THRESHOLD_N) -> np.ndarray:
+def cop_from_moment(force: np.ndarray, moment_y: np.ndarray, threshold: float = CONTACT_THRESHOLD_N) -> np.ndarray:
     """Centre of pressure on the floor z = 0 from the sagittal moment about the lab origin.
 
     Parameters
@@ -338,8 +338,9 @@ def _data_lines(text: str, skip: int = 0, comment: str | None = None) -> list[tu
 def _mass_check(path: Path, mass: float | None) -> float | None:
     if mass is None:
         return None
-    if not (math.isfinite(mass) and 1.0 <= mass <= 500.0):
-        raise InputError(path, f"subject mass {mass!r} kg; expected 1 to 500 kg", field="mass")
+    lo, hi = BODY_MASS_RANGE_KG
+    if not (math.isfinite(mass) and lo <= mass <= hi):
+        raise InputError(path, f"subject mass {mass!r} kg; expected {lo:g} to {hi:g} kg", field="mass")
     return float(mass)
 
 
@@ -407,7 +408,7 @@ def read_leg2d(path: str | Path, mass: float | None = LEG2D_SUBJECT_MASS_KG) -> 
         "sagittal 2-D data: markers (x, 0, y); Y (mediolateral) set to 0",
         "FP2 force is the load applied to the foot (as leg2d.m uses it)",
         "COP x = MomZ/ForY on the floor y=0 (MomZ = moment about the lab origin, as in leg2d.m); "
-        f"NaN where |ForY| < {COP_THRESHOLD_N} N",
+        f"NaN where |ForY| < {CONTACT_THRESHOLD_N} N",
         "free moment not recorded in 2-D data: zeros",
     ]
     return Trial(
@@ -772,7 +773,7 @@ BIOMEC_MARKERS = ("FH", "LE", "ME", "HF", "TT", "LM", "MM", "CA", "FM", "VM")
 _BIOMEC_FP = ("Fx", "Fy", "Fz", "COPx", "COPy", "COPz", "My")
 
 
-def read_biomec(path: str | Path, rate: float = BIOMEC_RATE_HZ, threshold: float = COP_THRESHOLD_N) -> Trial:
+def read_biomec(path: str | Path, rate: float = BIOMEC_RATE_HZ, threshold: float = CONTACT_THRESHOLD_N) -> Trial:
     """Read ``BiomecII2018_gait_n.txt`` / ``_d.txt`` (demotu/BMC): shank and foot markers + one force plate.
 
     Tab-separated, one header row ``Time FHx FHy FHz ... VMz Fx Fy Fz COPx COPy COPz My``.  Frame:

@@ -57,8 +57,15 @@ WINTER_SEGMENTS: dict[str, TableRow] = {
 #: 0.530, knee 0.285, ankle 0.039, foot length 0.152.
 WINTER_HEIGHT_FRACTIONS = {"shoulder": 0.818, "hip": 0.530, "knee": 0.285, "ankle": 0.039, "foot_length": 0.152}
 
-#: Plausible range of body mass, kg (outside it the input is refused as a units error).
+#: Body mass gaitlab can scale a model by at all, kg: outside it the number is refused as an entry or
+#: units error (grams, pounds x 10) by the readers, ingest and the id stage's model scaling.  Wider than
+#: :data:`WALKING_MASS_RANGE_KG` on purpose: ingest and id only refuse what cannot be a body mass.
 BODY_MASS_RANGE_KG = (1.0, 500.0)
+#: Plausible body mass of a walking subject, kg (a 10 kg child to a 300 kg bariatric adult): the
+#: range stages accept before normalising or scaling kinetics by it (phases, stiffness, the prosthesis
+#: gait loader, a body mass inferred from Plug-in Gait's outputs); outside it the mass is an entry or
+#: unit error.
+WALKING_MASS_RANGE_KG = (10.0, 300.0)
 #: Plausible range of a segment length, m.
 SEGMENT_LENGTH_RANGE_M = (0.02, 2.0)
 

@@ -28,15 +28,13 @@ import pandas as pd
 
 from gaitlab import datasets
 from gaitlab.errors import DatasetMissing, InputError
-from gaitlab.events import WALKING_STANCE_PCT, imu_events
+from gaitlab.events import CONTACT_THRESHOLD_N, WALKING_STANCE_PCT, imu_events
 from gaitlab.io import xsens
 from gaitlab.io.bilateral import load_bilateral
-from gaitlab.trial import WALKING_MASS_RANGE_KG
+from gaitlab.model.anthropometry import WALKING_MASS_RANGE_KG
 
 #: leg2d reference subject mass, kg (GaitAnalysisToolKit leg2d test data; MANIFEST.md).
 LEG2D_MASS_KG = 67.2
-#: Vertical-force threshold for foot contact, N (MANIFEST gotcha: mask with |Fz| > ~20 N).
-CONTACT_THRESHOLD_N = 20.0
 #: Heel / toe marker height above its stance minimum that counts as "off the ground", m.
 MARKER_LIFT_M = 0.01
 
