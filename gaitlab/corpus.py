@@ -671,7 +671,8 @@ def centre_miss_reasons(id_results: dict[str, Any]) -> dict[str, str]:
     Parameters
     ----------
     id_results : dict
-        The id stage's results (its ``checks``).
+        The id stage's results: of its ``checks`` the ``joint_centre`` ones, a median and a 95th percentile per
+        joint-side.
     """
     meas: dict[str, dict[str, Any]] = {}
     for c, name, m in _side_joint_checks(id_results, "joint_centre"):

@@ -14,6 +14,7 @@ import importlib
 import logging
 import os
 import sys
+from typing import NamedTuple
 
 import click
 
@@ -21,20 +22,39 @@ from gaitlab import __version__
 from gaitlab.allocator import tune_allocator
 from gaitlab.errors import DatasetMissing, GaitlabError, InputError
 
-#: name -> (module, attribute, one-line help).  Help text is here so ``--help`` imports nothing.
-COMMANDS: dict[str, tuple[str, str, str]] = {
-    "info": ("gaitlab.cli.ingest", "info", "Summarise a recording (markers, rates, plates, events)."),
-    "ingest": ("gaitlab.cli.ingest", "ingest", "Read a recording into a gaitlab trial directory."),
-    "data": ("gaitlab.cli.data", "data", "List, locate, verify and fetch registry datasets."),
-    "id": ("gaitlab.cli.id", "id_cmd", "Sagittal 7-link inverse dynamics (Pinocchio)."),
-    "phases": ("gaitlab.cli.phases", "phases", "Gait events and CP / CD / PP / SW phases."),
-    "stiffness": ("gaitlab.cli.phases", "stiffness", "Ankle quasi-stiffness per phase."),
-    "echo": ("gaitlab.cli.echo", "echo", "Echo-control ANN: train, evaluate, predict."),
-    "prosthesis": ("gaitlab.cli.prosthesis", "prosthesis", "Prosthesis models: AVSPA, SEA, admittance."),
-    "stability": ("gaitlab.cli.stability", "stability", "Lyapunov exponents and margins of stability."),
-    "run": ("gaitlab.cli.pipeline", "run", "Run a pipeline TOML with caching."),
-    "batch": ("gaitlab.cli.pipeline", "batch", "Run a pipeline over many trials on Dask."),
-    "corpus": ("gaitlab.cli.corpus", "corpus", "Run every stage on the real-trial corpus; one row per trial."),
+
+class Command(NamedTuple):
+    """A subcommand, imported only when invoked.
+
+    Attributes
+    ----------
+    module
+        The module that defines it (``gaitlab.cli.<name>``).
+    help
+        Its one-line help, shown by ``gaitlab --help`` without importing ``module``.
+    attr
+        Its click command in ``module``; None when named like the subcommand.
+    """
+
+    module: str
+    help: str
+    attr: str | None = None
+
+
+#: name -> :class:`Command`.  Help text is here so ``--help`` imports nothing.
+COMMANDS: dict[str, Command] = {
+    "info": Command("gaitlab.cli.ingest", "Summarise a recording (markers, rates, plates, events)."),
+    "ingest": Command("gaitlab.cli.ingest", "Read a recording into a gaitlab trial directory."),
+    "data": Command("gaitlab.cli.data", "List, locate, verify and fetch registry datasets."),
+    "id": Command("gaitlab.cli.id", "Sagittal 7-link inverse dynamics (Pinocchio).", attr="id_cmd"),
+    "phases": Command("gaitlab.cli.phases", "Gait events and CP / CD / PP / SW phases."),
+    "stiffness": Command("gaitlab.cli.phases", "Ankle quasi-stiffness per phase."),
+    "echo": Command("gaitlab.cli.echo", "Echo-control ANN: train, evaluate, predict."),
+    "prosthesis": Command("gaitlab.cli.prosthesis", "Prosthesis models: AVSPA, SEA, admittance."),
+    "stability": Command("gaitlab.cli.stability", "Lyapunov exponents and margins of stability."),
+    "run": Command("gaitlab.cli.pipeline", "Run a pipeline TOML with caching."),
+    "batch": Command("gaitlab.cli.pipeline", "Run a pipeline over many trials on Dask."),
+    "corpus": Command("gaitlab.cli.corpus", "Run every stage on the real-trial corpus; one row per trial."),
 }
 
 
@@ -63,11 +83,11 @@ class LazyGroup(click.Group):
         """
         if name not in COMMANDS:
             return None
-        module, attr, _ = COMMANDS[name]
+        cmd = COMMANDS[name]
         try:
-            return getattr(importlib.import_module(module), attr)
+            return getattr(importlib.import_module(cmd.module), cmd.attr or name)
         except (ImportError, AttributeError) as exc:
-            help_text = COMMANDS[name][2]
+            help_text = cmd.help
             reason = str(exc)
 
             @click.command(name=name, help=help_text, context_settings={"ignore_unknown_options": True})
@@ -87,7 +107,7 @@ class LazyGroup(click.Group):
         formatter
             Click's help formatter.
         """
-        rows = [(name, COMMANDS[name][2]) for name in self.list_commands(ctx)]
+        rows = [(name, COMMANDS[name].help) for name in self.list_commands(ctx)]
         with formatter.section("Commands"):
             formatter.write_dl(rows)
 

@@ -86,7 +86,7 @@ def learning_curve_table(curve: dict[str, Any], path: Path) -> Path:
     Parameters
     ----------
     curve
-        :func:`gaitlab.echo.learning_curve` result.
+        :func:`gaitlab.echo.learning_curve` result; its ``rows`` (one per training size) are written.
     path
         The CSV file to write.
     """
@@ -102,7 +102,7 @@ def learning_curve_figure(curve: dict[str, Any], path: Path) -> Path:
     Parameters
     ----------
     curve
-        :func:`gaitlab.echo.learning_curve` result.
+        :func:`gaitlab.echo.learning_curve` result (its ``rows``, ``n_recordings`` and ``n_test`` are shown).
     path
         The PNG file to write.
     """
