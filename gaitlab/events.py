@@ -73,6 +73,10 @@ CONTACT_THRESHOLD_N = 20.0
 #: Hysteresis of the plate-contact Schmitt trigger, N: a contact ends below ``CONTACT_THRESHOLD_N - this``
 #: (docs/methods/events.md §2; a gaitlab choice, so plate noise near 20 N does not split a stance).
 CONTACT_HYSTERESIS_N = 10.0
+#: |Fz| above which a plate sample counts as clearly loaded for the force's sign (vertical force on the body
+#: positive under load), N: well above :data:`CONTACT_THRESHOLD_N` so the unloaded offset and noise of a plate
+#: never decide it (a gaitlab choice; walking loads reach several hundred N).
+SIGN_CHECK_FZ_N = 50.0
 
 #: File event labels (case-insensitive) -> gaitlab label.
 FILE_LABELS = {

@@ -42,7 +42,7 @@ from typing import Any
 import numpy as np
 
 from gaitlab.errors import InputError
-from gaitlab.events import CONTACT_THRESHOLD_N
+from gaitlab.events import CONTACT_THRESHOLD_N, SIGN_CHECK_FZ_N
 from gaitlab.io.c3d_guard import C3DLayout, inspect_c3d
 from gaitlab.io.forceplates import PlatformError, platform_wrenches
 from gaitlab.io.reltech import uwa_landmarks
@@ -996,7 +996,7 @@ def _plate(p: Path, k: int, pl: dict, rot: np.ndarray, rate: float, fz_threshold
     if not (np.all(np.isfinite(force)) and np.all(np.isfinite(moment))):
         raise InputError(p, f"force platform {k + 1}: non-finite force/moment samples; expected finite",
                          field="FORCE_PLATFORM")
-    loaded = np.abs(force[:, 2]) > max(fz_threshold, 50.0)
+    loaded = np.abs(force[:, 2]) > max(fz_threshold, SIGN_CHECK_FZ_N)
     if loaded.any() and np.median(force[loaded, 2]) < 0:
         force, moment = -force, -moment
         notes.append(f"force platform {k + 1}: vertical force negative under load; negated to force on the body")
