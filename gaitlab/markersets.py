@@ -79,6 +79,13 @@ class MarkerSet:
 _STATIC_NEEDS = ("the {landmarks} markers of a static calibration trial, to carry on the {segments} cluster "
                  "(CAST); the walking trial has none (give the static trial in a marker map's [static] table)")
 
+#: What a set with thigh / shank clusters but no knee / ankle landmarks in the walk needs (the static
+#: trial's epicondyles and malleoli, carried on the clusters: CAST).
+_CLUSTER_ONLY_NEEDS = {
+    "knee": _STATIC_NEEDS.format(joint="knee", landmarks="femoral epicondyle", segments="thigh"),
+    "ankle": _STATIC_NEEDS.format(joint="ankle", landmarks="malleolus", segments="shank"),
+}
+
 #: The sets of the real-trial corpus beyond those :mod:`gaitlab.kinematics` knows (survey of the labels
 #: of all 51 trials: ``python -m gaitlab.corpus FILES``, :func:`gaitlab.corpus.survey`).
 SETS: dict[str, MarkerSet] = {s.name: s for s in (
@@ -116,16 +123,14 @@ SETS: dict[str, MarkerSet] = {s.name: s for s in (
                "knee": (("{s}KneeLateral", "{s}KneeMedial"), ("{s}KneeLateral",)),
                "ankle": (("{s}AnkleLateral", "{s}AnkleMedial"), ("{s}AnkleLateral",)),
                "heel": (("{s}Heel",),), "toe": (("{s}Toe",),)},
-              needs={"knee": _STATIC_NEEDS.format(joint="knee", landmarks="femoral epicondyle", segments="thigh"),
-                     "ankle": _STATIC_NEEDS.format(joint="ankle", landmarks="malleolus", segments="shank")}),
+              needs=_CLUSTER_ONLY_NEEDS),
     MarkerSet("cluster-hybrid", "Qualisys 'hybrid' set (c3d.org sample 26): L_ASIS, SACRUM, thigh / shank clusters "
               "L_THIGH_1-4 / L_SHANK_1-4, L_HEEL, L_MT_1, L_MT_5; the knee and ankle landmarks only in the static "
               "trial",
               {"asis": (("{s}ASIS",),), "sacrum": (("SACRUM",),), "heel": (("{s}HEEL",),),
                "toe": (("{s}MT_1", "{s}MT_5"),)},
               prefixes={"left": "L_", "right": "R_"},
-              needs={"knee": _STATIC_NEEDS.format(joint="knee", landmarks="femoral epicondyle", segments="thigh"),
-                     "ankle": _STATIC_NEEDS.format(joint="ankle", landmarks="malleolus", segments="shank")}),
+              needs=_CLUSTER_ONLY_NEEDS),
     MarkerSet("bts", "BTS SMART lower-case labels (Davis et al. 1991 protocol): r asis, sacrum, r bar 1 / r bar 2 "
               "(thigh / shank wands), r knee 1 (lateral epicondyle), RATT (tibial tuberosity), SCR1 / SCR2 (shank), "
               "r mall / r ankle (lateral malleolus), r heel, r met (fifth metatarsal head)",
