@@ -63,7 +63,7 @@ KNOWN: dict[str, dict[str, str]] = {
         "pyc3dserver__Walking_Hybrid_1_3.c3d": _REFUSED + " (as Walking_Hybrid_1_1)",
         "pyc3dserver__Walking_Hybrid_1_5.c3d": _REFUSED + " (as Walking_Hybrid_1_1)",
     },
-    # §5: marker events: 235 of 235 plate events found within 60 ms, none false in stance (run of 02:06 UTC)
+    # §5: marker events: 235 of 235 plate events found within 60 ms, none false in stance (run of 02:22 UTC)
     "event": {
     },
 }
