@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from gaitlab import echo
+from gaitlab import echo, echo_settings
 from gaitlab.errors import DatasetMissing, InputError
 from gaitlab.stages import echo as stage
 
@@ -224,10 +224,11 @@ def test_window_sweep_scores_every_window_on_the_same_targets():
 
 def test_stage_refuses_bad_recipe(tmp_path):
     with pytest.raises(InputError, match="unknown training options"):
-        stage._config(None, 80.0, 40, 0, 0, "left", 10, 0.7, {"dropout": 0.5})
+        echo_settings.stage_config(None, 80.0, 40, 0, 0, "left", 10, 0.7, {"dropout": 0.5})
     with pytest.raises(InputError, match="time_warp factors"):
-        stage._config(None, 80.0, 40, 0, 0, "left", 10, 0.7, {"time_warp": [3.0]})
-    cfg = stage._config(None, 80.0, 40, 0, 0, "left", 10, 0.7, {"mirror": True, "time_warp": [0.9], "l2": 1})
+        echo_settings.stage_config(None, 80.0, 40, 0, 0, "left", 10, 0.7, {"time_warp": [3.0]})
+    cfg = echo_settings.stage_config(None, 80.0, 40, 0, 0, "left", 10, 0.7,
+                                     {"mirror": True, "time_warp": [0.9], "l2": 1})
     assert cfg.mirror and cfg.time_warp == (0.9,) and cfg.l2 == 1.0 and cfg.window == echo.WINDOW_AVSPA
 
 

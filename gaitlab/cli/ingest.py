@@ -12,6 +12,8 @@ from typing import Any
 import click
 
 from gaitlab.cli.options import out_option
+from gaitlab.events import CONTACT_THRESHOLD_N
+from gaitlab.ingest_result import IngestResult
 from gaitlab.io.atomic import to_json
 from gaitlab.io.read import read_trial, sniff_format
 from gaitlab.stages.ingest import run as run_ingest
@@ -90,20 +92,22 @@ def info(file: str, as_json: bool, fmt: str | None) -> None:
 @click.option("--mass", type=float, default=None, help="Subject mass (kg); overrides the file.")
 @click.option("--height", type=float, default=None, help="Subject height (m); overrides the file.")
 @click.option("--format", "fmt", default=None, help=FORMAT_HELP)
-@click.option("--fz-threshold", type=float, default=20.0, show_default=True,
+@click.option("--fz-threshold", type=float, default=CONTACT_THRESHOLD_N, show_default=True,
               help="C3D: mask the COP where |Fz| is below this (N).")
 @click.option("--json", "as_json", is_flag=True, help="Print results.json to stdout.")
 @click.pass_context
 def ingest(ctx: click.Context, file: str, out: str, mass: float | None, height: float | None, fmt: str | None,
            fz_threshold: float, as_json: bool) -> None:
     """Read FILE into the trial directory OUT (trial.json + tables, results.json, overview figure)."""
-    res = run_ingest(Path(file), Path(out), mass=mass, height=height, format=fmt, fz_threshold=fz_threshold)
+    run_ingest(Path(file), Path(out), mass=mass, height=height, format=fmt, fz_threshold=fz_threshold)
+    path = Path(out) / "results.json"
     if as_json:
-        click.echo(to_json(res), nl=False)
+        click.echo(path.read_text(encoding="utf-8"), nl=False)  # the file the stage wrote
         return
+    res = IngestResult.read(path)
     quiet = bool(ctx.obj and ctx.obj.get("quiet"))
     if not quiet:
-        click.echo(f"{out}: {res['frames']} frames, {len(res['markers'])} markers, {res['force_plates']} force plates, "
-                   f"{len(res['events'])} events")
-        for w in res["warnings"]:
+        click.echo(f"{out}: {res.frames_} frames, {len(res.markers_)} markers, {res.force_plates_} force plates, "
+                   f"{len(res.events_)} events")
+        for w in res.warnings_:
             click.echo(f"  warning: {w}")

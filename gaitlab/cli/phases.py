@@ -2,7 +2,12 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import click
+
+from gaitlab.phases_result import PhasesResult
+from gaitlab.stiffness_result import StiffnessResult
 
 #: --events-from: gaitlab.stages.phases.EVENTS_FROM (kept here as text so `gaitlab --help` imports nothing)
 _EVENTS = click.Choice(["auto", "file", "forceplates", "markers", "imu", "zeni", "oconnor2007", "oconnor", "desailly",
@@ -30,15 +35,15 @@ def _common(f):
     return f
 
 
-def _echo(results: dict, as_json: bool, out: str) -> None:
-    from gaitlab.io.atomic import to_json
-
+def _echo(result: type[PhasesResult] | type[StiffnessResult], as_json: bool, out: str) -> None:
+    """Print the results.json the stage wrote into ``out`` (``--json``), else where it is and its warnings."""
+    path = Path(out) / "results.json"
     if as_json:
-        click.echo(to_json(results), nl=False)
-    else:
-        click.echo(f"wrote {out}/results.json")
-        for w in results.get("warnings", []):
-            click.echo(f"  warning: {w}", err=True)
+        click.echo(path.read_text(encoding="utf-8"), nl=False)  # the file the stage wrote
+        return
+    click.echo(f"wrote {out}/results.json")
+    for w in result.read(path).warnings_:
+        click.echo(f"  warning: {w}", err=True)
 
 
 @click.command("phases")
@@ -49,13 +54,11 @@ def phases(input: str, out: str, side: str, events_from: str, imu: str | None, m
 
     INPUT: a recording, a trial directory or a `gaitlab id` output directory.
     """
-    from pathlib import Path
-
     from gaitlab.stages.phases import run
 
-    res = run(Path(input), Path(out), side=None if side == "both" else side, events_from=events_from,
+    run(Path(input), Path(out), side=None if side == "both" else side, events_from=events_from,
               imu=Path(imu) if imu else None, mass=mass, max_stride=max_stride, marker_map=marker_map)
-    _echo(res, as_json, out)
+    _echo(PhasesResult, as_json, out)
 
 
 @click.command("stiffness")
@@ -68,11 +71,9 @@ def stiffness(input: str, out: str, side: str, events_from: str, imu: str | None
               max_stride: float, as_json: bool, marker_map: str | None, phases_dir: str | None,
               theta0: float) -> None:
     """Ankle quasi-stiffness of INPUT: per-phase regressions, mid-stance tangent, design model and figures."""
-    from pathlib import Path
-
     from gaitlab.stages.stiffness import run
 
-    res = run(Path(input), Path(out), side=None if side == "both" else side, events_from=events_from,
+    run(Path(input), Path(out), side=None if side == "both" else side, events_from=events_from,
               imu=Path(imu) if imu else None, mass=mass, phases=Path(phases_dir) if phases_dir else None,
               theta0=theta0, max_stride=max_stride, marker_map=marker_map)
-    _echo(res, as_json, out)
+    _echo(StiffnessResult, as_json, out)

@@ -282,3 +282,106 @@ def sweep_figure(sweep: dict[str, Any], path: Path, window: int) -> Path:
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
     return _save(plt, fig, path)
+
+
+# ------------------------------------------------------------------------ the stage's figure / table lists
+def estimates_table(res: dict[str, Any], path: Path, k: np.ndarray) -> Path:
+    """``estimates.csv``: test-part time (s), input, true and estimated angles, both baselines (rad), command.
+
+    Parameters
+    ----------
+    res
+        :func:`gaitlab.echo.evaluate_split` result plus ``x`` (the input angle, rad).
+    path
+        The CSV file to write.
+    k
+        ``(n_test,)`` stiffness command, N·m/rad.
+    """
+    import pandas as pd
+
+    cfg = res["model"].config
+    t = res["t_test"]
+    other = "right" if cfg.input_side == "left" else "left"
+    df = pd.DataFrame({"time_s": (t + cfg.horizon) / cfg.rate, f"{cfg.input_side}_input_rad": res["x"][t],
+                       f"{other}_true_rad": res["y_test"], "estimate_rad": res["pred"],
+                       "phase_shift_rad": res["phase"], "ridge_rad": res["ridge_pred"],
+                       "stiffness_nm_per_rad": k})
+    return write_csv(path, df)
+
+
+FileRefs = list[dict[str, str]]
+
+
+def recording_outputs(recs: list[dict[str, Any]], rows: list[dict[str, Any]], outdir: Path,
+                      target_deg: float) -> tuple[FileRefs, FileRefs]:
+    """Per-recording table + figure (several recordings) and the test stretch of the median recording.
+
+    Parameters
+    ----------
+    recs
+        Each training recording's evaluation (with ``bilateral``, ``rmse_deg``).
+    rows
+        :func:`gaitlab.echo_result.recording_row` of every recording scored (training and unseen).
+    outdir
+        Folder written into.
+    target_deg
+        The published RMSE drawn as the target line, deg.
+
+    Returns
+    -------
+    (figures, tables)
+        Their results.json entries.
+    """
+    figures: FileRefs = []
+    tables: FileRefs = []
+    if len(rows) > 1:
+        figures.append({"file": recordings_figure(rows, outdir / "echo_recordings.png", target_deg).name,
+                        "caption": "RMSE of the ANN and both baselines per recording (training recordings: "
+                                   "their held-back part; unseen recordings: all of it)."})
+        tables.append({"file": recordings_table(rows, outdir / "echo_recordings.csv").name,
+                       "caption": "Per-recording RMSE (deg) of the ANN, the half-stride phase shift and ridge "
+                                  "regression on the same windows."})
+    mid = sorted(range(len(recs)), key=lambda i: recs[i]["rmse_deg"])[len(recs) // 2]
+    name = Path(str(recs[mid]["bilateral"].source)).stem
+    figures.append({"file": stretch_figure(recs[mid], outdir / "echo_test_stretch.png", name).name,
+                    "caption": f"{STRETCH_S:g} s of the held-back part of {name} (the recording "
+                               "with the median ANN RMSE): true vs estimated angle with both baselines."})
+    return figures, tables
+
+
+def learning_curve_outputs(curve: dict[str, Any], outdir: Path) -> tuple[FileRefs, FileRefs]:
+    """``echo_learning_curve.png`` + ``.csv`` and their results.json entries (figures, tables).
+
+    Parameters
+    ----------
+    curve
+        :func:`gaitlab.echo.learning_curve` result.
+    outdir
+        Folder written into.
+    """
+    figures = [{"file": learning_curve_figure(curve, outdir / "echo_learning_curve.png").name,
+                "caption": "Learning curve: pooled test RMSE against the training strides (first "
+                           "part of every training recording; same test windows)."}]
+    tables = [{"file": learning_curve_table(curve, outdir / "echo_learning_curve.csv").name,
+               "caption": "Learning curve: pooled test RMSE (deg) per amount of training data."}]
+    return figures, tables
+
+
+def sweep_outputs(sweep: dict[str, Any], outdir: Path, window: int) -> tuple[FileRefs, FileRefs]:
+    """``echo_window_sweep.png`` + ``window_sweep.csv`` and their results.json entries (figures, tables).
+
+    Parameters
+    ----------
+    sweep
+        :func:`gaitlab.echo.window_sweep` result.
+    outdir
+        Folder written into.
+    window
+        The model's own window, samples.
+    """
+    figures = [{"file": sweep_figure(sweep, outdir / "echo_window_sweep.png", window).name,
+                "caption": "Test RMSE of the ANN, ridge regression and the half-stride phase shift "
+                           "against the window length, on the same test targets."}]
+    tables = [{"file": sweep_table(sweep, outdir).name,
+               "caption": "Window-length sweep: test RMSE (deg) per window (samples, s)."}]
+    return figures, tables

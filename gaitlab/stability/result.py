@@ -51,6 +51,30 @@ class StabilityResult(StageResult):
     mos_: dict[str, Any] = OMIT
     mos_parameters_: dict[str, Any] = OMIT
 
+    @classmethod
+    def from_sections(cls, sections: list[Section], **fields: Any) -> StabilityResult:
+        """The result of the analyses' sections (in order) plus ``fields`` (``input``, ``analysis``,
+        ``parameters``).
+
+        Checks, tables and figures are concatenated; a warning two sections give (Lyapunov and MoS read
+        the same heel strikes) is said once; the other keys are each section's own.
+
+        Parameters
+        ----------
+        sections
+            What each analysis produced.
+        fields
+            The parameter fields, by name.
+        """
+        merged: dict[str, Any] = {"checks_": [], "warnings_": [], "tables_": [], "figures_": []}
+        for sec in sections:
+            for k, v in sec.fields().items():
+                if k == "warnings_":
+                    merged[k] = merged[k] + [w for w in v if w not in merged[k]]
+                else:
+                    merged[k] = merged[k] + v if k in ("checks_", "tables_", "figures_") else v
+        return cls(**merged, **fields)
+
 
 @dataclass
 class Section:

@@ -24,16 +24,17 @@ events elsewhere, each with its source), FF and MDF on the ankle angle, and writ
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
 
 from gaitlab import markersets
 from gaitlab import phases as ph
 from gaitlab.io.ankle import EVENTS_FROM, read_strides
-from gaitlab.io.atomic import write_csv, write_json
+from gaitlab.io.atomic import write_csv
 from gaitlab.io.events import write_events_csv
+from gaitlab.phases_result import PhasesResult
 from gaitlab.report.phases_figures import events_figure
+from gaitlab.results import OMIT
 
-__all__ = ["EVENTS_FROM", "run"]
+__all__ = ["EVENTS_FROM", "PhasesResult", "run"]
 
 
 def run(input: Path, outdir: Path, side: str | None = None, events_from: str = "auto", imu: Path | None = None,
@@ -51,18 +52,17 @@ def run(input: Path, outdir: Path, side: str | None = None, events_from: str = "
     write_csv(outdir / "phases.csv", table)
     events_figure(kin, sides, table, outdir / "events.png")
     sources = {str(k): int(v) for k, v in ev_tab["source"].value_counts().sort_index().items()}
-    results: dict[str, Any] = {
-        "input": str(input), "input_kind": kin.kind, "events_from": events_from, "events_method": method,
-        "event_sources": sources, "sides": ph.summary(table), "agreement": agreement,
-        "checks": ph.agreement_checks(agreement), "warnings": warnings + kin.notes,
-        "figures": [{"file": "events.png", "caption": "Ankle angle and moment against time with HS, FF, MDF and "
-                     f"TO of the accepted stances (events from {method})."}],
-        "tables": [{"file": "events.csv", "caption": "Every event found (s, recording time): HS / TO with their "
-                    "source, FF / MDF of each accepted stance; stride = the stance they belong to."},
-                   {"file": "phases.csv", "caption": "Per stance / stride: event times, CP/CD/PP (and SW) durations "
-                    "(s) and % cycle where the next HS exists; dropped rows with the reason."}],
-    }
-    if mm is not None:  # only with a map: outputs without one stay as they were
-        results["marker_map"] = markersets.record(mm, marker_map)
-    write_json(outdir / "results.json", results)
-    return results
+    result = PhasesResult(
+        input=str(input), events_from=events_from, input_kind_=kin.kind, events_method_=method,
+        event_sources_=sources, sides_=ph.summary(table), agreement_=agreement,
+        checks_=ph.agreement_checks(agreement), warnings_=warnings + kin.notes,
+        figures_=[{"file": "events.png", "caption": "Ankle angle and moment against time with HS, FF, MDF and "
+                   f"TO of the accepted stances (events from {method})."}],
+        tables_=[{"file": "events.csv", "caption": "Every event found (s, recording time): HS / TO with their "
+                  "source, FF / MDF of each accepted stance; stride = the stance they belong to."},
+                 {"file": "phases.csv", "caption": "Per stance / stride: event times, CP/CD/PP (and SW) durations "
+                  "(s) and % cycle where the next HS exists; dropped rows with the reason."}],
+        # only with a map: outputs without one stay as they were
+        marker_map_=OMIT if mm is None else markersets.record(mm, marker_map))
+    result.write(outdir / "results.json")
+    return result.to_dict(check=False)

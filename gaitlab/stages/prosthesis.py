@@ -7,9 +7,8 @@
 
 from __future__ import annotations
 
-import dataclasses
 from pathlib import Path
-from typing import Any, ClassVar
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -18,57 +17,20 @@ from gaitlab import echo
 from gaitlab.echo import TRAIN_FRACTION
 from gaitlab.errors import DatasetMissing, InputError
 from gaitlab.io.atomic import write_csv
-from gaitlab.io.echo_model import load_model
 from gaitlab.prosthesis import admittance as ad
 from gaitlab.prosthesis import avspa, sea
+from gaitlab.prosthesis import checks as pc
 from gaitlab.prosthesis.gait_input import load_bilateral_imu, load_gait
+from gaitlab.prosthesis.hmi import hmi_estimator, stance_mask
+from gaitlab.prosthesis.result import ProsthesisResult, identification_summary, sea_summary
 from gaitlab.report.prosthesis_figures import _admittance_figure, _avspa_hmi_figure, _avspa_mode_figures, _sea_figures
-from gaitlab.results import OMIT, StageResult
-from gaitlab.signal import resample, resample_rate
+from gaitlab.signal import resample
+
+__all__ = ["ECHO_TRAIN_FRACTION", "MODELS", "SIDES", "ProsthesisResult", "run"]
 
 MODELS = ("avspa", "sea", "admittance")
 #: Accepted ``side`` values -> the one-letter side of :func:`gaitlab.prosthesis.gait_input.load_gait`.
 SIDES = {"left": "l", "right": "r", "l": "l", "r": "r"}
-
-
-@dataclasses.dataclass(kw_only=True)
-class ProsthesisResult(StageResult):
-    """The prosthesis stage's ``results.json`` (``$defs/prosthesis`` of ``docs/results.schema.json``).
-
-    Parameters
-    ----------
-    input
-        The gait the models ran on (a ``gaitlab id`` folder, the leg2d results CSV).
-    side
-        ``left`` / ``right``: the side read from the gait.
-    mass_kg_
-        Body mass (kg) of the gait; NaN (written null) when the input does not say.
-    n_strides_, strides_
-        Complete strides found (HS, FF, HO, TO, next HS, s).
-    avspa_, sea_, admittance_
-        Each model's results; :data:`gaitlab.results.OMIT` when the model did not run.
-    checks_, warnings_, figures_, tables_
-        As every stage (:class:`gaitlab.results.StageResult`).
-    """
-
-    kind: ClassVar[str] = "prosthesis"
-    input: str
-    side: str
-    mass_kg_: float
-    n_strides_: int
-    strides_: list[dict[str, Any]] = dataclasses.field(default_factory=list)
-    avspa_: dict[str, Any] = OMIT
-    sea_: dict[str, Any] = OMIT
-    admittance_: dict[str, Any] = OMIT
-
-
-def _check(name: str, measured: float, published: float, unit: str, tol: float, source: str,
-           relative: bool = True) -> dict:
-    ok = abs(measured - published) <= (tol * abs(published) if relative else tol)
-    return {"name": name, "measured": measured, "published": published, "unit": unit,
-            "tolerance": f"{tol * 100:g} %" if relative else f"{tol:g} {unit}", "pass": bool(ok), "source": source}
-
-
 #: Fraction of the bilateral IMU recording used to train the echo estimator (the rest drives the AVSPA):
 #: the echo stage's own default, defined once in gaitlab.echo.
 ECHO_TRAIN_FRACTION = TRAIN_FRACTION
@@ -77,37 +39,13 @@ ECHO_TRAIN_FRACTION = TRAIN_FRACTION
 def _avspa_hmi(g, outdir: Path, echo_input, sensor_map, echo_model) -> tuple[dict, list, list, list, list]:
     """The AVSPA human-machine integration demonstration (§III.C.2.2, §IV.E), driven by gaitlab.echo."""
     bil = load_bilateral_imu(echo_input, sensor_map)
-    if echo_model is not None:
-        model, _, meta = load_model(echo_model)
-        rate = model.config.rate
-        if model.config.input_side != "left":
-            raise InputError(echo_model, f"echo model input side {model.config.input_side!r}; expected 'left' "
-                             "(the AVSPA demonstration drives a right prosthesis)", field="input_side")
-        tr = meta.get("training", {})
-        trained_here = tr.get("source") == bil.source
-        n_train = int(tr["n_train_samples"]) if trained_here else 0
-    else:
-        model, rate, trained_here = None, echo.RATE_AVSPA, True
-    left = resample_rate(bil.left, bil.rate, rate, "cubic")
-    right = resample_rate(bil.right, bil.rate, rate, "cubic")
-    t = bil.time[0] + np.arange(left.size) / rate
-    if model is None:
-        cfg = echo.preset("avspa", rate=rate, input_side="left")  # the paper's configuration
-        n_train = int(np.floor(ECHO_TRAIN_FRACTION * left.size))
-        x_tr, y_tr, _ = echo.make_windows(left, right, cfg.window, 0, 0, n_train)
-        assert y_tr is not None  # make_windows returns the targets when it is given a target signal
-        if x_tr.shape[0] < 200:
-            raise InputError(bil.source, f"{x_tr.shape[0]} training windows; expected a longer walk", field="time")
-        with echo.single_thread_blas():
-            model = echo.EchoMLP(cfg).fit(x_tr, y_tr)
+    est = hmi_estimator(bil, echo_model, ECHO_TRAIN_FRACTION)
+    t, left, right, n_train, rate = est.time, est.left, est.right, est.n_train, est.rate
     strides = bil.strides()
     t_split = t[n_train] if n_train < t.size else t[-1]
-    design = [s for s in strides if s[1] <= t_split] or strides
-    stance_design = np.zeros(t.size, bool)
-    for hs, to, _ in design:
-        stance_design |= (t >= hs) & (t < to)
+    stance_design = stance_mask(t, [s for s in strides if s[1] <= t_split] or strides)
     cmd = avspa.hmi_stiffness_map(right[stance_design], g)
-    ctl = echo.EchoController(model, cmd["gain"], cmd["offset"])
+    ctl = echo.EchoController(est.model, cmd["gain"], cmd["offset"])
     test = slice(n_train, None)
     sim = avspa.simulate_hmi(t[test], left[test], ctl, [s for s in strides if s[0] >= t_split], g,
                              cmd["k_min"], cmd["k_max"])
@@ -119,29 +57,11 @@ def _avspa_hmi(g, outdir: Path, echo_input, sensor_map, echo_model) -> tuple[dic
                f"{rate:g} Hz) -> echo MLP -> estimated right angle; stiffness command linear in the estimate, "
                "clipped to the 14-35 mm stance range, tracked by the roller in stance, 14 mm swing step after TO; "
                "equilibrium angle follows the estimate at <= 120 deg/s"),
-           "input": bil.source, "echo_rate_hz": rate, "echo_trained_here": trained_here,
+           "input": bil.source, "echo_rate_hz": rate, "echo_trained_here": est.trained_here,
            "echo_n_train_samples": n_train, "echo_estimate_rmse_deg": est_rmse,
            "stiffness_map": cmd, "per_stride": sim.per_stride, "working_spring": sim.side}
-    src = "AVSPA §IV.E (HMI demonstration; different subject, estimator and identified gain/offset"
-    checks = [
-        _check("AVSPA HMI stance stiffness RMSE", out["stiffness_rmse_Nm_rad"], avspa.STANCE_STIFFNESS_RMSE_NM_RAD,
-               "N·m/rad", 1.0, src + "; tolerance 100 %)"),
-        _check("AVSPA HMI stance stiffness RMSE % of desired", out["stiffness_rmse_pct"],
-               avspa.STANCE_STIFFNESS_RMSE_PCT, "%", 1.0, src + "; tolerance 100 %)"),
-        _check("AVSPA HMI swing stiffening delay", out["swing_delay_s"], avspa.SWING_STIFFENING_DELAY_S, "s", 0.5,
-               src + "; swing durations of this walk; tolerance 50 %)"),
-        _check("AVSPA HMI swing peak stiffness", out["swing_peak_stiffness_Nm_rad"],
-               avspa.SWING_PEAK_STIFFNESS_NM_RAD, "N·m/rad", 0.5,
-               src + "; 14 mm swing setting of the identified eq. 3; tolerance 50 %)"),
-        _check("AVSPA HMI equilibrium-angle RMSE vs estimate", out["eq_rmse_deg"], avspa.EQ_TRACKING_RMSE_DEG, "deg",
-               1.0, src + "; principal motor modelled as a 120 deg/s rate limit only; tolerance 100 %)"),
-    ]
-    warnings = []
-    if out["saturated_fraction"] > 0.05:
-        warnings.append(f"AVSPA HMI: the stiffness command saturated for {100 * out['saturated_fraction']:.0f} % of "
-                        "stance (estimate outside the design range)")
-    if not trained_here:
-        warnings.append("AVSPA HMI: echo model trained on another recording; the whole input drives the prosthesis")
+    checks = pc.hmi_checks(out)
+    warnings = pc.hmi_warnings(out, est.trained_here)
     k = slice(None, None, 5)
     write_csv(outdir / "avspa_hmi.csv", sim.frame().iloc[k])
     _avspa_hmi_figure(outdir, sim, est_true, est_rmse, out)
@@ -159,24 +79,8 @@ def _avspa(rec, outdir: Path, modes: list[str], echo_input=None, sensor_map=None
     idf = avspa.identify_geometry()
     paper = avspa.identify_geometry(avspa.paper_model_targets())
     g = idf.geometry
-    checks, figs, tables = [], [], []
-    resid = {t.name: r for t, r in zip(idf.targets, idf.residual_pct, strict=True)}
-    checks.append(_check("AVSPA eq.3 vs measured K_cp(35 mm) (only 14-35 mm point)", float(idf.model[1] * avspa.DEG),
-                         avspa.K_RANGE_CP_NM_DEG[0], "N·m/deg", avspa.STIFFNESS_RMSE_14_35_PCT[0] / 100 * 2,
-                         "AVSPA §IV.A, Fig. 8b (RMSE 7.7 % over 14-35 mm; tolerance 2x RMSE)"))
-    checks.append(_check("AVSPA eq.3 vs measured K_cd(35 mm) (only 14-35 mm point)", float(idf.model[3] * avspa.DEG),
-                         avspa.K_RANGE_CD_NM_DEG[0], "N·m/deg", avspa.STIFFNESS_RMSE_14_35_PCT[1] / 100 * 2,
-                         "AVSPA §IV.A, Fig. 8b (RMSE 8.4 % over 14-35 mm; tolerance 2x RMSE)"))
-    out: dict[str, Any]
-    out = {"identified": {"a_m": g.a, "offset_m": g.offset, "rmse_pct": idf.rmse_pct, "residual_pct": resid,
-                          "paper_model_fit": {"a_m": paper.geometry.a, "offset_m": paper.geometry.offset,
-                                              "rmse_pct": paper.rmse_pct},
-                          "model_error_at_0mm_pct": {"cp": float(idf.residual_pct[0]), "cd": float(idf.residual_pct[2]),
-                                                     "published_cp": avspa.MODEL_ERROR_AT_0_PCT[0],
-                                                     "published_cd": avspa.MODEL_ERROR_AT_0_PCT[1]},
-                          "stiffness_range_Nm_rad": {s: [float(g.stiffness(avspa.ROLLER_TRAVEL_M, s)),
-                                                         float(g.stiffness(0.0, s))] for s in ("cp", "cd")}},
-           "modes": {}}
+    checks, figs, tables = pc.identification_checks(idf.model), [], []
+    out: dict[str, Any] = {"identified": identification_summary(idf, paper), "modes": {}}
     cyc = rec.cycle(0)
     ev = cyc.strides[0].as_dict()
     sims = []
@@ -196,21 +100,7 @@ def _avspa(rec, outdir: Path, modes: list[str], echo_input=None, sensor_map=None
     figs += [{"file": "avspa_torque_angle.png", "caption": "AVSPA torque vs angle per mode, HS/FF/HO/TO marked"},
              {"file": "avspa_stiffness_tracking.png",
               "caption": "AVSPA stiffness vs desired, roller travel and torque over one cycle (TO = grey line)"}]
-    warnings = []
-    k_soft = float(g.stiffness(avspa.STANCE_ROLLER_RANGE_M[1], "cd"))
-    for mode, mt in out["modes"].items():
-        if mt["saturated_fraction"] > 0.1:
-            warnings.append(
-                f"AVSPA gait scenario ({mode}, torque per kg): the desired stiffness T/dtheta (median "
-                f"{mt['desired_median_Nm_rad']:.2f} N·m/rad) lies outside the 14-35 mm stance range for "
-                f"{100 * mt['saturated_fraction']:.0f} % of stance ({100 * mt['below_range_fraction']:.0f} % below the "
-                f"softest CD setting {k_soft:.2f} N·m/rad): stiffness_rmse_Nm_rad "
-                f"({mt['stiffness_rmse_Nm_rad']:.2f}) is saturation-dominated, and stiffness_rmse_clipped_Nm_rad "
-                f"({mt['stiffness_rmse_clipped_Nm_rad']:.2f}) only measures tracking of the clipped command "
-                "(0 means the roller sat at its end stop). Compare the published 0.75 N·m/rad with avspa.hmi_echo")
-    if out["modes"].get("semi-active", {}).get("tracked_fraction", 1.0) < 1.0:
-        warnings.append("AVSPA: desired stiffness T/dtheta undefined for part of stance (|dtheta| < 1 deg or "
-                        "torque and deflection of opposite sign); RMSE over the rest")
+    warnings = pc.mode_warnings(out["modes"], float(g.stiffness(avspa.STANCE_ROLLER_RANGE_M[1], "cd")))
     try:
         hmi, c, f, t, w = _avspa_hmi(g, outdir, echo_input, sensor_map, echo_model)
     except DatasetMissing as exc:
@@ -236,40 +126,11 @@ def _sea(rec, outdir: Path) -> tuple[dict, list, list, list, list]:
     st_pid, st_pd = sea.step_info(pid_loop, 0.3), sea.step_info(pd_loop, 0.3)
     imp = sea.step_info(sea.rendered_impedance(), 0.2)
     sw = sea.step_info(sea.swing_position_loop(), 0.3)
-    stance = np.zeros(rec.time.size, bool)
-    for s in rec.strides:
-        stance |= (rec.time >= s.hs) & (rec.time < s.to)
+    stance = stance_mask(rec.time, [(s.hs, s.to) for s in rec.strides])
     params = sea.default_fsm_params(rec.moment, stance, rec.strides[0].hs_next - rec.strides[0].to)
     fsm = sea.simulate_fsm(rec.time[m], rec.angle[m], rec.moment[m], rec.heel_contact[m], rec.toe_contact[m], params)
-    derived = sea.plant_from_components()
-    out = {"plant_poles": [float(x) for x in p], "bandwidth_hz": bw,
-           "overshoot_pct": {"pid": st_pid["overshoot_pct"], "pd": st_pd["overshoot_pct"]},
-           "drivetrain": {"ratio": dt["ratio"], "rated_torque_Nm": dt["rated_torque_Nm"],
-                          "rated_speed_rad_s": dt["rated_speed_rad_s"], "peak_torque_Nm": dt["peak_torque_Nm"],
-                          "no_load_speed_rad_s": dt["no_load_speed_rad_s"], "meets_demand": dt["meets_demand"],
-                          "pass": dt["pass"], "demand": dt["demand"], "envelope_margin_Nm": dt["envelope_margin_Nm"]},
-           "plant_derived": {"num": derived[0], "den": derived[1], "poles": sea.poles(derived[1]),
-                             "comparison": sea.plant_comparison()},
-           "impedance_step": {k: imp[k] for k in ("final", "overshoot_pct", "rise_s", "settling_s")},
-           "swing_p_step": {k: sw[k] for k in ("final", "overshoot_pct", "rise_s", "settling_s")},
-           "fsm": {"params": {"tau_th_Nm": params.tau_th, "t_sw_s": params.t_sw, "k_cp": params.k_cp,
-                              "k_cd": params.k_cd, "delta_tau_Nm": params.delta_tau},
-                   **fsm.metrics, "timeline": [{"state": s, "t": t} for s, t in fsm.sequence()]}}
-    src = "Robotica 2023"
-    checks = [
-        _check("SEA V.R.", dt["ratio"], sea.VR_PUBLISHED, "-", 0.0, f"{src} eq. 4"),
-        _check("SEA rated joint torque", dt["rated_torque_Nm"], sea.T_RATED_JOINT_PUBLISHED, "N·m", 0.05,
-               f"{src} eq. 5"),
-        _check("SEA rated joint speed", dt["rated_speed_rad_s"], sea.OMEGA_RATED_JOINT_PUBLISHED, "rad/s", 0.07,
-               f"{src} eq. 5"),
-        _check("SEA peak joint torque", dt["peak_torque_Nm"], sea.T_PEAK_JOINT_PUBLISHED, "N·m", 0.01, f"{src} eq. 6"),
-        _check("plant pole p1", float(p[0]), sea.PLANT_POLES_PUBLISHED[0], "rad/s", 0.005, f"{src} eq. 13"),
-        _check("plant pole p2", float(p[1]), sea.PLANT_POLES_PUBLISHED[1], "rad/s", 0.005, f"{src} eq. 13"),
-        _check("PID closed-loop bandwidth", bw["pid"], sea.BW_PID_HZ, "Hz", 0.05, f"{src} §5.1, Fig. 18"),
-        _check("PD closed-loop bandwidth", bw["pd"], sea.BW_PD_HZ, "Hz", 0.05, f"{src} §5.1, Fig. 18"),
-        _check("PID step overshoot", st_pid["overshoot_pct"], sea.OVERSHOOT_PID_PCT, "%", 5.0,
-               f"{src} §5.1, Fig. 17 ('15 %' read from a figure)", relative=False),
-    ]
+    out = sea_summary(p, bw, {"pid": st_pid, "pd": st_pd, "impedance": imp, "swing": sw}, dt, params, fsm)
+    checks = pc.sea_checks(dt, p, bw, st_pid)
     _sea_figures(outdir, plant, pid_loop, pd_loop, st_pid, st_pd, imp, sw, fsm)
     k = slice(None, None, 10)
     write_csv(outdir / "sea_fsm.csv", pd.DataFrame({
@@ -317,10 +178,7 @@ def _admittance(rec, outdir: Path) -> tuple[dict, list, list, list, list]:
         out["quasi_stiffness_Nm_deg"].append(float(qs.mean()))
         out["quasi_stiffness_sd_Nm_deg"].append(float(qs.std(ddof=1)) if qs.size > 1 else 0.0)
         out["per_cycle_Nm_deg"].append(qs.tolist())
-        checks.append(_check(f"admittance K_d={kd:g} quasi-stiffness vs K_d", float(qs.mean()), kd, "N·m/deg", 0.10,
-                             "Karakasis et al. §III.A (tracking within 10 %)"))
-        checks.append(_check(f"admittance K_d={kd:g} quasi-stiffness vs published", float(qs.mean()), pub, "N·m/deg",
-                             0.10, "Karakasis et al. Table I"))
+        checks += pc.admittance_checks(kd, pub, float(qs.mean()))
         runs.append((kd, run))
         rows.append(pd.DataFrame({"kd_Nm_deg": kd, "time": run.time, "angle": run.angle, "angle_eq": run.angle_eq,
                                   "moment": run.moment}))
@@ -328,13 +186,7 @@ def _admittance(rec, outdir: Path) -> tuple[dict, list, list, list, list]:
     write_csv(outdir / "admittance.csv", pd.concat(rows, ignore_index=True))
     figs = [{"file": "admittance_moment_angle.png", "caption": "Admittance-controlled moment-angle loops per K_d"}]
     tables = [{"file": "admittance.csv", "caption": "Admittance runs: angle / eq. angle (rad), moment (N·m)"}]
-    warnings = []
-    if len(cycles) < 10:
-        warnings.append(f"admittance: quasi-stiffness over {len(cycles)} cycles (paper: 175 steps)")
-    if unstable:
-        warnings.append("admittance: the sampled loop (100 Hz, one-sample delay) is unstable on the 30 kN/m ground for "
-                        + ", ".join(unstable) + ": the ground's rotational stiffness k_g d² (d = mid-stance moment / "
-                        "body weight) exceeds K_d; quasi-stiffness reported as NaN")
+    warnings = pc.admittance_warnings(len(cycles), unstable)
     return out, checks, figs, tables, warnings
 
 

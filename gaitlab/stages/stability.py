@@ -42,7 +42,8 @@ from gaitlab.stability.config import LyapunovConfig, MoSConfig
 from gaitlab.stability.mos import G, side_margins
 from gaitlab.stability.result import Section, StabilityResult
 from gaitlab.stability.signals import com_from_pelvis
-from gaitlab.stability.stats import MIN_STRIDES_VARIABILITY, PAPER_ALPHA, rank_sum, stride_variability
+from gaitlab.stability.stats import MIN_STRIDES_VARIABILITY, PAPER_ALPHA, stride_variability
+from gaitlab.stability.tables import compare_conditions, embedding_rows, window_rows
 
 
 # ------------------------------------------------------------------------------------------ lyapunov
@@ -96,13 +97,8 @@ def _lyapunov(kind: str, data: Any, source: Path, outdir: Path, cfg: LyapunovCon
                                    f"{a.dropped_edge_strides_[1]} at the end have missing samples; not analysed")
         out[name] = signal_summary(name, a, cfg, unit, kind, data)
         analyses[name] = (a, unit)
-        for w, (first, r) in enumerate(zip(a.first_strides_, a.windows_, strict=True)):
-            rows.append({"signal": name, "window": w, "first_stride": first, "lambda_s": r.lambda_s,
-                         "lambda_l": r.lambda_l})
-        for lag, v in enumerate(a.ami_):
-            emb_rows.append({"signal": name, "quantity": f"ami_{a.ami_unit_}", "index": lag, "value": float(v)})
-        for d, v in enumerate(a.fnn_, start=1):
-            emb_rows.append({"signal": name, "quantity": "fnn_percent", "index": d, "value": float(v * 100)})
+        rows += window_rows(name, a)
+        emb_rows += embedding_rows(name, a)
         sec.checks += embedding_checks(name, a.delay_, a.dim_)
     sec.values["lyapunov"] = out
     sec.values["lyapunov_parameters"] = {
@@ -250,14 +246,7 @@ def run(input: Path, outdir: Path, *, analysis: str = "lyapunov", lyapunov: Lyap
         parameters["lyapunov"] = lyap.to_json()
     if analysis in ("mos", "both"):
         parameters["mos"] = mcfg.to_json()
-    merged: dict[str, Any] = {"checks_": [], "warnings_": [], "tables_": [], "figures_": []}
-    for sec in sections:
-        for k, v in sec.fields().items():
-            if k == "warnings_":  # lyapunov and mos read the same heel strikes: say each thing once
-                merged[k] = merged[k] + [w for w in v if w not in merged[k]]
-            else:
-                merged[k] = merged[k] + v if k in ("checks_", "tables_", "figures_") else v
-    result = StabilityResult(input=str(source), analysis=analysis, parameters=parameters, **merged)
+    result = StabilityResult.from_sections(sections, input=str(source), analysis=analysis, parameters=parameters)
     result.write(outdir / "results.json")
     return result.to_dict(check=False)
 
@@ -278,18 +267,9 @@ def compare(a: Path, b: Path, outdir: Path, *, alpha: float | None = None) -> di
     alpha = PAPER_ALPHA if alpha is None else float(alpha)
 
     sa, sb = read_condition(Path(a)), read_condition(Path(b))
-    res: dict[str, Any] = {"a": str(a), "b": str(b), "alpha": alpha, "tests": {}, "checks": [], "warnings": [],
-                           "figures": [], "tables": []}
-    rows = []
-    for name in sorted(set(sa) & set(sb)):
-        if sa[name].size == 0 or sb[name].size == 0:
-            res["warnings"].append(f"{name}: no finite values in one condition; not tested")
-            continue
-        r = rank_sum(sa[name], sb[name], alpha)
-        res["tests"][name] = r
-        rows.append({"measure": name, **r})
-    for name in sorted(set(sa) ^ set(sb)):
-        res["warnings"].append(f"{name}: present in only one condition; not tested")
+    tests, rows, warnings = compare_conditions(sa, sb, alpha)
+    res: dict[str, Any] = {"a": str(a), "b": str(b), "alpha": alpha, "tests": tests, "checks": [],
+                           "warnings": warnings, "figures": [], "tables": []}
     if not rows:
         raise InputError(Path(b), "no measure in common with the first condition; expected outputs of the same "
                          "analysis", field="measures")

@@ -24,11 +24,12 @@ from gaitlab import markersets
 from gaitlab import stiffness as st
 from gaitlab.errors import InputError
 from gaitlab.io.ankle import read_phases_table, read_strides
-from gaitlab.io.atomic import write_csv, write_json
+from gaitlab.io.atomic import write_csv
 from gaitlab.io.events import write_events_csv
 from gaitlab.phases import agreement_checks, stance_events
 from gaitlab.report.phases_figures import events_figure
 from gaitlab.report.stiffness_figures import loop_figure, spectrum_figure
+from gaitlab.stiffness_result import StiffnessResult
 
 
 # ================================================================================ stage
@@ -53,8 +54,8 @@ def run(input: Path, outdir: Path, side: str | None = None, events_from: str = "
                          "stage's {l,r}_ankle_moment", field="moment")
     if kin.mass is None:
         warnings.append("body mass unknown: slopes reported per kg only (k = null); pass --mass")
-    results: dict = {"input": str(input), "input_kind": kin.kind, "events_method": method, "mass": kin.mass,
-                     "moment_source_unit": kin.moment_unit, "theta0": theta0, "agreement": agreement}
+    result = StiffnessResult(input=str(input), theta0=theta0, input_kind_=kin.kind, events_method_=method,
+                             mass_=kin.mass, moment_source_unit_=kin.moment_unit, agreement_=agreement)
     checks = agreement_checks(agreement)
     figures, reg_rows, ms_frames, d_frames = [], [], [], []
     for s in sides:
@@ -63,7 +64,7 @@ def run(input: Path, outdir: Path, side: str | None = None, events_from: str = "
             warnings.append(f"{s}: no accepted stance; no stiffness")
             continue
         res, frames = st.side_results(kin, s, table, theta0)
-        results[s] = res
+        setattr(result, f"{s}_", res)
         checks += st.side_checks(s, res)
         for p, r in res["regression"].items():
             ci = r.get("ci95") or [None, None]
@@ -85,7 +86,8 @@ def run(input: Path, outdir: Path, side: str | None = None, events_from: str = "
     write_csv(outdir / "design.csv", pd.concat(d_frames) if d_frames else pd.DataFrame())
     write_csv(outdir / "phases.csv", table)
     write_events_csv(outdir / "events.csv", stance_events(ev_tab, table))
-    results.update(checks=checks, warnings=warnings + kin.notes, figures=figures, tables=[
+    result.checks_, result.warnings_, result.figures_ = checks, warnings + kin.notes, figures
+    result.tables_ = [
         {"file": "regression.csv", "caption": "Moment-on-angle regression per side and phase (k N·m/rad or per kg, "
          "R², 95 % CI, n)."},
         {"file": "midstance.csv", "caption": "Mid-stance tangent quasi-stiffness per stride."},
@@ -93,8 +95,8 @@ def run(input: Path, outdir: Path, side: str | None = None, events_from: str = "
          "power, torque cutoff and bandwidth)."},
         {"file": "phases.csv", "caption": "Stride table used (dropped strides with the reason)."},
         {"file": "events.csv", "caption": "Every event found (s): HS / TO with their source, FF / MDF of each "
-         "accepted stance."}])
+         "accepted stance."}]
     if mm is not None:  # only with a map: outputs without one stay as they were
-        results["marker_map"] = markersets.record(mm, marker_map)
-    write_json(outdir / "results.json", results)
-    return results
+        result.marker_map_ = markersets.record(mm, marker_map)
+    result.write(outdir / "results.json")
+    return result.to_dict(check=False)
