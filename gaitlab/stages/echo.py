@@ -42,6 +42,7 @@ from gaitlab.io.atomic import write_json
 from gaitlab.io.bilateral import Bilateral, load_bilateral, marker_ankle_angles
 from gaitlab.io.echo_model import load_model, model_paths, save_model
 from gaitlab.io.echo_recordings import angle_pairs, recording_paths, resampled, training_record
+from gaitlab.prosthesis import avspa
 from gaitlab.report import echo_figures as figs
 from gaitlab.results import OMIT
 
@@ -97,7 +98,7 @@ def train(input: str | os.PathLike | list, model_path: str | os.PathLike, *, pre
                              f"({len(x)} samples at {cfg.rate:g} Hz)") from None
         res.update(bilateral=bil, x=x, y=y, split=split, scored=scored, n_train_samples=n)
         results.append(res)
-    gain, offset = echo.default_stiffness_map(
+    gain, offset = avspa.default_stiffness_map(
         np.concatenate([y[:n] for (_, y), n in zip(pairs, n_train, strict=True)]))
     recs = [training_record(b, len(x), n, train_fraction, principal_axes, r["period_s"])
             for b, (x, _), n, r in zip(bils, pairs, n_train, results, strict=True)]
