@@ -14,6 +14,8 @@ class PhasesResult(StageResult):
 
     Parameters
     ----------
+    checks_, warnings_, figures_, tables_
+        As every stage (:class:`gaitlab.results.StageResult`).
     input
         The recording, trial folder or ``gaitlab id`` folder read.
     events_from
@@ -30,8 +32,6 @@ class PhasesResult(StageResult):
         Method -> HS / TO / all -> signed error statistics (ms) against the reference events.
     marker_map_
         The marker map in effect (:func:`gaitlab.markersets.record`), only when there was one.
-    checks_, warnings_, figures_, tables_
-        As every stage (:class:`gaitlab.results.StageResult`).
     """
 
     kind: ClassVar[str] = "phases"

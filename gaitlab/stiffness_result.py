@@ -18,26 +18,26 @@ class StiffnessResult(StageResult):
         The recording, trial folder or ``gaitlab id`` folder read.
     theta0
         Ankle angle where the piecewise model switches stiffness, rad.
+    checks_, warnings_, figures_, tables_
+        As every stage (:class:`gaitlab.results.StageResult`).
     input_kind_, events_method_
         What the input was; the event method (or phases table) used, in words.
     mass_
         Body mass, kg (None: unknown, slopes per kg only).
     moment_source_unit_
         Unit of the ankle moment in the input (``N.m`` or ``N.m/kg``).
+    marker_map_
+        As the phases stage's: the marker map in effect, only when there was one.
     agreement_
         As the phases stage's (event methods against the reference events, ms).
     left_, right_
         Per side (``$defs/stiffness_side``): per-phase regressions, mid-stance tangent, piecewise model,
         design figures (k in N·m/rad); only sides with an accepted stance.
-    marker_map_
-        The marker map in effect (:func:`gaitlab.markersets.record`), only when there was one.
-    checks_, warnings_, figures_, tables_
-        As every stage (:class:`gaitlab.results.StageResult`).
     """
 
     kind: ClassVar[str] = "stiffness"
-    input: str
     theta0: float
+    input: str
     input_kind_: str
     events_method_: str
     mass_: float | None

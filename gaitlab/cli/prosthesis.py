@@ -3,25 +3,28 @@
 from __future__ import annotations
 
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import click
 
 from gaitlab.cli.options import out_option, side_option
-from gaitlab.io.atomic import to_json
+from gaitlab.prosthesis.result import ProsthesisResult
 from gaitlab.stages.prosthesis import run as run_stage
 
 
 def _run(model: str, input: str | None, out: str, mode: str | None, side: str, as_json: bool,
          **options: Any) -> None:
-    res = run_stage(input, out, model=model, mode=mode, side=side, **options)
+    run_stage(input, out, model=model, mode=mode, side=side, **options)
+    path = Path(out) / "results.json"
     if as_json:
-        click.echo(to_json(res), nl=False)
+        click.echo(path.read_text(encoding="utf-8"), nl=False)  # the file the stage wrote
         return
-    fails = [c["name"] for c in res["checks"] if not c["pass"]]
-    click.echo(f"{model}: {len(res['checks'])} checks, {len(fails)} outside tolerance; "
+    res = ProsthesisResult.read(path)
+    fails = [c["name"] for c in res.checks_ if not c["pass"]]
+    click.echo(f"{model}: {len(res.checks_)} checks, {len(fails)} outside tolerance; "
                f"results in {out}/results.json")
-    for w in res["warnings"]:
+    for w in res.warnings_:
         click.echo(f"warning: {w}", err=True)
 
 

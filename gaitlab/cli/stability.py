@@ -17,14 +17,18 @@ METHOD_CHOICES = ("gaitlab", "bruijn", "nonan", "nolds")
 EVENTS_FROM_CHOICES = ("auto", "file", "c3d", "detect")
 
 
-def _print(res: dict, key: str, as_json: bool) -> None:
+def _print(outdir: Path, key: str, as_json: bool) -> None:
+    """Print the ``key`` section of the results.json the stage wrote into ``outdir`` (read as a StabilityResult)."""
     from gaitlab.io.atomic import to_json
+    from gaitlab.stability.result import StabilityResult
 
+    result = StabilityResult.read(outdir / "results.json")
+    res = result.results()
     section = res.get(key, {})
     if as_json:
         click.echo(to_json(section), nl=False)
         return
-    for w in res.get("warnings", []):
+    for w in result.warnings_:
         click.echo(f"gaitlab: warning: {w}", err=True)
     for name, v in section.items():
         if key == "lyapunov":
@@ -91,10 +95,10 @@ def lyapunov(input: Path, out: str, method: str, signals: tuple[str, ...],
         "strides": strides, "windows": windows, "follow": follow, "fit_short": fit_short, "fit_long": fit_long,
         "samples_per_stride": samples_per_stride, "delay": delay, "dim": dim, "stride_samples": stride_samples,
         "side": side, "min_tsep": min_tsep}
-    res = run(input, outdir, analysis="lyapunov", events=events, figures=not no_figures, method=method,
-              signals=list(signals) or None, events_from=events_from, sensitivity=sensitivity,
-              **{k: v for k, v in given.items() if v is not None})
-    _print(res, "lyapunov", as_json)
+    run(input, outdir, analysis="lyapunov", events=events, figures=not no_figures, method=method,
+        signals=list(signals) or None, events_from=events_from, sensitivity=sensitivity,
+        **{k: v for k, v in given.items() if v is not None})
+    _print(outdir, "lyapunov", as_json)
 
 
 @stability.command(name="mos")
@@ -114,10 +118,9 @@ def mos(input: Path, out: str, events: Path | None, events_from: str, side: str,
 
     outdir = Path(out)
     extra: dict[str, Any] = {} if cutoff is None else {"cutoff": cutoff}
-    res = run(input, outdir, analysis="mos", events=events, side=None if side == "both" else side,
-              events_from=events_from,
-              figures=not no_figures, **extra)
-    _print(res, "mos", as_json)
+    run(input, outdir, analysis="mos", events=events, side=None if side == "both" else side,
+        events_from=events_from, figures=not no_figures, **extra)
+    _print(outdir, "mos", as_json)
 
 
 @stability.command(name="compare")

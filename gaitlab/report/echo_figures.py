@@ -290,12 +290,10 @@ def estimates_table(res: dict[str, Any], path: Path, k: np.ndarray) -> Path:
 
     Parameters
     ----------
-    res
-        :func:`gaitlab.echo.evaluate_split` result plus ``x`` (the input angle, rad).
+    res, k
+        As :func:`estimates_figure`.
     path
         The CSV file to write.
-    k
-        ``(n_test,)`` stiffness command, N·m/rad.
     """
     import pandas as pd
 
@@ -310,6 +308,27 @@ def estimates_table(res: dict[str, Any], path: Path, k: np.ndarray) -> Path:
 
 
 FileRefs = list[dict[str, str]]
+
+#: Captions of figures and tables this module writes, by file name (results.json ``figures`` / ``tables``).
+CAPTIONS = {
+    "echo_learning_curve.png": "Learning curve: pooled test RMSE against the training strides (first part of every "
+                               "training recording; same test windows).",
+    "echo_learning_curve.csv": "Learning curve: pooled test RMSE (deg) per amount of training data.",
+    "echo_window_sweep.png": "Test RMSE of the ANN, ridge regression and the half-stride phase shift against the "
+                             "window length, on the same test targets.",
+    "window_sweep.csv": "Window-length sweep: test RMSE (deg) per window (samples, s).",
+}
+
+
+def entries(*paths: Path) -> FileRefs:
+    """results.json ``{"file", "caption"}`` entries of files this module wrote (captions: :data:`CAPTIONS`).
+
+    Parameters
+    ----------
+    paths
+        The files, each named in :data:`CAPTIONS`.
+    """
+    return [{"file": p.name, "caption": CAPTIONS[p.name]} for p in paths]
 
 
 def recording_outputs(recs: list[dict[str, Any]], rows: list[dict[str, Any]], outdir: Path,
@@ -346,42 +365,4 @@ def recording_outputs(recs: list[dict[str, Any]], rows: list[dict[str, Any]], ou
     figures.append({"file": stretch_figure(recs[mid], outdir / "echo_test_stretch.png", name).name,
                     "caption": f"{STRETCH_S:g} s of the held-back part of {name} (the recording "
                                "with the median ANN RMSE): true vs estimated angle with both baselines."})
-    return figures, tables
-
-
-def learning_curve_outputs(curve: dict[str, Any], outdir: Path) -> tuple[FileRefs, FileRefs]:
-    """``echo_learning_curve.png`` + ``.csv`` and their results.json entries (figures, tables).
-
-    Parameters
-    ----------
-    curve
-        :func:`gaitlab.echo.learning_curve` result.
-    outdir
-        Folder written into.
-    """
-    figures = [{"file": learning_curve_figure(curve, outdir / "echo_learning_curve.png").name,
-                "caption": "Learning curve: pooled test RMSE against the training strides (first "
-                           "part of every training recording; same test windows)."}]
-    tables = [{"file": learning_curve_table(curve, outdir / "echo_learning_curve.csv").name,
-               "caption": "Learning curve: pooled test RMSE (deg) per amount of training data."}]
-    return figures, tables
-
-
-def sweep_outputs(sweep: dict[str, Any], outdir: Path, window: int) -> tuple[FileRefs, FileRefs]:
-    """``echo_window_sweep.png`` + ``window_sweep.csv`` and their results.json entries (figures, tables).
-
-    Parameters
-    ----------
-    sweep
-        :func:`gaitlab.echo.window_sweep` result.
-    outdir
-        Folder written into.
-    window
-        The model's own window, samples.
-    """
-    figures = [{"file": sweep_figure(sweep, outdir / "echo_window_sweep.png", window).name,
-                "caption": "Test RMSE of the ANN, ridge regression and the half-stride phase shift "
-                           "against the window length, on the same test targets."}]
-    tables = [{"file": sweep_table(sweep, outdir).name,
-               "caption": "Window-length sweep: test RMSE (deg) per window (samples, s)."}]
     return figures, tables

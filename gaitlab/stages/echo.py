@@ -226,12 +226,12 @@ def run(input: Path | list, outdir: Path, **options: Any) -> dict[str, Any]:
     tested = res["scored"] == "test"
     curve = _learning_curve(recs, unseen, cfg, fractions, warnings) if fractions and tested else {}
     if curve:
-        f, t = figs.learning_curve_outputs(curve, outdir)
-        figures, tables = figures + f, tables + t
+        figures += figs.entries(figs.learning_curve_figure(curve, outdir / "echo_learning_curve.png"))
+        tables += figs.entries(figs.learning_curve_table(curve, outdir / "echo_learning_curve.csv"))
     sweep = _window_sweep(res, cfg, windows, warnings) if windows and tested else {}
     if sweep:
-        f, t = figs.sweep_outputs(sweep, outdir, cfg.window)
-        figures, tables = figures + f, tables + t
+        figures += figs.entries(figs.sweep_figure(sweep, outdir / "echo_window_sweep.png", cfg.window))
+        tables += figs.entries(figs.sweep_table(sweep, outdir))
     several = len(rows) > 1
     result = EchoResult(
         input=str(bil.source), config=cfg.to_dict(), principal_axes=bool(options.get("principal_axes", False)),
