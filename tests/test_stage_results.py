@@ -122,3 +122,15 @@ def test_cli_json_prints_the_file(outputs, tmp_path):
     r = runner.invoke(cli, ["stiffness", str(tmp_path / "i"), "-o", str(tmp_path / "s"), "--json"])
     assert r.exit_code == 0, r.output
     assert json.loads(r.output) == json.loads((tmp_path / "s" / "results.json").read_text(encoding="utf-8"))
+
+
+def test_cli_mos_text_with_a_single_step(shared, tmp_path):
+    """One step per side: the SD is null in results.json and 'n/a' in the text (was a TypeError crash)."""
+    from click.testing import CliRunner
+
+    from gaitlab.cli import cli
+
+    p = shared("kineticstoolkit", "Qualisys.c3d")
+    r = CliRunner().invoke(cli, ["stability", "mos", str(p), "-o", str(tmp_path / "m"), "--no-figures"])
+    assert r.exit_code == 0, r.output
+    assert "MoS_ML" in r.output and "± n/a m" in r.output and "(1 steps)" in r.output

@@ -17,6 +17,11 @@ METHOD_CHOICES = ("gaitlab", "bruijn", "nonan", "nolds")
 EVENTS_FROM_CHOICES = ("auto", "file", "c3d", "detect")
 
 
+def _num(value: float | None, spec: str = ".4f") -> str:
+    """A number of results.json for the text output; ``n/a`` for null (e.g. the SD of a single step)."""
+    return "n/a" if value is None else format(value, spec)
+
+
 def _print(outdir: Path, key: str, as_json: bool) -> None:
     """Print the ``key`` section of the results.json the stage wrote into ``outdir`` (read as a StabilityResult)."""
     from gaitlab.io.atomic import to_json
@@ -32,13 +37,13 @@ def _print(outdir: Path, key: str, as_json: bool) -> None:
         click.echo(f"gaitlab: warning: {w}", err=True)
     for name, v in section.items():
         if key == "lyapunov":
-            click.echo(f"{name}: delay {v['delay']}, dim {v['dim']}, lambda_S {v['lambda_s']:.4f} ± "
-                       f"{v['lambda_s_sd']:.4f}, lambda_L {v['lambda_l']:.4f} ± {v['lambda_l_sd']:.4f} "
+            click.echo(f"{name}: delay {v['delay']}, dim {v['dim']}, lambda_S {_num(v['lambda_s'])} ± "
+                       f"{_num(v['lambda_s_sd'])}, lambda_L {_num(v['lambda_l'])} ± {_num(v['lambda_l_sd'])} "
                        f"(<ln d>/stride, {v['n_windows']} windows of {v['n_strides']} strides, method {v['method']})")
         else:
             ml, ap = v["ml"], v["ap"]
-            click.echo(f"{name}: MoS_ML {ml['mean']:.4f} ± {ml['sd']:.4f} m, MoS_AP {ap['mean']:.4f} ± "
-                       f"{ap['sd']:.4f} m ({ml['n']} steps), l = {v['l_m']:.3f} m")
+            click.echo(f"{name}: MoS_ML {_num(ml['mean'])} ± {_num(ml['sd'])} m, MoS_AP {_num(ap['mean'])} ± "
+                       f"{_num(ap['sd'])} m ({ml['n']} steps), l = {_num(v['l_m'], '.3f')} m")
     for row in res.get("sensitivity", []) if key == "lyapunov" else []:
         ds, dl = row["lambda_s_change_pct"], row["lambda_l_change_pct"]
         click.echo(f"  sensitivity {row['signal']} {row['choice']} = {row['value']}: lambda_S {row['lambda_s']:.4f}"
