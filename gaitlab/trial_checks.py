@@ -15,7 +15,7 @@ import numpy as np
 
 from gaitlab import events as ev
 from gaitlab.errors import InputError
-from gaitlab.events import CONTACT_THRESHOLD_N
+from gaitlab.events import CONTACT_THRESHOLD_N, SIGN_CHECK_FZ_N
 
 #: Markers with a gap longer than this (s) get a warning.
 LONG_GAP_S = 0.1
@@ -28,8 +28,6 @@ LOADED_FZ_N = CONTACT_THRESHOLD_N
 MIN_PEAK_BODY_WEIGHTS = 0.5
 #: Standard gravity, m/s² (body weight = mass x G).
 G = 9.81
-#: |Fz| above which a plate sample counts as loaded for the sign check, N.
-SIGN_CHECK_FZ_N = 50.0
 #: Margin around the plate outline a loaded COP may lie in, m.
 COP_MARGIN_M = 0.05
 #: Fraction of loaded COP samples that must lie inside the outline (+ margin).
@@ -123,7 +121,7 @@ def plate_checks(trial: Any) -> list[dict[str, Any]]:
     """Consistency checks of each force plate (no published values exist for these).
 
     * vertical force on the body is positive under load (median Fz of samples with
-      ``|Fz| >`` :data:`SIGN_CHECK_FZ_N` is > 0);
+      ``|Fz| >`` :data:`gaitlab.events.SIGN_CHECK_FZ_N` is > 0);
     * the loaded COP lies within the plate outline enlarged by :data:`COP_MARGIN_M` (a COP outside the
       plate means a wrong frame, unit or sign).
 
@@ -182,5 +180,5 @@ def gap_warnings(gaps: dict[str, dict[str, int]], n_frames: int, rate: float) ->
 
 
 __all__ = ["COP_INSIDE_FRACTION", "COP_MARGIN_M", "G", "LOADED_FZ_N", "LONG_GAP_S", "MIN_PEAK_BODY_WEIGHTS",
-           "SIGN_CHECK_FZ_N", "event_warnings", "gap_warnings", "plate_checks", "plate_load_warnings",
+           "event_warnings", "gap_warnings", "plate_checks", "plate_load_warnings",
            "subject_value"]
