@@ -17,24 +17,33 @@ METHOD_CHOICES = ("gaitlab", "bruijn", "nonan", "nolds")
 EVENTS_FROM_CHOICES = ("auto", "file", "c3d", "detect")
 
 
-def _print(res: dict, key: str, as_json: bool) -> None:
-    from gaitlab.io.atomic import to_json
+def _num(value: float | None, spec: str = ".4f") -> str:
+    """A number of results.json for the text output; ``n/a`` for null (e.g. the SD of a single step)."""
+    return "n/a" if value is None else format(value, spec)
 
+
+def _print(outdir: Path, key: str, as_json: bool) -> None:
+    """Print the ``key`` section of the results.json the stage wrote into ``outdir`` (read as a StabilityResult)."""
+    from gaitlab.io.atomic import to_json
+    from gaitlab.stability.result import StabilityResult
+
+    result = StabilityResult.read(outdir / "results.json")
+    res = result.results()
     section = res.get(key, {})
     if as_json:
         click.echo(to_json(section), nl=False)
         return
-    for w in res.get("warnings", []):
+    for w in result.warnings_:
         click.echo(f"gaitlab: warning: {w}", err=True)
     for name, v in section.items():
         if key == "lyapunov":
-            click.echo(f"{name}: delay {v['delay']}, dim {v['dim']}, lambda_S {v['lambda_s']:.4f} ± "
-                       f"{v['lambda_s_sd']:.4f}, lambda_L {v['lambda_l']:.4f} ± {v['lambda_l_sd']:.4f} "
+            click.echo(f"{name}: delay {v['delay']}, dim {v['dim']}, lambda_S {_num(v['lambda_s'])} ± "
+                       f"{_num(v['lambda_s_sd'])}, lambda_L {_num(v['lambda_l'])} ± {_num(v['lambda_l_sd'])} "
                        f"(<ln d>/stride, {v['n_windows']} windows of {v['n_strides']} strides, method {v['method']})")
         else:
             ml, ap = v["ml"], v["ap"]
-            click.echo(f"{name}: MoS_ML {ml['mean']:.4f} ± {ml['sd']:.4f} m, MoS_AP {ap['mean']:.4f} ± "
-                       f"{ap['sd']:.4f} m ({ml['n']} steps), l = {v['l_m']:.3f} m")
+            click.echo(f"{name}: MoS_ML {_num(ml['mean'])} ± {_num(ml['sd'])} m, MoS_AP {_num(ap['mean'])} ± "
+                       f"{_num(ap['sd'])} m ({ml['n']} steps), l = {_num(v['l_m'], '.3f')} m")
     for row in res.get("sensitivity", []) if key == "lyapunov" else []:
         ds, dl = row["lambda_s_change_pct"], row["lambda_l_change_pct"]
         click.echo(f"  sensitivity {row['signal']} {row['choice']} = {row['value']}: lambda_S {row['lambda_s']:.4f}"
@@ -91,10 +100,10 @@ def lyapunov(input: Path, out: str, method: str, signals: tuple[str, ...],
         "strides": strides, "windows": windows, "follow": follow, "fit_short": fit_short, "fit_long": fit_long,
         "samples_per_stride": samples_per_stride, "delay": delay, "dim": dim, "stride_samples": stride_samples,
         "side": side, "min_tsep": min_tsep}
-    res = run(input, outdir, analysis="lyapunov", events=events, figures=not no_figures, method=method,
-              signals=list(signals) or None, events_from=events_from, sensitivity=sensitivity,
-              **{k: v for k, v in given.items() if v is not None})
-    _print(res, "lyapunov", as_json)
+    run(input, outdir, analysis="lyapunov", events=events, figures=not no_figures, method=method,
+        signals=list(signals) or None, events_from=events_from, sensitivity=sensitivity,
+        **{k: v for k, v in given.items() if v is not None})
+    _print(outdir, "lyapunov", as_json)
 
 
 @stability.command(name="mos")
@@ -114,10 +123,9 @@ def mos(input: Path, out: str, events: Path | None, events_from: str, side: str,
 
     outdir = Path(out)
     extra: dict[str, Any] = {} if cutoff is None else {"cutoff": cutoff}
-    res = run(input, outdir, analysis="mos", events=events, side=None if side == "both" else side,
-              events_from=events_from,
-              figures=not no_figures, **extra)
-    _print(res, "mos", as_json)
+    run(input, outdir, analysis="mos", events=events, side=None if side == "both" else side,
+        events_from=events_from, figures=not no_figures, **extra)
+    _print(outdir, "mos", as_json)
 
 
 @stability.command(name="compare")
