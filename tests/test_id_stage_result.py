@@ -10,9 +10,9 @@ import pytest
 
 from gaitlab.errors import InputError
 from gaitlab.id_config import IDConfig
-from gaitlab.id_result import LEGACY_JOINT_KEYS, IDResult
 from gaitlab.model.prosthesis import PROSTHESIS_EXTRA_MASS_KG
 from gaitlab.results import ResultSchemaError
+from gaitlab.results.id import LEGACY_JOINT_KEYS, IDResult
 
 
 def _opensim_result(**joint: float) -> IDResult:

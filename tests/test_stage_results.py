@@ -19,12 +19,12 @@ from pathlib import Path
 
 import pytest
 
-from gaitlab.echo_result import EchoResult
 from gaitlab.errors import InputError
-from gaitlab.ingest_result import IngestResult
-from gaitlab.phases_result import PhasesResult
 from gaitlab.results import StageResult
-from gaitlab.stiffness_result import StiffnessResult
+from gaitlab.results.echo import EchoResult
+from gaitlab.results.ingest import IngestResult
+from gaitlab.results.phases import PhasesResult
+from gaitlab.results.stiffness import StiffnessResult
 
 ROOT = Path(__file__).resolve().parent.parent
 DEMO = ROOT / "data" / "demo" / "walk.c3d"

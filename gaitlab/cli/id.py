@@ -2,7 +2,7 @@
 
 Heavy imports (numpy, pinocchio, matplotlib) happen inside the command so ``gaitlab --help`` stays fast.
 The options build one :class:`gaitlab.id_config.IDConfig`; the summary is read from the results.json the stage
-wrote (:class:`gaitlab.id_result.IDResult`).
+wrote (:class:`gaitlab.results.id.IDResult`).
 """
 
 from __future__ import annotations

@@ -13,9 +13,9 @@ import click
 
 from gaitlab.cli.options import out_option
 from gaitlab.events import CONTACT_THRESHOLD_N
-from gaitlab.ingest_result import IngestResult
 from gaitlab.io.atomic import to_json
 from gaitlab.io.read import read_trial, sniff_format
+from gaitlab.results.ingest import IngestResult
 from gaitlab.stages.ingest import run as run_ingest
 
 FORMAT_HELP = "Force a reader (c3d, trc, cortex, mvnx, xsens, leg2d, winter, gaitmap_mocap, biomec, gaitkit, trial)."

@@ -6,8 +6,8 @@ from pathlib import Path
 
 import click
 
-from gaitlab.phases_result import PhasesResult
-from gaitlab.stiffness_result import StiffnessResult
+from gaitlab.results.phases import PhasesResult
+from gaitlab.results.stiffness import StiffnessResult
 
 #: --events-from: gaitlab.stages.phases.EVENTS_FROM (kept here as text so `gaitlab --help` imports nothing)
 _EVENTS = click.Choice(["auto", "file", "forceplates", "markers", "imu", "zeni", "oconnor2007", "oconnor", "desailly",

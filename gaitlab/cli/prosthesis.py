@@ -9,7 +9,7 @@ from typing import Any
 import click
 
 from gaitlab.cli.options import out_option, side_option
-from gaitlab.prosthesis.result import ProsthesisResult
+from gaitlab.results.prosthesis import ProsthesisResult
 from gaitlab.stages.prosthesis import run as run_stage
 
 

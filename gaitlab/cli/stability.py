@@ -25,7 +25,7 @@ def _num(value: float | None, spec: str = ".4f") -> str:
 def _print(outdir: Path, key: str, as_json: bool) -> None:
     """Print the ``key`` section of the results.json the stage wrote into ``outdir`` (read as a StabilityResult)."""
     from gaitlab.io.atomic import to_json
-    from gaitlab.stability.result import StabilityResult
+    from gaitlab.results.stability import StabilityResult
 
     result = StabilityResult.read(outdir / "results.json")
     res = result.results()

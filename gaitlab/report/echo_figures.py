@@ -340,7 +340,7 @@ def recording_outputs(recs: list[dict[str, Any]], rows: list[dict[str, Any]], ou
     recs
         Each training recording's evaluation (with ``bilateral``, ``rmse_deg``).
     rows
-        :func:`gaitlab.echo_result.recording_row` of every recording scored (training and unseen).
+        :func:`gaitlab.results.echo.recording_row` of every recording scored (training and unseen).
     outdir
         Folder written into.
     target_deg

@@ -35,7 +35,6 @@ from typing import Any
 import numpy as np
 
 from gaitlab import echo
-from gaitlab.echo_result import EchoResult, evaluation_summary, recording_row
 from gaitlab.echo_settings import RECIPE_OPTIONS, RUN_OPTIONS, run_options, stage_config
 from gaitlab.errors import InputError
 from gaitlab.io.atomic import write_json
@@ -45,12 +44,13 @@ from gaitlab.io.echo_recordings import angle_pairs, recording_paths, resampled, 
 from gaitlab.prosthesis import avspa
 from gaitlab.report import echo_figures as figs
 from gaitlab.results import OMIT
+from gaitlab.results.echo import EchoResult, evaluation_summary, recording_row
 
 __all__ = ["RECIPE_OPTIONS", "RUN_OPTIONS", "Bilateral", "EchoResult", "evaluate", "load_bilateral", "load_model",
            "marker_ankle_angles", "model_paths", "predict", "recording_paths", "resampled", "run", "save_model",
            "summary", "train", "write_estimates"]
 
-#: ``gaitlab echo evaluate --json`` object of one evaluation (:func:`gaitlab.echo_result.evaluation_summary`).
+#: ``gaitlab echo evaluate --json`` object of one evaluation (:func:`gaitlab.results.echo.evaluation_summary`).
 summary = evaluation_summary
 
 

@@ -3,7 +3,7 @@
 ``run(input, outdir, *, mass=None, cutoff=None, prosthesis_side=None, preset=None, format=None,
 coordinates=None, external_loads=None, osim=None, reference=None, marker_map=None, config=None)``: the
 settings are one :class:`gaitlab.id_config.IDConfig` (built from the keywords unless ``config`` is given),
-written to results.json ``parameters``; results.json is a :class:`gaitlab.id_result.IDResult`.
+written to results.json ``parameters``; results.json is a :class:`gaitlab.results.id.IDResult`.
 
 Input: a C3D, a gaitlab trial directory, a leg2d text file (anything
 :func:`gaitlab.io.read.read_trial` reads) with a marker set :mod:`gaitlab.kinematics` knows (at least
@@ -45,7 +45,6 @@ from gaitlab.id_reference import (
     reference_checks,
     reference_file,
 )
-from gaitlab.id_result import IDResult
 from gaitlab.io.atomic import write_csv
 from gaitlab.io.id_figures import centres_figure, id_figures
 from gaitlab.io.read import read_trial
@@ -54,6 +53,7 @@ from gaitlab.model.presets import PRESETS
 from gaitlab.model.prosthesis import PROSTHESIS_EXTRA_MASS_KG
 from gaitlab.opensim_id import OPENSIM_SETUP_CUTOFF_HZ, run_opensim_id
 from gaitlab.results import OMIT
+from gaitlab.results.id import IDResult
 
 __all__ = ["LEG2D_RMS_TOLERANCE", "PIG_ANKLE_R_MIN", "PIG_ANKLE_RMS_MAX_NM_KG", "PRESETS", "PROSTHESIS_EXTRA_MASS_KG",
            "Computation", "IDConfig", "IDResult", "compute", "run"]
@@ -198,7 +198,7 @@ def run(input: str | Path | None, outdir: str | Path, *, mass: float | None = No
     kg·m², ``preset``, ``format``, ``reference``, ``figures``, ``marker_map`` (a TOML, recorded as results.json
     ``marker_map`` when a map is in effect); or ``config`` (then the
     keywords must be left at their defaults).  Returns the results.json object
-    (:class:`gaitlab.id_result.IDResult`, schema-checked).
+    (:class:`gaitlab.results.id.IDResult`, schema-checked).
     """
     given: dict[str, Any] = dict(mass=mass, cutoff=cutoff, prosthesis_side=prosthesis_side,
                                  prosthesis_mass=prosthesis_mass, prosthesis_inertia=prosthesis_inertia,

@@ -23,11 +23,11 @@ import pandas as pd
 
 from gaitlab.errors import InputError
 from gaitlab.events import CONTACT_THRESHOLD_N
-from gaitlab.ingest_result import IngestResult
 from gaitlab.io.atomic import write_csv
 from gaitlab.io.read import read_trial
 from gaitlab.model.anthropometry import BODY_MASS_RANGE_KG
 from gaitlab.report.ingest_figures import OVERVIEW_FIGURE, overview_figure
+from gaitlab.results.ingest import IngestResult
 from gaitlab.trial import Trial
 from gaitlab.trial_checks import (
     LONG_GAP_S,
@@ -115,7 +115,7 @@ def run(input: Path | str, outdir: Path | str, *, mass: float | None = None, hei
     Returns
     -------
     dict
-        The results written to ``results.json`` (:class:`gaitlab.ingest_result.IngestResult` as a dict).
+        The results written to ``results.json`` (:class:`gaitlab.results.ingest.IngestResult` as a dict).
     """
     src = Path(input)
     outdir = Path(outdir)

@@ -30,9 +30,9 @@ from gaitlab import phases as ph
 from gaitlab.io.ankle import EVENTS_FROM, read_strides
 from gaitlab.io.atomic import write_csv
 from gaitlab.io.events import write_events_csv
-from gaitlab.phases_result import PhasesResult
 from gaitlab.report.phases_figures import events_figure
 from gaitlab.results import OMIT
+from gaitlab.results.phases import PhasesResult
 
 __all__ = ["EVENTS_FROM", "PhasesResult", "run"]
 

@@ -22,8 +22,8 @@ from gaitlab.prosthesis import avspa, sea
 from gaitlab.prosthesis import checks as pc
 from gaitlab.prosthesis.gait_input import load_bilateral_imu, load_gait
 from gaitlab.prosthesis.hmi import hmi_estimator, stance_mask
-from gaitlab.prosthesis.result import ProsthesisResult, identification_summary, sea_summary
 from gaitlab.report.prosthesis_figures import _admittance_figure, _avspa_hmi_figure, _avspa_mode_figures, _sea_figures
+from gaitlab.results.prosthesis import ProsthesisResult, identification_summary, sea_summary
 from gaitlab.signal import resample
 
 __all__ = ["ECHO_TRAIN_FRACTION", "MODELS", "SIDES", "ProsthesisResult", "run"]

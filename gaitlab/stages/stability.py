@@ -30,6 +30,7 @@ from gaitlab.errors import InputError
 from gaitlab.io.atomic import write_csv, write_json
 from gaitlab.io.stability_input import COM_SIGNALS, heel_strikes, load_input, pick_side, read_condition, signal_series
 from gaitlab.report import stability_figures as figs
+from gaitlab.results.stability import Section, StabilityResult
 from gaitlab.stability.analysis import (
     analyse_signal,
     divergence_table,
@@ -40,7 +41,6 @@ from gaitlab.stability.analysis import (
 )
 from gaitlab.stability.config import LyapunovConfig, MoSConfig
 from gaitlab.stability.mos import G, side_margins
-from gaitlab.stability.result import Section, StabilityResult
 from gaitlab.stability.signals import com_from_pelvis
 from gaitlab.stability.stats import MIN_STRIDES_VARIABILITY, PAPER_ALPHA, stride_variability
 from gaitlab.stability.tables import compare_conditions, embedding_rows, window_rows

@@ -29,7 +29,7 @@ from gaitlab.io.events import write_events_csv
 from gaitlab.phases import agreement_checks, stance_events
 from gaitlab.report.phases_figures import events_figure
 from gaitlab.report.stiffness_figures import loop_figure, spectrum_figure
-from gaitlab.stiffness_result import StiffnessResult
+from gaitlab.results.stiffness import StiffnessResult
 
 
 # ================================================================================ stage

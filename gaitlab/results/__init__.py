@@ -56,7 +56,7 @@ from gaitlab.io.atomic import atomic_write_text
 from gaitlab.io.atomic import to_json as _json_text
 
 #: ``docs/results.schema.json`` (the schema of every stage's results.json).
-SCHEMA_PATH = Path(__file__).resolve().parent.parent / "docs" / "results.schema.json"
+SCHEMA_PATH = Path(__file__).resolve().parents[2] / "docs" / "results.schema.json"
 
 #: Keywords :func:`validate` checks, and the annotations it skips.
 CHECKED_KEYWORDS = frozenset(

@@ -6,7 +6,6 @@ from __future__ import annotations
 import dataclasses
 from typing import Any, ClassVar
 
-from gaitlab.prosthesis import avspa, sea
 from gaitlab.results import OMIT, StageResult
 
 
@@ -41,8 +40,6 @@ class ProsthesisResult(StageResult):
     admittance_: dict[str, Any] = OMIT
 
 
-
-
 def identification_summary(idf: Any, paper: Any) -> dict[str, Any]:
     """The ``avspa.identified`` part of results.json: eq. 3's geometry (m), fit residuals (%), stiffness range.
 
@@ -53,6 +50,11 @@ def identification_summary(idf: Any, paper: Any) -> dict[str, Any]:
     paper
         The same on the paper's own model targets.
     """
+    # imported here, not at module level: gaitlab.prosthesis.avspa imports numpy, and the pipeline's cached-rerun
+    # path reads results through this module without importing numerics
+    # (tests/test_pipeline.py::test_cached_rerun_imports_no_numerics)
+    from gaitlab.prosthesis import avspa
+
     g = idf.geometry
     resid = {t.name: r for t, r in zip(idf.targets, idf.residual_pct, strict=True)}
     return {"a_m": g.a, "offset_m": g.offset, "rmse_pct": idf.rmse_pct, "residual_pct": resid,
@@ -90,6 +92,11 @@ def sea_summary(poles: Any, bw: dict[str, float], steps: dict[str, dict[str, Any
     params, fsm
         The state machine's parameters (:func:`gaitlab.prosthesis.sea.default_fsm_params`) and its simulation.
     """
+    # imported here, not at module level: gaitlab.prosthesis.sea imports numpy / scipy, and the pipeline's
+    # cached-rerun path reads results through this module without importing numerics
+    # (tests/test_pipeline.py::test_cached_rerun_imports_no_numerics)
+    from gaitlab.prosthesis import sea
+
     derived = sea.plant_from_components()
     return {"plant_poles": [float(x) for x in poles], "bandwidth_hz": bw,
             "overshoot_pct": {"pid": steps["pid"]["overshoot_pct"], "pd": steps["pd"]["overshoot_pct"]},
