@@ -28,9 +28,11 @@ sibling folder and renamed into place only when the stage has finished, so a kil
 never leaves a partial folder under a final name.  A stage is skipped when its cache key —
 sha256 of its inputs (files, datasets, upstream keys), its options and the gaitlab version
 — matches the key recorded in its folder.  ``OUT/results.json`` gathers every stage's
-results (deterministic: sorted keys, fixed float format, no timestamps, and paths under OUT
-recorded relative to it — :func:`gaitlab.io.atomic.paths_relative_to` — so two runs into
-different folders are byte-identical); run times and versions go to ``OUT/provenance.json``.
+results, each read through its kind's typed result (:func:`gaitlab.results.kinds.read_result`; a
+stage results.json not matching ``docs/results.schema.json`` is an error naming the file).  It is
+deterministic (sorted keys, fixed float format, no timestamps, and paths under OUT recorded relative
+to it — :func:`gaitlab.io.atomic.paths_relative_to` — so two runs into different folders are
+byte-identical); run times and versions go to ``OUT/provenance.json``.
 What a killed run leaves (stage folders being built or replaced, atomic temporaries) is removed
 at the start of the next run.
 """
@@ -57,6 +59,7 @@ from gaitlab import __version__, datasets
 from gaitlab.datasets import sha256_file
 from gaitlab.errors import DatasetMissing, InputError
 from gaitlab.io.atomic import paths_relative_to, remove_stale_temporaries, to_json, write_json
+from gaitlab.results.kinds import read_result
 
 log = logging.getLogger("gaitlab.pipeline")
 
@@ -422,8 +425,8 @@ def run(pipeline: Pipeline | str | os.PathLike, out: str | os.PathLike, *, only:
                 reports.append(StageReport(st.name, st.kind, "ran", dt, key))
                 log.info("%s: done in %.2f s", st.name, dt)
             rj = final / "results.json"
-            if rj.is_file():
-                results[st.name] = json.loads(rj.read_text())
+            if rj.is_file():  # validated against $defs/<kind>; an InputError names the file
+                results[st.name] = read_result(st.kind, rj).to_dict(check=False)
             if bar is not None:
                 bar.update(1)
     finally:

@@ -13,8 +13,30 @@ import pytest
 from gaitlab import pipeline as pl
 from gaitlab.errors import InputError
 from gaitlab.io.atomic import write_json
+from gaitlab.results import StageResult
+from gaitlab.results.id import IDResult
+from gaitlab.results.ingest import IngestResult
+from gaitlab.results.phases import PhasesResult
 
 CALLS: list[str] = []
+
+
+def _fake_result(kind: str, input: str, value: float, other) -> StageResult:
+    """A schema-valid result of ``kind`` (the real result class) carrying ``value`` as its one check's
+    ``measured`` and ``other`` in a string field."""
+    check = {"name": "v", "measured": value, "published": 2.0, "unit": "1", "tolerance": 0.0,
+             "pass": value == 2.0, "source": "test"}
+    note = [str(other)] if other else []
+    if kind == "ingest":
+        return IngestResult(input=input, sha256_=None, format_="txt", frames_=1, point_rate_=1.0, duration_s_=value,
+                            markers_=[], force_plates_=0, events_=[], gaps_={}, subject_={"mass": None},
+                            notes_=note, checks_=[check])
+    if kind == "id":
+        return IDResult(route="markers", input=input, mass_=value, frames_=1, cutoff_hz_=None, joints_={},
+                        warnings_=note, checks_=[check])
+    assert kind == "phases", kind
+    return PhasesResult(input=input, events_from="auto", input_kind_="txt", events_method_=str(other),
+                        sides_={}, agreement_={}, checks_=[check])
 
 
 def _fake_stage(kind: str):
@@ -27,10 +49,9 @@ def _fake_stage(kind: str):
         text = src.read_text() if src.is_file() else (src / "value.txt").read_text()
         value = float(text) * scale
         (Path(outdir) / "value.txt").write_text(f"{value}")
-        res = {"value": value, "checks": [{"name": "v", "measured": value, "published": 2.0, "pass": value == 2.0}],
-               "warnings": [], "figures": [], "other": str(other) if other else None}
-        write_json(Path(outdir) / "results.json", res)
-        return res
+        res = _fake_result(kind, str(src), value, other)
+        res.write(Path(outdir) / "results.json")
+        return res.to_dict()
 
     return run
 
@@ -90,7 +111,7 @@ def test_cache_and_partial_rerun(tmp_path, fake):
     r3 = pl.run(p, out)
     assert {s.name: s.status for s in r3["stages"]} == {"ingest": "cached", "id": "ran", "phases": "ran",
                                                         "report": "ran"}
-    assert json.loads((out / "id" / "results.json").read_text())["value"] == 6.0
+    assert json.loads((out / "id" / "results.json").read_text())["checks"][0]["measured"] == 6.0
 
 
 def test_input_change_invalidates(tmp_path, fake):
@@ -239,3 +260,20 @@ def test_real_signature_wins_and_cache_stays_exact(tmp_path, monkeypatch):
     p.write_text(body.format(s=3.0) + "nonsense = 1\n")
     with pytest.raises(InputError, match="nonsense"):
         pl.run(p, out)
+
+
+def test_stage_result_not_matching_its_schema_names_the_file(tmp_path, fake):
+    """The pipeline reads every stage's results.json through its kind's result class: one that does not match
+    docs/results.schema.json (here an id result without its required ``joints``) is an InputError naming the
+    file and the key, not a silently gathered dict."""
+    p = write_pipeline(tmp_path, BASIC)
+    out = tmp_path / "out"
+    pl.run(p, out)
+    rj = out / "id" / "results.json"
+    res = json.loads(rj.read_text())
+    del res["joints"]
+    write_json(rj, res)
+    with pytest.raises(InputError) as ei:
+        pl.run(p, out)  # the id stage is cached: its folder is read, not rewritten
+    assert ei.value.path == rj and "'joints'" in ei.value.message and "id results.json" in ei.value.message
+    assert "\n" not in ei.value.one_line()

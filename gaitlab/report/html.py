@@ -3,6 +3,8 @@
 Each stage folder holds ``results.json`` with ``checks`` (published number next to
 gaitlab's), ``warnings``, ``figures`` and ``tables`` (see docs/dev/contracts.md), and the
 pipeline's cache manifest ``.gaitlab-stage.json`` (input sha256 / upstream keys, options).
+Each results.json is read through its stage kind's typed result (:mod:`gaitlab.results`); one from
+an older or unknown stage is shown as written, with one line saying what could not be read.
 The report reads like a review sheet; its first screen (1400 × 900) is the summary:
 
 1. **at a glance** — what was analysed (subject, trials, strides per side, where the gait
@@ -42,6 +44,8 @@ from pathlib import Path
 from typing import Any
 
 from gaitlab import __version__
+from gaitlab.errors import InputError
+from gaitlab.results.kinds import result_class
 
 #: Name of the pipeline's per-stage cache manifest (written by gaitlab.pipeline).
 MANIFEST = ".gaitlab-stage.json"
@@ -287,9 +291,44 @@ def key_numbers(res: dict[str, Any], limit: int = KEY_NUMBERS_INLINE) -> tuple[l
     return ranked[:limit], max(0, len(sc) - limit)
 
 
-def _load_stage(folder: Path) -> tuple[dict[str, Any], dict[str, Any]]:
-    """(results.json, manifest) of one stage folder; empty dicts when missing or unreadable."""
-    return _read_json(folder / "results.json"), _read_json(folder / MANIFEST)
+#: Longest "cannot read" line a stage section shows (the schema errors are cut there).
+PROBLEM_CHARS = 300
+
+
+def _load_stage(folder: Path) -> tuple[dict[str, Any], dict[str, Any], str | None]:
+    """(results, manifest, problem) of one stage folder.
+
+    ``results`` is the folder's results.json read through its kind's typed result
+    (:func:`gaitlab.results.kinds.result_class`; the kind is the manifest's ``stage``, else the results'
+    ``stage`` key, else the folder name).  A results.json that is not JSON, is of a kind gaitlab does not
+    know or does not match ``docs/results.schema.json`` (an older stage) is shown as written, and
+    ``problem`` says in one line what could not be read (None when it was read as its kind).  Empty
+    dicts when a file is missing.
+    """
+    path = folder / "results.json"
+    man = _read_json(folder / MANIFEST)
+    raw = _read_json(path)
+    if not path.is_file():
+        return raw, man, None
+    if not raw:
+        return raw, man, "results.json cannot be read (not a JSON object): nothing of this stage can be shown"
+    kind = str(man.get("stage") or raw.get("stage") or folder.name)
+    cls = result_class(kind)
+    if cls is None:
+        return raw, man, (f"results.json of stage kind {kind!r}, which gaitlab {__version__} does not know: "
+                          "shown as written, not checked against docs/results.schema.json")
+    try:
+        # through the JSON text: keys sorted as in the file (the order key numbers of equal rank are shown in)
+        return json.loads(cls.from_dict(raw, path).to_json(check=False)), man, None
+    except InputError as exc:
+        why = exc.message if len(exc.message) <= PROBLEM_CHARS else exc.message[:PROBLEM_CHARS - 1] + "…"
+        return raw, man, (f"results.json does not read as a {kind!r} result of gaitlab {__version__} ({why}): "
+                           "shown as written")
+
+
+def _stage_results(folder: str | Path) -> dict[str, Any]:
+    """The results of one stage folder (:func:`_load_stage`)."""
+    return _load_stage(Path(folder))[0]
 
 
 def compact_png(data: bytes) -> bytes:
@@ -355,7 +394,7 @@ def stage_section(name: str, folder: Path, seen: dict[str, tuple[str, str]] | No
                   ) -> tuple[str, dict[str, int]]:
     """HTML section for one stage folder, and its pass / fail / info counts."""
     folder = Path(folder)
-    res, man = _load_stage(folder)
+    res, man, problem = _load_stage(folder)
     checks = [c for c in (res.get("checks") or []) if isinstance(c, dict)]
     counts = {"pass": sum(c.get("pass") is True for c in checks), "fail": sum(c.get("pass") is False for c in checks),
               "info": sum(c.get("pass") not in (True, False) for c in checks)}
@@ -371,7 +410,9 @@ def stage_section(name: str, folder: Path, seen: dict[str, tuple[str, str]] | No
     if counts["info"]:
         meta.append(f"{counts['info']} for information")
     parts.append("<p class=meta>" + " · ".join(meta) + "</p>")
-    if not res:
+    if problem:
+        parts.append(f"<div class=warn>{esc(problem)}</div>")
+    elif not res:
         parts.append("<div class=warn>no results.json in this stage folder</div>")
     parts.append(_figures_html(folder, res.get("figures") or [], seen, name))
     keys, more = key_numbers(res)
@@ -424,7 +465,7 @@ def provenance_section(stage_dirs: Mapping[str, str | Path], provenance: dict[st
     inputs: dict[str, dict[str, Any]] = {}
     stage_rows = []
     for name, folder in stage_dirs.items():
-        res, man = _load_stage(Path(folder))
+        res, man, _ = _load_stage(Path(folder))
         src: dict[str, Any] = man["source"] if isinstance(man.get("source"), dict) else {}
         deps: dict[str, Any] = src["deps"] if isinstance(src.get("deps"), dict) else {}
         upstream = [d for d in deps if d in names]
@@ -533,7 +574,7 @@ def _merge_sides(checks: list[dict[str, Any]]) -> list[dict[str, Any]]:
 
 def analysed(stage_dirs: Mapping[str, str | Path], provenance: dict[str, Any]) -> list[tuple[str, str]]:
     """(label, text) facts of what was analysed: subject, trials, strides per side, sources of the gait events."""
-    results = {n: _read_json(Path(f) / "results.json") for n, f in stage_dirs.items()}
+    results = {n: _stage_results(f) for n, f in stage_dirs.items()}
     facts: list[tuple[str, str]] = []
     subject = next((r["subject"] for r in results.values() if isinstance(r.get("subject"), dict)), None)
     if subject:
@@ -589,7 +630,7 @@ def summary_section(stage_dirs: Mapping[str, str | Path], counts: dict[str, dict
         c = counts[name]
         tot = c["pass"] + c["fail"]
         link = f"<td><a href='#{_anchor(name)}'>{esc(name)}</a></td>"
-        res = _read_json(Path(folder) / "results.json")
+        res = _stage_results(folder)
         extra = "".join(f"<br><span class=na>{esc(line)}</span>" for line in headline_numbers(res)[:1])
         if not tot:
             rows.append(f"<tr>{link}<td class=na>no published values</td><td class=hl colspan=2>{extra[4:]}</td></tr>")
@@ -647,7 +688,7 @@ def build_report(stage_dirs: Mapping[str, str | Path], title: str, provenance: d
         sec, c = stage_section(name, Path(folder), seen)
         sections.append(sec)
         counts[name] = c
-        res = _read_json(Path(folder) / "results.json")
+        res = _stage_results(folder)
         n_warn[name] = len(res.get("warnings") or [])
         fails += [dict(ch, _stage=name) for ch in (res.get("checks") or [])
                   if isinstance(ch, dict) and ch.get("pass") is False]

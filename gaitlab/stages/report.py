@@ -6,14 +6,15 @@ import json
 from pathlib import Path
 from typing import Any
 
-from gaitlab.io.atomic import atomic_write_text, write_json
+from gaitlab.io.atomic import atomic_write_text
 from gaitlab.report import build_report
+from gaitlab.results.report import ReportResult
 
 
 def run(input: Path | None, outdir: Path, *, stage_dirs: dict[str, str] | None = None,
         pipeline_name: str = "gaitlab", pipeline_file: str | None = None, title: str | None = None,
         inputs: dict[str, str] | None = None) -> dict:
-    """Write ``outdir/report.html`` and ``outdir/results.json``.
+    """Write ``outdir/report.html`` and ``outdir/results.json`` (:class:`gaitlab.results.report.ReportResult`).
 
     Parameters
     ----------
@@ -37,6 +38,6 @@ def run(input: Path | None, outdir: Path, *, stage_dirs: dict[str, str] | None =
                                     "options": m["source"].get("options")}
     html_text = build_report(stage_dirs, f"gaitlab report — {pipeline_name}", prov)
     atomic_write_text(outdir / "report.html", html_text)
-    res = {"report": "report.html", "stages": list(stage_dirs), "checks": [], "warnings": [], "figures": []}
-    write_json(outdir / "results.json", res)
-    return res
+    res = ReportResult(stages=list(stage_dirs), report_="report.html")
+    res.write(outdir / "results.json")
+    return res.to_dict()
