@@ -124,8 +124,12 @@ PELVIS_HARMONICS = 4
 #: square root of the fraction of stance elapsed ahead of this path (on the heel at heel strike, cop_shift beyond
 #: it at toe off; sqrt: most of the shift by mid-stance, so that the push-off moment stays near Winter's).
 COP_PATH = [(0.0, 0.0), (0.1, 0.15), (0.25, 0.5), (0.45, 0.75), (0.7, 0.82), (0.85, 0.86), (1.0, 0.95)]
+#: Fraction of stance the COP spends on the heel (:data:`COP_PATH`'s first knot): the COP shift δ starts after it.
+COP_HEEL_FRACTION = COP_PATH[1][0]
 #: Harmonics of the pelvis horizontal acceleration that steers the whole-body COP onto :data:`COP_PATH`.
 PELVIS_X_HARMONICS = 8
+#: Newton steps for the COP shift δ (the capped target makes the mean offset piecewise linear in δ; 3-6 suffice).
+MAX_COP_SHIFT_ITERATIONS = 50
 #: Samples per cycle on which the design is computed.
 DESIGN_SAMPLES = 1000
 #: Lateral (Y) offsets of the hip, knee, ankle and foot markers of the left leg, m (right: negative).
@@ -470,18 +474,26 @@ def cycle_design(body: Body, *, clearance: float = SWING_CLEARANCE, m: int = DES
             "clearance": float(low[inner].min()), "swing_min": float(low[tau > 0.02].min())}
 
 
+def _advance_shape(s: np.ndarray) -> np.ndarray:
+    """How the COP shift δ is spread over stance (fraction ``s`` from heel strike): 0 while the COP is on the heel
+    (:data:`COP_PATH`'s first segment, s <= :data:`COP_HEEL_FRACTION`: loading response, heel rocker), then the
+    square root of the fraction of the rest elapsed (most of it by mid-stance)."""
+    return np.sqrt(np.clip((s - COP_HEEL_FRACTION) / (1.0 - COP_HEEL_FRACTION), 0.0, 1.0))
+
+
 def _cop_targets(u: np.ndarray, heel: dict[str, np.ndarray], toe: dict[str, np.ndarray], advance: float = 0.0
                  ) -> dict[str, np.ndarray]:
     """Designed COP x per foot (lab, m) from :data:`COP_PATH` and the sole's heel / toe x (NaN outside stance),
-    moved forward by ``advance`` m times the square root of the fraction of stance elapsed (0 at heel strike)."""
+    moved forward by ``advance`` m times the square root of the fraction of stance elapsed (0 at heel strike) but
+    never beyond the toe sole point: a centre of pressure lies on the sole."""
     xs, ys = np.array([k[0] for k in COP_PATH]), np.array([k[1] for k in COP_PATH])
     out = {}
     for side, shift in (("right", 0.0), ("left", 0.5)):
         v = np.mod(u - shift, 1.0)
         s = np.clip(v / TOE_OFF, 0.0, 1.0)
         frac = np.interp(s, xs, ys)
-        out[side] = np.where(v < TOE_OFF, heel[side] + frac * (toe[side] - heel[side]) + advance * np.sqrt(s),
-                             np.nan)
+        x = np.minimum(heel[side] + frac * (toe[side] - heel[side]) + advance * _advance_shape(s), toe[side])
+        out[side] = np.where(v < TOE_OFF, x, np.nan)
     return out
 
 
@@ -536,16 +548,27 @@ def _cop_steering(model: SagittalModel, body: Body, coefs: dict[str, np.ndarray]
     c0 = -(Mp + q[:, 1] * Fx - q[:, 0] * Fz) / Fz
     fk = model.forward_kinematics(q)
     heel, toe = _sole_x(model, body, fk)
-    target = _cop_targets(u, heel, toe)
     w = _stance_weights(u)
-    d = sum(np.nan_to_num(target[s]) * w[s] for s in ("left", "right"))
-    ahead = _cop_targets(u, heel, toe, 1.0)                       # d/d(advance) of each foot's target
-    g = sum(np.nan_to_num(ahead[s] - target[s]) * w[s] for s in ("left", "right"))
     M = model.params.model_mass
     z_com = _com_height(model, fk)
     gain = Fz / (M * z_com)
-    delta = float(np.mean((c0 - d) * gain) / np.mean(g * gain))
-    acc = _fit((c0 - d - delta * g) * gain, PELVIS_X_HARMONICS)
+
+    def designed(advance: float) -> np.ndarray:          # load-weighted designed COP of the feet on the floor
+        target = _cop_targets(u, heel, toe, advance)
+        return np.asarray(sum(np.nan_to_num(target[s]) * w[s] for s in ("left", "right")))
+
+    # δ: the advance that makes ξ̈ zero-mean; the target is capped at the toe (piecewise linear in δ), so Newton
+    # steps on the mean (the slope g = d(designed)/dδ is sqrt(s) where uncapped, 0 where capped)
+    delta = 0.0
+    for _ in range(MAX_COP_SHIFT_ITERATIONS):
+        d = designed(delta)
+        g = (designed(delta + 1e-6) - d) / 1e-6
+        step = float(np.mean((c0 - d) * gain) / np.mean(g * gain))
+        delta += step
+        if abs(step) < 1e-10:
+            break
+    d = designed(delta)
+    acc = _fit((c0 - d) * gain, PELVIS_X_HARMONICS)
     xi = np.zeros_like(acc)                      # integrate twice: harmonic k divided by -(k ω)²
     for k in range(1, PELVIS_X_HARMONICS + 1):
         xi[2 * k - 1: 2 * k + 1] = acc[2 * k - 1: 2 * k + 1] / -(k * w_phi) ** 2
@@ -635,6 +658,40 @@ def _walk_kinematics(model: SagittalModel, rng: np.random.Generator, t: np.ndarr
     return q, qd, qdd, sway_y
 
 
+def _double_support_split(u: np.ndarray, w: dict[str, np.ndarray], x_tot: np.ndarray,
+                          target: dict[str, np.ndarray], heel: dict[str, np.ndarray], toe: dict[str, np.ndarray]
+                          ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+    """Per-foot vertical-load share and COP x (lab, m) from the whole-body COP ``x_tot``.
+
+    Single support: the stance foot carries everything at ``x_tot``.  Double support: each foot's COP lies on its
+    designed path (``target``, on the sole), moved by a residual that is continuous with the single support on
+    either side (the trailing foot's residual ``x_tot - target`` at the start fades to 0, the leading foot's grows
+    to its value at the end, smoothstep), and the split follows from the moment balance
+    ``w_lead c_lead + (1 - w_lead) c_trail = x_tot``: where the whole-body COP is ahead, the leading foot carries
+    more.  Each COP is clipped to its sole (heel .. toe sole point); where that bounds the split, the remainder
+    moves both COPs equally, so the force-weighted mean is exactly ``x_tot``.
+    """
+    n = x_tot.size
+    out_w = {s: np.asarray(w[s], dtype=float).copy() for s in ("left", "right")}
+    cop = {s: np.where(out_w[s] > 0, x_tot, np.nan) for s in ("left", "right")}
+    both = (out_w["left"] > 0) & (out_w["right"] > 0)
+    idx = np.nonzero(both)[0]
+    for seg in np.split(idx, np.nonzero(np.diff(idx) > 1)[0] + 1) if idx.size else []:
+        lead = "right" if np.mod(u[seg[0]], 1.0) < 0.5 else "left"   # the right leg leads in [0, DOUBLE_SUPPORT)
+        trail = "left" if lead == "right" else "right"
+        a, b = seg[0] - 1, seg[-1] + 1                              # the single-support samples around it
+        r0 = float(x_tot[a] - target[trail][a]) if a >= 0 and np.isfinite(target[trail][a]) else 0.0
+        r1 = float(x_tot[b] - target[lead][b]) if b < n and np.isfinite(target[lead][b]) else 0.0
+        ramp = _smootherstep((np.arange(seg.size) + 1.0) / (seg.size + 1.0))
+        c_t = np.clip(target[trail][seg] + r0 * (1 - ramp), heel[trail][seg], toe[trail][seg])
+        c_l = np.clip(target[lead][seg] + r1 * ramp, heel[lead][seg], toe[lead][seg])
+        w_l = np.clip((x_tot[seg] - c_t) / (c_l - c_t), 0.0, 1.0)
+        rest = x_tot[seg] - (w_l * c_l + (1 - w_l) * c_t)
+        out_w[lead][seg], out_w[trail][seg] = w_l, 1 - w_l
+        cop[lead][seg], cop[trail][seg] = c_l + rest, c_t + rest
+    return out_w, {s: np.nan_to_num(cop[s]) for s in ("left", "right")}
+
+
 def _walk_loads(model: SagittalModel, body: Body, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, cyc: np.ndarray,
                 cop_shift: float) -> tuple[dict[str, FootLoad], dict[str, np.ndarray]]:
     """Per-foot ground reactions from whole-body dynamics: (loads, forward kinematics)."""
@@ -649,12 +706,10 @@ def _walk_loads(model: SagittalModel, body: Body, q: np.ndarray, qd: np.ndarray,
     fk = model.forward_kinematics(q)
     heel, toe = _sole_x(model, body, fk)
     u = np.mod(cyc, 1.0)
-    # each loaded foot's COP on its designed path, all shifted by the same residual so that the force-weighted
-    # mean is exactly the whole-body COP (the steering is a truncated Fourier series)
+    # each loaded foot's COP on its designed path (on the sole); in double support the split follows from the
+    # whole-body COP (the steering is a truncated Fourier series, so x_tot is near, not on, the design)
     target = _cop_targets(u, heel, toe, cop_shift)
-    wsum = w["left"] + w["right"]
-    designed = sum(np.nan_to_num(target[s]) * w[s] for s in ("left", "right")) / wsum
-    cop = {s: np.where(w[s] > 0, np.nan_to_num(target[s]), x_tot) + (x_tot - designed) for s in ("left", "right")}
+    w, cop = _double_support_split(u, w, x_tot, target, heel, toe)
     # each foot's force points at one point P of the total force's line of action at the COM's height, so the
     # leading foot brakes and the trailing one pushes in double support (forces pass near the COM: Maus et al.
     # 2010's virtual pivot point); the forces and the moments still add up to the whole-body wrench exactly
@@ -775,8 +830,8 @@ def walk(n_strides: int = 3, variability: float = 0.0, seed: int = 0, *, rate: f
     config = {"n_strides": n_strides, "variability": variability, "seed": seed, "rate": rate,
               "stride_time": stride_time, "lead_in": lead_in, "body_mass": body.mass, "height": body.height,
               "stride_length": L, "n_harmonics": N_HARMONICS, "sway": sway, "cop_shift": cop_shift,
-              "double_support_rule": "raised-cosine split of the vertical force; each foot's COP on its designed path, "
-                                     "both shifted by the residual so the force-weighted mean is the whole-body COP; "
+              "double_support_rule": "each foot's COP on its designed path on the sole (continuous with single "
+                                     "support); the vertical split from the whole-body COP (moment balance); "
                                      "each foot's force directed at one point of the total force's line at COM height",
               "source": "Winter (2009) Table A.1 (wn35b.txt): joint angles, trunk pitch, hip height, segment "
                         "geometry; Winter Table 4.1 segment masses / COM / gyration; Robotica 2023 Table I subject"}
