@@ -18,18 +18,20 @@
    gait phase, the pelvis height / horizontal oscillation by :data:`PELVIS_HARMONICS`.
 2. **Centre of pressure** — a small extra horizontal pelvis oscillation ξ (:data:`PELVIS_X_HARMONICS`
    harmonics) steers the whole-body COP onto a heel -> toe path under the stance feet (:data:`COP_PATH`):
-   ``ξ̈ = (c0 - d - δ g) F_z / (M z_com)`` exactly (a horizontal acceleration of the whole configuration
-   shifts the COP by ``-z_com M ξ̈ / F_z``; ``δ g``: the mean offset the dynamics impose, spread over stance
-   in proportion to the square root of its elapsed fraction); the feet move with ξ (a few mm).
+   ``ξ̈ = (c0 - d) F_z / (M z_com)`` exactly (a horizontal acceleration of the whole configuration shifts the
+   COP by ``-z_com M ξ̈ / F_z``), with the designed path ``d`` moved forward by the mean offset δ the dynamics
+   impose (ξ̈ has zero mean), spread over stance after the heel contact (:func:`_advance_shape`) and capped at
+   the toe sole point — a COP lies on the sole; the feet move with ξ (a few mm).
 3. **Variability** (``variability > 0``, seeded) — stride frequency, curve gains and offsets of every
    coordinate follow smooth random processes (cubic splines through one random knot per stride), so q, q̇, q̈
    stay exact and continuous.  ``sway`` adds a mediolateral pelvis / trunk sway to the markers.
 4. **Ground reaction** — the whole-body dynamics (Pinocchio RNEA with no external load) give the wrench the
    ground must supply.  Single support: all of it on the stance foot, COP where the moment balance puts it
-   (``x = -M_o / F_z``).  Double support: vertical forces split by a raised-cosine weight ``w`` (trailing foot
-   1 -> 0); each foot's COP on its designed path, both shifted by the same residual so the force-weighted mean
-   COP is the whole-body one; each foot's force directed at one point of the total force's line at the COM's
-   height, so the leading foot brakes while the trailing one pushes (exact sums).
+   (``x = -M_o / F_z``).  Double support: each foot's COP on its designed path on the sole, continuous with the
+   single support around it, and the vertical split from the moment balance ``w_lead c_lead + w_trail c_trail =
+   x_tot`` (:func:`_double_support_split`: where the whole-body COP is ahead, the leading foot carries more);
+   each foot's force directed at one point of the total force's line at the COM's height, so the leading foot
+   brakes while the trailing one pushes (exact sums).
 5. **Ground truth moments** — Pinocchio ``rnea`` per frame with the loads as ``fext``
    (:func:`gaitlab.dynamics.rnea_loop`), an independent route from the batched ID it checks.
 6. **Markers** (leg2d/Winter-style names per side: ``{S}SHO {S}GTRO {S}LEK {S}LM {S}HEE {S}MT5
@@ -521,13 +523,13 @@ def _cop_steering(model: SagittalModel, body: Body, coefs: dict[str, np.ndarray]
     designed path (load-weighted :data:`COP_PATH` of the feet on the floor), on the mean cycle.
 
     A horizontal acceleration ξ̈ of the whole configuration shifts the COP relative to the configuration by
-    exactly ``-z_com M ξ̈ / F_z``, so ``ξ̈ = (c0 - d - δ g) F_z / (M z_com)`` with ``c0`` the COP of the motion
-    without ξ, ``d`` the designed one, ``g`` the load-weighted square root of the fraction of stance elapsed and δ
-    the constant that makes ξ̈ zero-mean; fitted with :data:`PELVIS_X_HARMONICS` harmonics and integrated
-    analytically.  The feet
-    translate with ξ (a few mm of slip), their height contact is untouched.  Returns the coefficients and δ (m:
-    the COP lies δ √(fraction of stance) ahead of the designed path — the mean COP is where the
-    kinematics put the body's weight).
+    exactly ``-z_com M ξ̈ / F_z``, so ``ξ̈ = (c0 - d(δ)) F_z / (M z_com)`` with ``c0`` the COP of the motion
+    without ξ and ``d(δ)`` the designed one, each foot's target moved forward by δ × :func:`_advance_shape` and
+    capped at its toe sole point (:func:`_cop_targets`); δ makes ξ̈ zero-mean (Newton steps: the cap makes the
+    mean piecewise linear in δ); fitted with :data:`PELVIS_X_HARMONICS` harmonics and integrated analytically.
+    The feet translate with ξ (a few mm of slip), their height contact is untouched.  Returns the coefficients
+    and δ (m: the mean COP is where the kinematics put the body's weight; 0.106 m for the default walk, most of
+    it absorbed by the cap, so the COP reaches the toe sole point from about 60 % of stance).
     """
     m = 512
     u = np.arange(m) / m

@@ -73,6 +73,43 @@ def test_double_support_split_rule(walk3):
     assert np.all(fl.cop_x(1e-9)[both] != fr.cop_x(1e-9)[both])
 
 
+def test_cop_lies_on_the_sole(walk3):
+    """Each loaded foot's COP lies between its heel and toe sole points, within 10 mm (measured: at most 9.2 mm past
+    the toe, never behind the heel — the residual of the truncated 8-harmonic COP steering; the generator before
+    put it 39 mm past the toe at push-off); the designed COP target itself never passes the toe sole point."""
+    w = walk3
+    for side in ("left", "right"):
+        heel, toe = (p[:, 0] for p in _soles(w, side))
+        cop = w.loads[side].cop_x(threshold=50.0)
+        ok = np.isfinite(cop)
+        assert ok.sum() > 100
+        assert (cop[ok] - toe[ok]).max() < 0.010, side
+        assert (heel[ok] - cop[ok]).max() < 0.010, side
+    u = np.linspace(0.0, 1.0, 500)
+    heel = {s: np.zeros_like(u) for s in ("left", "right")}
+    toe = {s: np.full_like(u, 0.2) for s in ("left", "right")}
+    target = synth._cop_targets(u, heel, toe, advance=1.0)         # a 1 m shift: capped at the toe everywhere
+    for side in ("left", "right"):
+        x = target[side][np.isfinite(target[side])]
+        assert x.max() <= 0.2 + 1e-12 and x.min() >= 0.0
+
+
+def test_double_support_split_follows_the_cop():
+    """Double support: the vertical split follows from the whole-body COP with each foot's COP on its path — it is
+    continuous (at 1 kHz the share changes by at most 2 % per ms; measured 1.4 %), rises from 0 at heel strike to 1
+    at the other foot's toe off, and carries between 35 and 75 % on the leading foot half way through (measured
+    51 %; walk1.trc/.forces of demotu/BMC, real overground walking, measured 53-58 %)."""
+    w = synth.walk(n_strides=2, rate=1000.0)
+    fl, fr = w.loads["left"].force[:, 1], w.loads["right"].force[:, 1]
+    share = fr / (fl + fr)
+    assert np.abs(np.diff(share)).max() < 0.02
+    hs = [e.time for e in w.events if e.side == "right" and e.label == "Foot Strike"]
+    t0 = hs[1]
+    t1 = [e.time for e in w.events if e.side == "left" and e.label == "Foot Off" and e.time > t0][0]
+    at = np.interp([t0 + 1e-3, 0.5 * (t0 + t1), t1 - 1e-3], w.time, share)
+    assert at[0] < 0.05 and 0.35 < at[1] < 0.75 and at[2] > 0.95
+
+
 def test_winter_constants_match_the_data(shared):
     """WINTER_ANGLES_DEG, WINTER_GEOMETRY and WINTER_HIP_HEIGHT_HARMONICS are what :func:`synth.winter_cycle`
     derives from Winter's marker file (demotu/BMC wn35b.txt), to their rounding (1e-4 deg, 1e-4 m, 1e-5 m)."""
@@ -280,7 +317,7 @@ def test_push_off_plantarflexion():
 
 def test_ground_reaction_double_hump(walk3):
     """Each foot's vertical GRF in stance has the double hump of normal walking: two peaks above 1.05 body weights
-    (measured 1.12 and 1.22) around a mid-stance valley below 0.85 (measured 0.72)."""
+    (measured 1.11 and 1.21) around a mid-stance valley below 0.85 (measured 0.71)."""
     w = walk3
     f = w.loads["right"].force[:, 1] / (w.body.mass * GRAVITY)
     hs = [e.time for e in w.events if e.side == "right" and e.label == "Foot Strike"]
@@ -293,8 +330,8 @@ def test_ground_reaction_double_hump(walk3):
 
 
 def test_moment_curves_have_no_spikes(walk3):
-    """Mean-cycle joint moments change by at most 0.35 N·m/kg per 1 % of the cycle (measured hip 0.22, knee 0.14,
-    ankle 0.32 — the ankle's push-off drop; the old generator's knee spike rose 0.95 N·m/kg within ~4 %) and stay
+    """Mean-cycle joint moments change by at most 0.35 N·m/kg per 1 % of the cycle (measured hip 0.21, knee 0.10,
+    ankle 0.24 — the ankle's push-off drop; the old generator's knee spike rose 0.95 N·m/kg within ~4 %) and stay
     within the normative range (hip -0.8 ... 1.0, knee -1.0 ... 0.5, ankle -0.3 ... 2.1 N·m/kg)."""
     w = walk3
     hs = [e.time for e in w.events if e.side == "right" and e.label == "Foot Strike"]
@@ -309,7 +346,7 @@ def test_moment_curves_have_no_spikes(walk3):
 def test_ankle_moment_normative(walk3):
     """Stance ankle moment shape of normal gait: a small dorsiflexor moment right after heel strike (COP behind the
     ankle), then a plantarflexor moment rising to 1.2-2.5 N·m/kg before push-off (Winter 2009 ~1.6 N·m/kg; measured
-    2.0); vertical GRF between 0.6 and 1.6 body weights (measured 0.71-1.24)."""
+    1.81); vertical GRF between 0.6 and 1.6 body weights (measured 0.71-1.24)."""
     w = walk3
     m = w.truth.moment["r_ankle"] / w.body.mass
     hs = [e.time for e in w.events if e.side == "right" and e.label == "Foot Strike"][1]
