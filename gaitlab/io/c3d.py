@@ -42,8 +42,10 @@ from typing import Any
 import numpy as np
 
 from gaitlab.errors import InputError
+from gaitlab.events import CONTACT_THRESHOLD_N, SIGN_CHECK_FZ_N
 from gaitlab.io.c3d_guard import C3DLayout, inspect_c3d
 from gaitlab.io.forceplates import PlatformError, platform_wrenches
+from gaitlab.io.reltech import uwa_landmarks
 from gaitlab.trial import Event, ForcePlate, Subject, Trial, make_provenance, progression_rotation
 
 #: Extra address space allowed to the ezc3d child process beyond its size at fork (bytes).
@@ -695,8 +697,8 @@ def parse_event(label: str, context: str) -> tuple[str, str]:
 
 
 # ============================================================================ read
-def read_c3d(path: str | os.PathLike, *, fz_threshold: float = 20.0, subtract_baseline: bool | str = "auto",
-             rotate_to_lab: bool = True, isolate: bool = True) -> Trial:
+def read_c3d(path: str | os.PathLike, *, fz_threshold: float = CONTACT_THRESHOLD_N,
+             subtract_baseline: bool | str = "auto", rotate_to_lab: bool = True, isolate: bool = True) -> Trial:
     """Read a C3D file into a :class:`~gaitlab.trial.Trial` (SI units, gaitlab lab frame).
 
     Parameters
@@ -740,7 +742,7 @@ def read_c3d(path: str | os.PathLike, *, fz_threshold: float = 20.0, subtract_ba
                           rotate_to_lab=rotate_to_lab)
 
 
-def trial_from_raw(p: Path, raw: dict[str, Any], *, fz_threshold: float = 20.0,
+def trial_from_raw(p: Path, raw: dict[str, Any], *, fz_threshold: float = CONTACT_THRESHOLD_N,
                    subtract_baseline: bool | str = "auto", rotate_to_lab: bool = True) -> Trial:
     """Convert :func:`read_raw` output into a Trial (see :func:`read_c3d`).
 
@@ -772,6 +774,9 @@ def trial_from_raw(p: Path, raw: dict[str, Any], *, fz_threshold: float = 20.0,
                      + ", ".join(raw["analogs_unwrapped"]) + " (steps of more than half the 16-bit range)")
     rot = _lab_rotation(markers_raw, plates_raw, raw["points"].shape[2], rotate_to_lab, notes)
     markers = {k: v @ rot.T for k, v in markers_raw.items()}
+    # landmarks of a UWA static calibration stored in PROCESSING (*RelTech), rebuilt from the triads (CAST)
+    markers.update({k: v @ rot.T for k, v in uwa_landmarks(params, markers_raw, to_m, notes).items()
+                    if k not in markers})
     plates = [_plate(p, k, pl, rot, analog_rate or rate, fz_threshold, subtract_baseline, notes)
               for k, pl in enumerate(plates_raw)]
     model_outputs, model_units = _model_outputs(model_raw, virtual_raw, params, to_m, rot, notes)
@@ -991,7 +996,7 @@ def _plate(p: Path, k: int, pl: dict, rot: np.ndarray, rate: float, fz_threshold
     if not (np.all(np.isfinite(force)) and np.all(np.isfinite(moment))):
         raise InputError(p, f"force platform {k + 1}: non-finite force/moment samples; expected finite",
                          field="FORCE_PLATFORM")
-    loaded = np.abs(force[:, 2]) > max(fz_threshold, 50.0)
+    loaded = np.abs(force[:, 2]) > max(fz_threshold, SIGN_CHECK_FZ_N)
     if loaded.any() and np.median(force[loaded, 2]) < 0:
         force, moment = -force, -moment
         notes.append(f"force platform {k + 1}: vertical force negative under load; negated to force on the body")

@@ -8,8 +8,8 @@ follows the code).
 
 from __future__ import annotations
 
-_REFUSED = ("no marker set gaitlab knows: phases (like id) refuses the trial, so no FF / MDF (the ankle angle "
-            "needs an ankle centre)")
+_REFUSED = ("no marker set is complete for a leg: phases (like id) refuses the trial, so no FF / MDF (the ankle "
+            "angle needs an ankle centre)")
 
 KNOWN: dict[str, dict[str, str]] = {
     # §3: joint-centre median <= 5 mm on every trial with the lab's virtual points (35 of 38 meet it)
@@ -39,29 +39,27 @@ KNOWN: dict[str, dict[str, str]] = {
                                              "about LTIO RMS 0.22) and plate 2 is hit by both feet (right foot "
                                              "2.460-2.647 s during the left contact 1.960-2.673 s)",
     },
-    # §5: a full stance for every foot with a clean plate stance (80 of 99 feet)
+    # §5: a full stance for every foot with a clean plate stance (the MOtoNMS Walking1 / 3 / 5 feet pass
+    # since the toe is the alternative seen on the most frames)
     "stance": {
-        "kgc__DM_ngait_og1.c3d": _REFUSED + " (NIH knee grand challenge: thigh / shank clusters, no epicondyle or "
-                                            "malleolus markers; needs the static calibration)",
-        "kgc__jw_ngait_og3.c3d": _REFUSED + " (NIH knee grand challenge clusters, as og1)",
-        "ktk__BTS.c3d": _REFUSED + " (BTS: no malleolus marker; labels l knee 1, l bar 1 / 2, l heel, l met)",
-        "motonms__Fast_Walking.c3d": _REFUSED + " (thigh / shank clusters only)",
-        "pyc3dserver__Walking_Hybrid_1_1.c3d": _REFUSED + " (no knee joint-line, ankle or toe marker)",
+        "kgc__DM_ngait_og1.c3d": _REFUSED + " (closest set 'nih-kgc': pelvis, thigh / shank clusters, patella and "
+                                            "foot markers but no epicondyle or malleolus marker in any frame; the "
+                                            "subject's static trial DM_staticfor1.c3d is in AnyBody/knee-grand-"
+                                            "challenge-4th (TKA_AnyMoCap_MultiTrials/Subjects/gc6/Trials), not in the "
+                                            "shared data; with it a marker map's [static] table rebuilds them, CAST)",
+        "kgc__jw_ngait_og3.c3d": _REFUSED + " (closest set 'nih-kgc', as og1; no static trial of subject jw is listed "
+                                            "in the stored index of that repository)",
+        "ktk__BTS.c3d": _REFUSED + " (closest set 'bts': no lateral malleolus marker; labels l / r knee 1, LATT / "
+                                   "RATT, SCL1-2 / SCR1-2, bar 1 / 2, heel, met; no published rule places the ankle "
+                                   "centre from these alone)",
+        "pyc3dserver__Walking_Hybrid_1_1.c3d": _REFUSED + " (closest set 'cluster-hybrid': thigh / shank clusters "
+                                                          "L_THIGH_1-4 / L_SHANK_1-4 only, no knee or ankle landmark; "
+                                                          "the static trials Standing_Hybrid_1.c3d / _2.c3d of c3d.org "
+                                                          "sample 26 are not in the shared data)",
         "pyc3dserver__Walking_Hybrid_1_3.c3d": _REFUSED + " (as Walking_Hybrid_1_1)",
         "pyc3dserver__Walking_Hybrid_1_5.c3d": _REFUSED + " (as Walking_Hybrid_1_1)",
-        "motonms__Walking1.c3d": "markers complete on frames 199-235 of 288 only (3.32-3.92 s at 60 Hz): the right "
-                                 "plate stance 2.43-3.13 s lies wholly before them, the left 3.02-3.72 s starts "
-                                 "before them: HS / TO from the plates, no FF / MDF (no ankle angle there)",
-        "motonms__Walking3.c3d": "markers complete on frames 189-229 of 294 only (3.15-3.82 s at 60 Hz; plate stances "
-                                 "2.24-2.95 s right, 2.82-3.55 s left): as Walking1",
-        "motonms__Walking5.c3d": "markers complete on frames 179-220 of 276 only (2.98-3.67 s at 60 Hz; plate stances "
-                                 "2.12-2.81 s right, 2.70-3.39 s left): as Walking1",
     },
     # §5: marker events: 229 of 235 plate events found within 60 ms, none false in stance
     "event": {
-        "motonms__Walking1.c3d": "right HS 2.432 s / TO 3.129 s on plate 0 not found: the right toe markers RIMH / "
-                                 "RVMH are visible on 46 / 54 of 288 frames (RCA 134)",
-        "motonms__Walking3.c3d": "right HS / TO on plate 0 not found: RIMH / RVMH visible on 47 / 48 of 294 frames",
-        "motonms__Walking5.c3d": "right HS / TO on plate 0 not found: RIMH / RVMH visible on 65 / 62 of 276 frames",
     },
 }
