@@ -12,24 +12,28 @@ _REFUSED = ("no marker set is complete for a leg: phases (like id) refuses the t
             "angle needs an ankle centre)")
 
 KNOWN: dict[str, dict[str, str]] = {
-    # §3: joint-centre median <= 5 mm on every trial with the lab's virtual points (35 of 38 meet it)
+    # §3: joint-centre median <= 5 mm on every trial with the lab's virtual points (36 of 38 meet it)
     "centre": {
-        "opensim__test_walking.c3d": "hips: gaitlab's Harrington 2007 hip centre is 42 / 44 mm (L / R median) from "
-                                     "the lab's LHJC / RHJC; knees and ankles within 5 mm",
-        "opensim__walking5.c3d": "hips: gaitlab's Harrington 2007 hip centre sits 42 / 45 mm above the lab's "
-                                 "LHJC / RHJC (median lab-frame offset z +41.8 / +44.6 mm, along the walk +3.2 / "
-                                 "-3.2 mm, lateral -25.5 / +17.2 mm): a different hip regression in the lab's "
-                                 "Nexus 1.8 model; knees and ankles within 5 mm",
-        "pyc3dserver__pyCGM2_lower_limb_CGM24_Walking01.c3d":
-            "ankles 6.7 / 9.7 mm (L / R median) from CGM 2.4's AJC: both sit 43 mm from the ANK marker (chord "
-            "radius equal) but in another direction (median lab-frame offset L x -4.3, z -4.1 mm; R x -4.0, "
-            "z -7.1 mm): CGM 2.4 builds its shank frame from its own tibial markers (TIAP / TIAD)",
+        "opensim__test_walking.c3d": "hips, as walking5 (the same subject and session: the lab's LHJC - RHJC "
+                                     "distance is 188.19 mm in both): gaitlab's Harrington 2007 centre 42 / 44 mm "
+                                     "(L / R median) above the lab's; knees and ankles within 5 mm",
+        "opensim__walking5.c3d": "hips: the lab's LHJC / RHJC are fixed in the pelvis frame of the regressions (SD of "
+                                 "the vertical 0.0 mm) at anterior / up / lateral -45 / -111 / +99 mm (L) and "
+                                 "-39 / -113 / +89 mm (R): L / R asymmetric by 10 mm laterally, so placed by a "
+                                 "subject calibration, not by a pelvic-width regression (Harrington 2007, gaitlab's "
+                                 "by construction for a set with ASIS / PSIS and no documented model — the file "
+                                 "names FULLBODY_2009, Nexus 1.8.2 — gives -55 / -70 / +73 mm, 42 / 45 mm above; "
+                                 "Davis 1991 with Plug-in Gait's angles and the ASIS - medial malleolus leg length "
+                                 "-47 / -97 / +56 mm, still 14 / 17 mm off); the trial's own functional centre "
+                                 "(SCoRE on the thigh clusters) is 30 / 35 mm from the lab's too (corpus "
+                                 "miss_reasons); knees and ankles within 5 mm",
     },
     # §4: 204 of 210 joint-sides within the bars (97 %); the trials with a side outside
     "moment": {
         "biomechzoo__HC055A34.c3d": "left / right hip: the ceiling misses the bar too (plate wrench about LFEP r "
                                     "0.91 RMS 0.30, about RFEP r 0.51 RMS 0.24 N·m/kg): the lab's hip moment is not "
-                                    "the sagittal plate-wrench moment (3-D effect)",
+                                    "the sagittal plate-wrench moment — a 90° turn: the pelvis heading (LASI - RASI) "
+                                    "turns 25° / 39° during the left / right plate contact",
         "moissenet__walkNorm_NP1012a07.c3d": "right hip / knee / ankle: Plug-in Gait's RGroundReactionForce is on "
                                              "in 2 runs (22 frames at 0.96-1.10 s, 6-11 N/kg, while the right foot "
                                              "swings and the left stands on plate 3; then 86 frames on plate 0) "
@@ -59,7 +63,7 @@ KNOWN: dict[str, dict[str, str]] = {
         "pyc3dserver__Walking_Hybrid_1_3.c3d": _REFUSED + " (as Walking_Hybrid_1_1)",
         "pyc3dserver__Walking_Hybrid_1_5.c3d": _REFUSED + " (as Walking_Hybrid_1_1)",
     },
-    # §5: marker events: 229 of 235 plate events found within 60 ms, none false in stance
+    # §5: marker events: 235 of 235 plate events found within 60 ms, none false in stance (run of 02:22 UTC)
     "event": {
     },
 }

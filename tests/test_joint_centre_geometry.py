@@ -1,0 +1,99 @@
+"""gaitlab.kinematics: the pelvis-frame position, chord geometry and functional (SCoRE) hip centre — known answers."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from gaitlab.errors import InputError
+from gaitlab.kinematics import (
+    ANKLE_ABADD_SIGN,
+    chord_geometry,
+    chord_joint_centre,
+    hjc_functional,
+    hjc_harrington,
+    pelvis_frame,
+    pig_wand_rotation,
+    point_in_pelvis,
+    rotate_about,
+)
+
+
+def _pelvis(n: int = 50, seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """ASIS / mid-PSIS markers (m) of a pelvis moving and turning, and its rotations (n, 3, 3)."""
+    rng = np.random.default_rng(seed)
+    rot = Rotation.from_rotvec(rng.normal(scale=0.3, size=(n, 3))).as_matrix()
+    pos = rng.normal(scale=0.5, size=(n, 3))
+    local = {"la": [0.0, 0.12, 0.0], "ra": [0.0, -0.12, 0.0], "mp": [-0.16, 0.0, 0.02]}
+    pts = {k: pos + rot @ np.array(v) for k, v in local.items()}
+    return pts["la"], pts["ra"], pts["mp"], rot
+
+
+def test_point_in_pelvis_recovers_the_local_point():
+    """A point fixed at (anterior 0.03, left -0.08, up -0.09) m from the mid-ASIS: recovered to 1e-12 m; the
+    Harrington centres come out at the regression's offsets (PW 0.24 m: up -0.30 * 240 - 10.9 mm)."""
+    la, ra, mp, _ = _pelvis()
+    o, ex, ey, ez = pelvis_frame(la, ra, mp)
+    p = o + 0.03 * ex - 0.08 * ey - 0.09 * ez
+    assert np.allclose(point_in_pelvis(la, ra, mp, p), [0.03, -0.08, -0.09], atol=1e-12)
+    h = point_in_pelvis(la, ra, mp, hjc_harrington(la, ra, mp)["left"])
+    assert np.allclose(h[:, 2], (-0.30 * 240 - 10.9) * 1e-3, atol=1e-9)
+    assert np.allclose(h[:, 1], (0.33 * 240 + 7.3) * 1e-3, atol=1e-9)
+
+
+def test_chord_geometry_of_the_chord_function():
+    """The chord function's centre is at the offset from the lateral marker with a right angle at it."""
+    rng = np.random.default_rng(2)
+    a = rng.normal(size=(20, 3)) * 0.01 + [0.0, 0.0, 0.5]
+    c = rng.normal(size=(20, 3)) * 0.01 + [0.0, -0.05, 0.05]
+    b = c + [0.05, 0.0, 0.15]
+    j = chord_joint_centre(a, b, c, 0.043, 0.1)
+    d, ang = chord_geometry(a, c, j)
+    assert np.allclose(d, 0.043, atol=1e-12) and np.allclose(ang, np.pi / 2, atol=1e-9)
+
+
+def test_functional_centre_recovers_a_ball_joint():
+    """A thigh turning about a point fixed in the pelvis (pelvis-local (-0.05, 0.08, -0.08) m, thigh-local
+    (0.01, 0.02, 0.25) m) by 3-D rotations: SCoRE recovers both to 1e-9 m (a frame with a NaN is left out); a
+    single frame is refused."""
+    la, ra, mp, _ = _pelvis(80)
+
+    o, ex, ey, ez = pelvis_frame(la, ra, mp)
+    rp = np.stack([ex, ey, ez], axis=2)
+    rng = np.random.default_rng(5)
+    rt = Rotation.from_rotvec(rng.normal(scale=0.4, size=(80, 3))).as_matrix()
+    cp, ct = np.array([-0.05, 0.08, -0.08]), np.array([0.01, 0.02, 0.25])
+    t_o = o + rp @ cp - rt @ ct
+    t_o[7] = np.nan
+    got_p, got_t, sv = hjc_functional(rp, o, rt, t_o)
+    assert np.allclose(got_p, cp, atol=1e-9) and np.allclose(got_t, ct, atol=1e-9)
+    assert sv.shape == (6,) and sv[-1] > 0
+    with pytest.raises(InputError, match="expected at least 2"):
+        hjc_functional(rp[:1], o[:1], rt[:1], t_o[:1])
+
+
+def test_rotate_about_known_answer():
+    """(1, 0, 0) about the z axis through the origin by 90 deg -> (0, 1, 0); a point on the axis stays."""
+    pts = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 2.0]])
+    out = rotate_about(pts, np.zeros((2, 3)), np.array([[0.0, 0.0, 3.0]] * 2), np.pi / 2)
+    assert np.allclose(out, [[0.0, 1.0, 0.0], [0.0, 0.0, 2.0]], atol=1e-15)
+
+
+def test_cgm24_ankle_centre_from_chord_and_ankle_abadd(shared):
+    """Reference data (corpus/pyc3dserver__pyCGM2_lower_limb_CGM24_Walking01.c3d, pyCGM2 CGM 2.4): the chord
+    centre (the file's FEO, TIB, ANK; AnkleWidth; ShankRotation as the wand rotation) rotated about ANK by the
+    file's AnkleAbAdd (ANKLE_ABADD_SIGN) is the file's LTIO / RTIO within 0.1 mm (median; measured 0.05 / 0.04);
+    the chord alone is 6.7 / 9.9 mm off (3-D)."""
+    from gaitlab.io.read import read_trial
+
+    trial = read_trial(shared("corpus", "pyc3dserver__pyCGM2_lower_limb_CGM24_Walking01.c3d"))
+    m, v, meas = trial.markers, trial.model_outputs, trial.subject.measurements
+    for side, S in (("left", "L"), ("right", "R")):
+        k, c, b = v[f"{S}FEO"], m[f"{S}ANK"], m[f"{S}TIB"]
+        off = meas[f"ankle_width_{side}"] / 2 + 0.007
+        j0 = chord_joint_centre(k, b, c, off, pig_wand_rotation(meas[f"shank_rotation_{side}"], side))
+        j = rotate_about(j0, c, np.cross(k - c, j0 - c), ANKLE_ABADD_SIGN[side] * meas[f"ankle_abadd_{side}"])
+        err = np.nanmedian(np.linalg.norm(j - v[f"{S}TIO"], axis=1))
+        assert err < 1e-4
+        assert np.nanmedian(np.linalg.norm(j0 - v[f"{S}TIO"], axis=1)) > 6e-3
