@@ -1,4 +1,5 @@
-"""Typed results of the ingest, phases, stiffness and echo stages (issue 15: one result dataclass per stage).
+"""Typed results of the ingest, phases, stiffness and echo stages and of ``gaitlab echo predict`` (issue 15: one
+result dataclass per stage).
 
 Each stage is run on the embedded demo walk (``data/demo/walk.c3d``) into a temporary folder; then, for
 its result class:
@@ -21,7 +22,7 @@ import pytest
 
 from gaitlab.errors import InputError
 from gaitlab.results import StageResult
-from gaitlab.results.echo import EchoResult
+from gaitlab.results.echo import EchoPredictResult, EchoResult
 from gaitlab.results.ingest import IngestResult
 from gaitlab.results.phases import PhasesResult
 from gaitlab.results.stiffness import StiffnessResult
@@ -41,11 +42,13 @@ def outputs(tmp_path_factory) -> dict[str, Path]:
     phases.run(out / "ingest", out / "phases")
     stiffness.run(out / "ingest", out / "stiffness")
     echo.run(out / "ingest", out / "echo", **ECHO_QUICK)
-    return {k: out / k / "results.json" for k in ("ingest", "phases", "stiffness", "echo")}
+    echo.predict(out / "echo" / "echo_model.npz", DEMO, out / "echo_predict")
+    return {k: out / k / "results.json" for k in ("ingest", "phases", "stiffness", "echo", "echo_predict")}
 
 
 CASES = [("ingest", IngestResult, "frames", "point_rate"), ("phases", PhasesResult, "sides", "events_method"),
-         ("stiffness", StiffnessResult, "mass", "theta0"), ("echo", EchoResult, "rmse_deg", "config")]
+         ("stiffness", StiffnessResult, "mass", "theta0"), ("echo", EchoResult, "rmse_deg", "config"),
+         ("echo_predict", EchoPredictResult, "same_recording", "rmse_deg")]
 
 
 @pytest.mark.parametrize("stage,cls,result_key,other_key", CASES, ids=[c[0] for c in CASES])
@@ -105,6 +108,24 @@ def test_echo_result_summary_fields(outputs):
     assert res.n_test_ > 0 and res.rmse_deg_ > 0 and res.config["window"] >= 2
     assert res.model_ == {"npz": "echo_model.npz", "json": "echo_model.json"}
     assert "recordings" not in res.results()  # one recording: the per-recording keys are left out
+
+
+def test_echo_predict_result_fields(outputs, tmp_path):
+    """``gaitlab echo predict`` scores the whole recording (``n_train`` 0) and prints the file it wrote."""
+    from click.testing import CliRunner
+
+    from gaitlab.cli import cli
+
+    res = EchoPredictResult.read(outputs["echo_predict"])
+    assert res.n_train_ == 0 and res.n_test_ > 0 and res.rmse_deg_ > 0
+    assert res.baselines_.keys() == {"phase_shift_rmse_deg", "ridge_rmse_deg"}
+    assert [f["file"] for f in res.figures_] == ["echo_test.png"] and res.tables_[0]["file"] == "estimates.csv"
+    assert json.loads(outputs["echo_predict"].read_text())["stage"] == "echo-predict"
+    model = outputs["echo"].parent / "echo_model.npz"
+    r = CliRunner().invoke(cli, ["echo", "predict", str(model), str(DEMO), "-o", str(tmp_path / "p"), "--json"])
+    assert r.exit_code == 0, r.output
+    assert r.output == (tmp_path / "p" / "results.json").read_text(encoding="utf-8")
+    assert EchoPredictResult.read(tmp_path / "p" / "results.json") == res
 
 
 def test_cli_json_prints_the_file(outputs, tmp_path):

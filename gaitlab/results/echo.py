@@ -1,5 +1,6 @@
-"""The echo stage's ``results.json`` as a typed result (``$defs/echo`` of ``docs/results.schema.json``), and the
-summaries of one evaluation the stage and ``gaitlab echo`` print.
+"""The echo stage's ``results.json`` as a typed result (``$defs/echo`` of ``docs/results.schema.json``), that of
+``gaitlab echo predict`` (``$defs/echo-predict``), and the summaries of one evaluation the stage and ``gaitlab echo``
+print.
 
 An *evaluation* is the dict of :func:`gaitlab.echo.evaluate_split` (RMSEs in deg, angles in rad) with the
 stage's additions (``model``, ``bilateral``, ...).
@@ -109,4 +110,35 @@ class EchoResult(StageResult):
     learning_curve_: list[dict[str, Any]] = OMIT
 
 
-__all__ = ["EchoResult", "evaluation_summary", "recording_row"]
+@dataclasses.dataclass(kw_only=True)
+class EchoPredictResult(StageResult):
+    """``gaitlab echo predict``'s results.json (``$defs/echo-predict``): a saved model applied to a whole recording.
+
+    Not an :class:`EchoResult`: nothing is trained, so there is no configuration, model file, stiffness map or
+    training summary to report, only the scores of the estimate.
+
+    Parameters
+    ----------
+    input
+        The recording the model was applied to.
+    same_recording_
+        The recording is the one the model was trained on (its sha256 and length match).
+    rmse_deg_, rmse_pct_range_, baselines_, n_train_, n_test_, rate_
+        :func:`evaluation_summary` of the whole recording (deg, % of its range, windows, Hz; ``n_train_`` is 0:
+        nothing is fitted).
+    checks_, warnings_, figures_, tables_
+        As every stage (:class:`gaitlab.results.StageResult`; no published value applies: ``checks_`` is empty).
+    """
+
+    kind: ClassVar[str] = "echo-predict"
+    input: str
+    same_recording_: bool
+    rmse_deg_: float
+    rmse_pct_range_: float
+    baselines_: dict[str, float]
+    n_train_: int
+    n_test_: int
+    rate_: float
+
+
+__all__ = ["EchoPredictResult", "EchoResult", "evaluation_summary", "recording_row"]

@@ -1,5 +1,5 @@
-"""Every stage kind's result class (``gaitlab.pipeline.STAGE_ORDER``), and reading a stage folder's
-``results.json`` through it.
+"""Every stage kind's result class (``gaitlab.pipeline.STAGE_ORDER``, and ``gaitlab echo predict``'s), and
+reading a stage folder's ``results.json`` through it.
 
 Numeric-free like every module of :mod:`gaitlab.results`: the pipeline reads each stage's results through
 :func:`read_result` on a cached rerun, which imports no numpy / scipy
@@ -12,7 +12,7 @@ import os
 
 from gaitlab.errors import InputError
 from gaitlab.results import StageResult
-from gaitlab.results.echo import EchoResult
+from gaitlab.results.echo import EchoPredictResult, EchoResult
 from gaitlab.results.id import IDResult
 from gaitlab.results.ingest import IngestResult
 from gaitlab.results.phases import PhasesResult
@@ -21,9 +21,10 @@ from gaitlab.results.report import ReportResult
 from gaitlab.results.stability import StabilityResult
 from gaitlab.results.stiffness import StiffnessResult
 
-#: Stage kind (``$defs`` entry of the schema) -> its result class.
+#: Stage kind (``$defs`` entry of the schema) -> its result class; ``echo-predict`` is ``gaitlab echo predict``'s
+#: (a command, not a pipeline stage).
 RESULT_CLASSES: dict[str, type[StageResult]] = {
-    cls.kind: cls for cls in (IngestResult, IDResult, PhasesResult, StiffnessResult, EchoResult,
+    cls.kind: cls for cls in (IngestResult, IDResult, PhasesResult, StiffnessResult, EchoResult, EchoPredictResult,
                               ProsthesisResult, StabilityResult, ReportResult)}
 
 

@@ -37,14 +37,13 @@ import numpy as np
 from gaitlab import echo
 from gaitlab.echo_settings import RECIPE_OPTIONS, RUN_OPTIONS, run_options, stage_config
 from gaitlab.errors import InputError
-from gaitlab.io.atomic import write_json
 from gaitlab.io.bilateral import Bilateral, load_bilateral, marker_ankle_angles
 from gaitlab.io.echo_model import load_model, model_paths, save_model
 from gaitlab.io.echo_recordings import angle_pairs, recording_paths, resampled, training_record
 from gaitlab.prosthesis import avspa
 from gaitlab.report import echo_figures as figs
 from gaitlab.results import OMIT
-from gaitlab.results.echo import EchoResult, evaluation_summary, recording_row
+from gaitlab.results.echo import EchoPredictResult, EchoResult, evaluation_summary, recording_row
 
 __all__ = ["RECIPE_OPTIONS", "RUN_OPTIONS", "Bilateral", "EchoResult", "evaluate", "load_bilateral", "load_model",
            "marker_ankle_angles", "model_paths", "predict", "recording_paths", "resampled", "run", "save_model",
@@ -250,14 +249,16 @@ def run(input: Path | list, outdir: Path, **options: Any) -> dict[str, Any]:
 
 def predict(model_path: str | os.PathLike, input: str | os.PathLike, outdir: str | os.PathLike, *,
             sensor_map: Any = None) -> dict[str, Any]:
-    """Apply a saved model: ``estimates.csv`` + ``echo_test.png`` + ``results.json`` in ``outdir``."""
+    """Apply a saved model: ``estimates.csv`` + ``echo_test.png`` + ``results.json``
+    (:class:`gaitlab.results.echo.EchoPredictResult`) in ``outdir``."""
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
     res = evaluate(model_path, input, sensor_map=sensor_map, whole=True)
     csv, png = write_estimates(res, outdir)
-    out = {"stage": "echo-predict", "input": str(res["bilateral"].source), "same_recording": res["same_recording"],
-           **summary(res), "checks": [], "warnings": [],
-           "figures": [{"file": png.name, "caption": "True vs estimated contralateral angle, stiffness command."}],
-           "tables": [{"file": csv.name, "caption": "Estimates (rad) and stiffness command (N·m/rad)."}]}
-    write_json(outdir / "results.json", out)
-    return out
+    out = EchoPredictResult(
+        input=str(res["bilateral"].source), same_recording_=res["same_recording"],
+        **{f"{k}_": v for k, v in summary(res).items()},
+        figures_=[{"file": png.name, "caption": "True vs estimated contralateral angle, stiffness command."}],
+        tables_=[{"file": csv.name, "caption": "Estimates (rad) and stiffness command (N·m/rad)."}])
+    out.write(outdir / "results.json")
+    return out.to_dict()
