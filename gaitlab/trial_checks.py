@@ -16,6 +16,7 @@ import numpy as np
 from gaitlab import events as ev
 from gaitlab.errors import InputError
 from gaitlab.events import CONTACT_THRESHOLD_N, SIGN_CHECK_FZ_N
+from gaitlab.gravity import GRAVITY
 
 #: Markers with a gap longer than this (s) get a warning.
 LONG_GAP_S = 0.1
@@ -26,8 +27,6 @@ LOADED_FZ_N = CONTACT_THRESHOLD_N
 #: 2nd ed. 2010, ch. 20: vertical force peaks ≈ 110 % of body weight).  Below half, no foot landed
 #: fully on a plate (or the plate scale / units are wrong).
 MIN_PEAK_BODY_WEIGHTS = 0.5
-#: Standard gravity, m/s² (body weight = mass x G).
-G = 9.81
 #: Margin around the plate outline a loaded COP may lie in, m.
 COP_MARGIN_M = 0.05
 #: Fraction of loaded COP samples that must lie inside the outline (+ margin).
@@ -93,7 +92,7 @@ def plate_load_warnings(trial: Any) -> list[str]:
     lengths = {fp.force.shape[0] for fp in trial.force_plates}
     if mass and len(lengths) == 1:
         total = np.nansum([fp.force[:, 2] for fp in trial.force_plates], axis=0)
-        bw = float(np.max(total)) / (mass * G)
+        bw = float(np.max(total)) / (mass * GRAVITY)
         if bw < MIN_PEAK_BODY_WEIGHTS:
             out.append(f"force plates carry at most {bw:.2f} body weights ({mass:g} kg); expected about 1 in "
                        f"walking (>= {MIN_PEAK_BODY_WEIGHTS:g}): no full foot contact, or wrong force units")
@@ -179,6 +178,6 @@ def gap_warnings(gaps: dict[str, dict[str, int]], n_frames: int, rate: float) ->
     return out
 
 
-__all__ = ["COP_INSIDE_FRACTION", "COP_MARGIN_M", "G", "LOADED_FZ_N", "LONG_GAP_S", "MIN_PEAK_BODY_WEIGHTS",
+__all__ = ["COP_INSIDE_FRACTION", "COP_MARGIN_M", "LOADED_FZ_N", "LONG_GAP_S", "MIN_PEAK_BODY_WEIGHTS",
            "event_warnings", "gap_warnings", "plate_checks", "plate_load_warnings",
            "subject_value"]

@@ -15,8 +15,9 @@ from gaitlab.dynamics import (
     time_normalise_cycles,
 )
 from gaitlab.errors import InputError
+from gaitlab.gravity import GRAVITY
 from gaitlab.model.anthropometry import segment_parameters
-from gaitlab.model.sagittal import GRAVITY, build_model
+from gaitlab.model.sagittal import build_model
 from gaitlab.signal import leg2d_filter
 
 PARAMS = segment_parameters(70.0, {"hat": 0.80, "thigh": 0.42, "shank": 0.43, "foot": 0.20}, foot_com=(0.06, -0.04))

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from gaitlab.errors import InputError
+from gaitlab.gravity import GRAVITY as G
 from gaitlab.stability.mos import (
-    G,
     margins_of_stability,
     pendulum_length,
     step_margins,

@@ -61,6 +61,13 @@ WINTER_HEIGHT_FRACTIONS = {"shoulder": 0.818, "hip": 0.530, "knee": 0.285, "ankl
 #: units error (grams, pounds x 10) by the readers, ingest and the id stage's model scaling.  Wider than
 #: :data:`WALKING_MASS_RANGE_KG` on purpose: ingest and id only refuse what cannot be a body mass.
 BODY_MASS_RANGE_KG = (1.0, 500.0)
+#: Body height (stature) gaitlab accepts at all, m: outside it ingest's ``--height`` is refused as an entry or
+#: units error (cm, mm, inches; :func:`gaitlab.trial_checks.subject_value`).  Like :data:`BODY_MASS_RANGE_KG` a bound
+#: on what can be a stature, not a plausibility range: it brackets the extremes of recorded human stature with a
+#: margin — the tallest, 2.72 m (Robert Wadlow, last measured 27 June 1940; Guinness World Records), and the
+#: shortest adult, 0.546 m (Chandra Bahadur Dangi, measured 26 February 2012; Guinness World Records) — and so
+#: any walking child.
+BODY_HEIGHT_RANGE_M = (0.3, 2.8)
 #: Plausible body mass of a walking subject, kg (a 10 kg child to a 300 kg bariatric adult): the
 #: range stages accept before normalising or scaling kinetics by it (phases, stiffness, the prosthesis
 #: gait loader, a body mass inferred from Plug-in Gait's outputs); outside it the mass is an entry or

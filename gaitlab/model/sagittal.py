@@ -53,10 +53,9 @@ from typing import Any
 import numpy as np
 
 from gaitlab.errors import InputError
+from gaitlab.gravity import GRAVITY
 from gaitlab.signal import unwrap
 
-#: Standard gravity used by the model, m/s² (leg2d.m also uses 9.81).
-GRAVITY = 9.81
 SIDES = ("left", "right")
 JOINTS = ("hip", "knee", "ankle")
 #: Sign of each revolute axis relative to lab +Y (chosen so positive q follows gaitlab's conventions).

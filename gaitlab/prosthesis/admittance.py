@@ -30,6 +30,7 @@ import numpy as np
 import pandas as pd
 
 from gaitlab.errors import InputError
+from gaitlab.gravity import GRAVITY as G
 from gaitlab.stiffness import (
     MIDSTANCE_FRACTION_KARAKASIS,
     MIDSTANCE_TABLE_I_KARAKASIS,
@@ -38,7 +39,6 @@ from gaitlab.stiffness import (
 )
 
 DEG = np.pi / 180.0
-G = 9.81
 
 #: Karakasis et al., §II.D: stiffness of the compliant treadmill surface, N/m (30 kN/m).
 GROUND_STIFFNESS_N_M = 30e3

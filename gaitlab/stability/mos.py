@@ -32,11 +32,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from gaitlab.errors import InputError
+from gaitlab.gravity import GRAVITY
 from gaitlab.signal import butter_lowpass, derivative
 from gaitlab.stability.signals import FOOT_MARKERS, MT5_FALLBACK, TOE_FALLBACK, find_marker
 
-#: Standard gravity used by the paper (seed 003, §II.E.2 under eq. 3), m/s².
-G = 9.81
 #: Stability paper (seed 003) §II.E.2: mean heel–CoM distance at heel strike, m (l = 0.91 ± 0.01 m).
 PAPER_L_M = 0.91
 #: Plausible heel–CoM distance at heel strike, m: from a small child to a tall adult (the CoM
@@ -76,7 +75,7 @@ def pendulum_length(heel: np.ndarray, com: np.ndarray, hs_index: np.ndarray) -> 
     return float(np.mean(d))
 
 
-def xcom(com: np.ndarray, com_vel: np.ndarray, length: float, g: float = G) -> np.ndarray:
+def xcom(com: np.ndarray, com_vel: np.ndarray, length: float, g: float = GRAVITY) -> np.ndarray:
     """Extrapolated centre of mass ``p + v / sqrt(g / l)``.
 
     Parameters
@@ -178,7 +177,7 @@ def step_margins(xc: np.ndarray, com_vel: np.ndarray, mt5: np.ndarray, toe: np.n
 def margins_of_stability(com: np.ndarray, heel: np.ndarray, toe: np.ndarray, mt5: np.ndarray, rate: float,
                          hs_index: np.ndarray, side: str, cutoff: float = PAPER_FILTER_CUTOFF_HZ,
                          order: int = PAPER_FILTER_ORDER, length: float | None = None,
-                         g: float = G) -> tuple[StepMoS, float]:
+                         g: float = GRAVITY) -> tuple[StepMoS, float]:
     """Filter, compute the XcoM and the per-step margins of one foot.
 
     Parameters

@@ -25,7 +25,7 @@ from gaitlab.errors import InputError
 from gaitlab.events import CONTACT_THRESHOLD_N
 from gaitlab.io.atomic import write_csv
 from gaitlab.io.read import read_trial
-from gaitlab.model.anthropometry import BODY_MASS_RANGE_KG
+from gaitlab.model.anthropometry import BODY_HEIGHT_RANGE_M, BODY_MASS_RANGE_KG
 from gaitlab.report.ingest_figures import OVERVIEW_FIGURE, overview_figure
 from gaitlab.results.ingest import IngestResult
 from gaitlab.trial import Trial
@@ -38,12 +38,12 @@ from gaitlab.trial_checks import (
     subject_value,
 )
 
-__all__ = ["HEIGHT_RANGE_M", "LONG_GAP_S", "MASS_RANGE_KG", "OVERVIEW_FIGURE", "IngestResult", "event_warnings",
+__all__ = ["LONG_GAP_S", "MASS_RANGE_KG", "OVERVIEW_FIGURE", "IngestResult", "event_warnings",
            "plate_checks", "plate_load_warnings", "render_figures", "run"]
 
-#: Plausible subject ranges for --mass / --height and the file's values (kg, m).
+#: Body-mass range for --mass and the file's value, kg (--height: ``BODY_HEIGHT_RANGE_M``, m, of
+#: :mod:`gaitlab.model.anthropometry`).
 MASS_RANGE_KG = BODY_MASS_RANGE_KG
-HEIGHT_RANGE_M = (0.3, 2.8)
 #: The ``tables`` entry of ``gaps.csv``.
 GAPS_TABLE = {"file": "gaps.csv", "caption": "Per marker: number of gaps and longest gap (frames, s)."}
 
@@ -120,7 +120,7 @@ def run(input: Path | str, outdir: Path | str, *, mass: float | None = None, hei
     src = Path(input)
     outdir = Path(outdir)
     m = subject_value(mass, MASS_RANGE_KG, "mass", "kg")
-    h = subject_value(height, HEIGHT_RANGE_M, "height", "m")
+    h = subject_value(height, BODY_HEIGHT_RANGE_M, "height", "m")
     opts: dict[str, Any] = {}
     if fz_threshold != CONTACT_THRESHOLD_N:
         opts["fz_threshold"] = fz_threshold

@@ -27,6 +27,7 @@ import numpy as np
 import pandas as pd
 
 from gaitlab.errors import InputError
+from gaitlab.gravity import GRAVITY
 from gaitlab.io.atomic import write_csv, write_json
 from gaitlab.io.stability_input import COM_SIGNALS, heel_strikes, load_input, pick_side, read_condition, signal_series
 from gaitlab.report import stability_figures as figs
@@ -40,7 +41,7 @@ from gaitlab.stability.analysis import (
     signal_summary,
 )
 from gaitlab.stability.config import LyapunovConfig, MoSConfig
-from gaitlab.stability.mos import G, side_margins
+from gaitlab.stability.mos import side_margins
 from gaitlab.stability.signals import com_from_pelvis
 from gaitlab.stability.stats import MIN_STRIDES_VARIABILITY, PAPER_ALPHA, stride_variability
 from gaitlab.stability.tables import compare_conditions, embedding_rows, window_rows
@@ -166,7 +167,7 @@ def _mos(kind: str, data: Any, source: Path, outdir: Path, cfg: MoSConfig, event
                          "least 2 heel strikes (" + "; ".join(sec.warnings) + "); expected e.g. LASI/RASI/LPSI/"
                          "RPSI, LHEE, LTOE, LMT5 and heel-strike events (or --events FILE.csv)", field="markers")
     sec.values["mos"] = out
-    sec.values["mos_parameters"] = {"cutoff_hz": cfg.cutoff, "filter_order": cfg.filter_order, "g": G,
+    sec.values["mos_parameters"] = {"cutoff_hz": cfg.cutoff, "filter_order": cfg.filter_order, "g": GRAVITY,
                                     "step": "heel strike to next heel strike of the same foot",
                                     "heel_strikes_from": origin}
     write_csv(outdir / "mos_steps.csv", pd.DataFrame(rows))
