@@ -46,7 +46,32 @@ def recording_row(res: dict[str, Any], role: str) -> dict[str, Any]:
 
 
 @dataclasses.dataclass(kw_only=True)
-class EchoResult(StageResult):
+class EchoScores(StageResult):
+    """What the echo stage and ``gaitlab echo predict`` both report: the recording and the scores of one evaluation
+    (:func:`evaluation_summary`).  The base of :class:`EchoResult` and :class:`EchoPredictResult`; no results.json
+    is only this.
+
+    Parameters
+    ----------
+    input
+        The (first) recording evaluated.
+    rmse_deg_, rmse_pct_range_, baselines_, n_train_, n_test_, rate_
+        :func:`evaluation_summary` of it (deg, % of its range, training / scored windows, Hz).
+    checks_, warnings_, figures_, tables_
+        As every stage (:class:`gaitlab.results.StageResult`).
+    """
+
+    input: str
+    rmse_deg_: float
+    rmse_pct_range_: float
+    baselines_: dict[str, float]
+    n_train_: int
+    n_test_: int
+    rate_: float
+
+
+@dataclasses.dataclass(kw_only=True)
+class EchoResult(EchoScores):
     """The echo stage's results.json; fields ending in ``_`` are computed, the others are what it was asked.
 
     Parameters
@@ -83,17 +108,10 @@ class EchoResult(StageResult):
     """
 
     kind: ClassVar[str] = "echo"
-    input: str
     config: dict[str, Any]
     principal_axes: bool
     input_kind_: str
     input_sha256_: str
-    rmse_deg_: float
-    rmse_pct_range_: float
-    baselines_: dict[str, float]
-    n_train_: int
-    n_test_: int
-    rate_: float
     range_deg_: float
     period_s_: float | None
     ridge_alpha_: float
@@ -111,7 +129,7 @@ class EchoResult(StageResult):
 
 
 @dataclasses.dataclass(kw_only=True)
-class EchoPredictResult(StageResult):
+class EchoPredictResult(EchoScores):
     """``gaitlab echo predict``'s results.json (``$defs/echo-predict``): a saved model applied to a whole recording.
 
     Not an :class:`EchoResult`: nothing is trained, so there is no configuration, model file, stiffness map or
@@ -131,14 +149,7 @@ class EchoPredictResult(StageResult):
     """
 
     kind: ClassVar[str] = "echo-predict"
-    input: str
     same_recording_: bool
-    rmse_deg_: float
-    rmse_pct_range_: float
-    baselines_: dict[str, float]
-    n_train_: int
-    n_test_: int
-    rate_: float
 
 
-__all__ = ["EchoPredictResult", "EchoResult", "evaluation_summary", "recording_row"]
+__all__ = ["EchoPredictResult", "EchoResult", "EchoScores", "evaluation_summary", "recording_row"]
