@@ -1072,6 +1072,105 @@ def window_sweep(x: np.ndarray, y: np.ndarray, rate: float, config: EchoConfig, 
             "period_s": period, "n_test": int(t.size), "crossover_window": cross, "seeds": list(seeds)}
 
 
+# ---------------------------------------------------------------------- oracle floors (issue 14 §3)
+#: Prominence of the plantarflexion minimum that marks a stride in :func:`stride_marks`, rad (8°).
+STRIDE_MARK_PROMINENCE = float(np.radians(8.0))
+#: Points per half (minimum → maximum, maximum → next minimum) of a time-normalised stride.
+ORACLE_POINTS = 100
+
+
+def stride_marks(y: np.ndarray, period_s: float, rate: float) -> tuple[np.ndarray, np.ndarray]:
+    """Two marks per stride of an ankle-foot angle: the plantarflexion minima and the maximum between them.
+
+    Parameters
+    ----------
+    y
+        ``(n,)`` ankle-foot angle, rad (dorsiflexion +).
+    period_s, rate
+        Stride period, s, and sampling rate, Hz.
+
+    Returns
+    -------
+    mins, maxs
+        Sample indices of the minima (prominence ≥ :data:`STRIDE_MARK_PROMINENCE`, at least 0.6 stride
+        apart; the push-off peak) and, for each pair of consecutive minima, of the largest angle between
+        them (``len(mins) - 1`` entries; late-stance dorsiflexion).
+    """
+    from scipy.signal import find_peaks
+
+    y = np.asarray(y, dtype=float)
+    mins, _ = find_peaks(-y, distance=max(1, int(0.6 * period_s * rate)), prominence=STRIDE_MARK_PROMINENCE)
+    maxs = np.array([a + int(np.argmax(y[a:b])) for a, b in zip(mins[:-1], mins[1:], strict=True)], dtype=int)
+    return mins, maxs
+
+
+def _normalised_stride(y: np.ndarray, a: int, m: int, b: int) -> np.ndarray:
+    """Stride ``a … b`` with maximum ``m`` resampled to 2 · ORACLE_POINTS points (each half on its own)."""
+    k, i = ORACLE_POINTS, np.arange(len(y))
+    return np.r_[np.interp(np.linspace(a, m, k, endpoint=False), i, y),
+                 np.interp(np.linspace(m, b, k, endpoint=False), i, y)]
+
+
+def oracle_estimates(y: np.ndarray, t: np.ndarray, rate: float, period_s: float,
+                     templates_from: list[tuple[np.ndarray, int]]) -> dict[str, np.ndarray]:
+    """Estimates of ``y[t]`` that know the target's own stride timing — references, not estimators.
+
+    Both place ``t`` in its stride by the target's own marks (:func:`stride_marks`: phase 0 at the
+    minimum, 0.5 at the maximum, 1 at the next minimum, linear in between) — timing that an estimator
+    working from the other ankle does not have:
+
+    * ``previous_stride``: the same ankle one stride earlier at the same phase (stride-to-stride
+      variability of the target);
+    * ``template``: the pointwise median of the time-normalised strides of ``templates_from`` (strides
+      whose minima both lie before ``n_i`` and whose length is within 10 % of their median), at the
+      same phase (the shape variability around a typical stride).
+
+    Parameters
+    ----------
+    y
+        ``(n,)`` target ankle-foot angle, rad, at ``rate`` Hz.
+    t
+        ``(m,)`` sample indices to estimate.
+    period_s
+        Stride period of ``y``, s (for the marks).
+    templates_from
+        ``[(y_i (n_i,), n_i), ...]`` — angles (rad) whose first ``n_i`` samples give the template strides.
+
+    Returns
+    -------
+    dict
+        ``previous_stride``, ``template``: ``(m,)`` rad, NaN where ``t`` is not inside a marked stride (or,
+        for ``previous_stride``, in the first one).
+    """
+    y = np.asarray(y, dtype=float)
+    t = np.asarray(t, dtype=int)
+    mins, maxs = stride_marks(y, period_s, rate)
+    k = np.searchsorted(mins, t, side="right") - 1
+    ok = (k >= 0) & (k + 1 < len(mins))
+    kk = np.where(ok, k, 0)
+    a, mid, b = (mins[kk], maxs[kk], mins[kk + 1]) if len(maxs) else (kk, kk, kk + 1)
+    phase = np.where(t < mid, 0.5 * (t - a) / np.maximum(mid - a, 1), 0.5 + 0.5 * (t - mid) / np.maximum(b - mid, 1))
+    grid = np.linspace(0.0, 1.0, 2 * ORACLE_POINTS, endpoint=False)
+    strides = []
+    for ys, n in templates_from:
+        m1, m2 = stride_marks(np.asarray(ys, dtype=float)[:n], period_s, rate)
+        if len(m1) < 2:
+            continue
+        lengths = np.diff(m1)
+        typical = np.abs(lengths - np.median(lengths)) < 0.1 * np.median(lengths)
+        strides += [_normalised_stride(np.asarray(ys, dtype=float), m1[j], m2[j], m1[j + 1])
+                    for j in np.flatnonzero(typical)]
+    template = np.full(t.shape, np.nan)
+    if strides and ok.any():
+        tm = np.median(np.array(strides), axis=0)
+        template[ok] = np.interp(phase[ok], np.r_[grid, 1.0], np.r_[tm, tm[0]])
+    previous = np.full(t.shape, np.nan)
+    for i in np.flatnonzero(ok & (k >= 1)):
+        j = k[i] - 1
+        previous[i] = np.interp(phase[i], grid, _normalised_stride(y, mins[j], maxs[j], mins[j + 1]))
+    return {"previous_stride": previous, "template": template}
+
+
 # ---------------------------------------------------------------------------- streaming controller
 def stiffness_command(angle: np.ndarray | float, gain: float, offset: float,
                       k_min: float | None = None, k_max: float | None = None) -> np.ndarray | float:
@@ -1094,6 +1193,12 @@ class EchoController:
     step allocates nothing but the returned float.  Until ``window`` samples have arrived the buffer
     is padded with the first sample (``ready`` is False meanwhile).
 
+    An ensemble (``k`` members) is evaluated as one stacked network: the first layers' weights side by
+    side (one ``window × k·units`` product), the hidden-to-hidden layers as one batched product of
+    ``k`` blocks, and the output layers as one dot product over all ``k·units`` activations (their
+    sum, divided by ``k``), so a step costs three numpy calls whatever ``k`` (measured in
+    ``bench/bench_echo.py``).
+
     Parameters
     ----------
     model
@@ -1114,6 +1219,18 @@ class EchoController:
         self._W, self._b = self._members[0]
         self._h = [np.empty(w.shape[1]) for w in self._W[:-1]]
         self._out = np.empty(1)
+        k = len(self._members)
+        if k > 1:  # stacked ensemble (see the class docstring)
+            Ws = [[m[0][j] for m in self._members] for j in range(len(self._W))]
+            bs = [[m[1][j] for m in self._members] for j in range(len(self._W))]
+            self._W0 = np.ascontiguousarray(np.concatenate(Ws[0], axis=1))  # (window, k·h0)
+            self._b0 = np.concatenate(bs[0])
+            self._Wm = [np.ascontiguousarray(np.stack(w)) for w in Ws[1:-1]]  # (k, h_j, h_j+1)
+            self._bm = [np.stack(b)[:, None, :] for b in bs[1:-1]]  # (k, 1, h_j+1)
+            self._hm = [np.empty((k, 1, w.shape[2])) for w in self._Wm]
+            self._h0 = np.empty(self._W0.shape[1])
+            self._Wout = np.ascontiguousarray(np.concatenate([w[:, 0] for w in Ws[-1]]))  # (k·h_last,)
+            self._bout = float(np.mean([b[0] for b in bs[-1]]))
         self._buf = np.zeros(2 * self.window)
         self.reset()
 
@@ -1139,6 +1256,8 @@ class EchoController:
         self._i = i + 1 if i + 1 < w else 0
         self._n += 1
         x = buf[self._i:self._i + w]  # oldest ... newest
+        if len(self._members) > 1:
+            return self._stacked(x) * self._y_std + self._y_mean
         acc = 0.0
         for Ws, bs in self._members:
             h = x
@@ -1150,6 +1269,20 @@ class EchoController:
             np.dot(h, Ws[-1], out=self._out)
             acc += self._out[0] + bs[-1][0]
         return acc / len(self._members) * self._y_std + self._y_mean
+
+    def _stacked(self, x: np.ndarray) -> float:
+        """Mean standardised output of the ensemble members for the standardised window ``x``."""
+        h = self._h0
+        np.dot(x, self._W0, out=h)
+        h += self._b0
+        np.maximum(h, 0.0, out=h)
+        hk = h.reshape(len(self._members), 1, -1)
+        for W, b, out in zip(self._Wm, self._bm, self._hm, strict=True):
+            np.matmul(hk, W, out=out)
+            out += b
+            np.maximum(out, 0.0, out=out)
+            hk = out
+        return float(np.dot(hk.reshape(-1), self._Wout)) / len(self._members) + self._bout
 
     def stiffness(self, estimate: float) -> float:
         """Stiffness command (N·m/rad) for an estimate (rad)."""
