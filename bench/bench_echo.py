@@ -157,7 +157,28 @@ def treadmill_pairs(files: tuple[str, ...], rate: float) -> list[tuple[np.ndarra
 def _scores(res: dict) -> dict:
     return {"ann_rmse_deg": res["rmse_deg"], "phase_shift_rmse_deg": res["phase_shift_rmse_deg"],
             "ridge_rmse_deg": res["ridge_rmse_deg"], "n_test": res["n_test"], "range_deg": res["range_deg"],
+            "mean_error_deg": float(np.degrees(np.mean(res["pred"] - res["y_test"]))),
             "beats_both": bool(res["rmse_deg"] < min(res["phase_shift_rmse_deg"], res["ridge_rmse_deg"]))}
+
+
+def _floor(res: dict, y: np.ndarray, rate: float, period_s: float, templates_from: list) -> dict:
+    """The oracle references of :func:`gaitlab.echo.oracle_estimates` on the scored windows of ``res``
+    (target ``y`` rad, its stride period ``period_s``; template strides from ``templates_from``).
+
+    Scored on the windows where both references exist (``n_oracle`` of ``n_test``), next to the ANN and
+    the phase shift on exactly those windows; all RMSE in degrees."""
+    from gaitlab import echo
+
+    t, yt = res["t_test"], res["y_test"]
+    ref = echo.oracle_estimates(y, t, rate, period_s, templates_from)
+    m = np.isfinite(ref["previous_stride"]) & np.isfinite(ref["template"])
+
+    def deg(a: np.ndarray) -> float:
+        return float(np.degrees(np.sqrt(np.mean((a[m] - yt[m]) ** 2))))
+
+    return {"n_oracle": int(m.sum()), "oracle_previous_stride_deg": deg(ref["previous_stride"]),
+            "oracle_template_deg": deg(ref["template"]), "ann_on_oracle_windows_deg": deg(res["pred"]),
+            "phase_shift_on_oracle_windows_deg": deg(res["phase"])}
 
 
 def within_trial(cfg) -> list[dict]:
@@ -169,7 +190,8 @@ def within_trial(cfg) -> list[dict]:
         split = echo.Split.chronological(len(x), echo.TRAIN_FRACTION)
         model, ridge, _ = echo.fit_recordings([(x, y)], cfg, [split.n_train])
         res = echo.evaluate_split(x, y, cfg.rate, cfg, split, model=model, ridge=ridge)
-        rows.append({"trial": name.split("_")[0], **_scores(res), "best_epoch": model.best_epoch_})
+        floor = _floor(res, y, cfg.rate, echo.stride_period(y[:split.n_train], cfg.rate), [(y, split.n_train)])
+        rows.append({"trial": name.split("_")[0], **_scores(res), "best_epoch": model.best_epoch_, **floor})
     return rows
 
 
@@ -195,8 +217,9 @@ def across_trials(cfg) -> list[dict]:
     rows = []
     for name, (x, y) in zip(ACROSS_TEST, treadmill_pairs(ACROSS_TEST, cfg.rate), strict=True):
         res = echo.evaluate_split(x, y, cfg.rate, cfg, echo.Split(len(x), 0), model=model, ridge=ridge)
+        floor = _floor(res, y, cfg.rate, echo.stride_period(y, cfg.rate), [(b, len(b)) for _, b in train])
         rows.append({"trial": name.split("_")[0], **_scores(res), "best_epoch": model.best_epoch_,
-                     "block_rmse_deg": _block_rmse(res, cfg.rate)})
+                     "block_rmse_deg": _block_rmse(res, cfg.rate), **floor})
     return rows
 
 
@@ -223,7 +246,12 @@ def _summary(rows: list[dict], target: float, what: str) -> dict:
             "median_phase_shift_rmse_deg": float(np.median([r["phase_shift_rmse_deg"] for r in rows])),
             "median_ridge_rmse_deg": float(np.median([r["ridge_rmse_deg"] for r in rows])),
             "n_beating_both": int(sum(r["beats_both"] for r in rows)), "n_trials": len(rows),
-            "target_deg": target, "target": what}
+            "target_deg": target, "target": what,
+            **{f"median_{k}": float(np.median([r[k] for r in rows])) for k in FLOOR_KEYS if k in rows[0]}}
+
+
+#: The oracle references of :func:`_floor` summarised by :func:`_summary` and the floor entry.
+FLOOR_KEYS = ("oracle_previous_stride_deg", "oracle_template_deg", "ann_on_oracle_windows_deg")
 
 
 def _treadmill() -> dict:
@@ -232,7 +260,8 @@ def _treadmill() -> dict:
     if not datasets.available(TREADMILL, TREADMILL_TRIALS[0]):
         skip = {"value": None, "unit": "deg", "baseline": None, "ratio": None, "note": f"skipped: {TREADMILL} absent"}
         return {"echo_treadmill_within_trial": skip, "echo_treadmill_within_trial_pooled": skip,
-                "echo_treadmill_across_trials": skip, "echo_treadmill_learning_curve": skip}
+                "echo_treadmill_across_trials": skip, "echo_treadmill_learning_curve": skip,
+                "echo_treadmill_floor": skip}
     presets = [echo.DEFAULT_PRESET] + (["avspa"] if echo.DEFAULT_PRESET != "avspa" else [])
     out: dict = {}
     with echo.single_thread_blas():
@@ -280,6 +309,22 @@ def _treadmill() -> dict:
         "note": f"pooled test RMSE (7 trials' test parts) with all {last['train_strides']:.0f} training strides vs "
                 f"with {curve['rows'][0]['train_strides']:.0f} (preset {d}; one model per point)",
         "rows": curve["rows"]}
+    fw, fa = sw[d], across[d]
+    out["echo_treadmill_floor"] = {
+        "value": fw["median_oracle_template_deg"], "unit": "deg", "baseline": fw["median_ann_on_oracle_windows_deg"],
+        "ratio": fw["median_oracle_template_deg"] / fw["median_ann_on_oracle_windows_deg"],
+        "note": "references that know the target ankle's own stride timing (gaitlab.echo.oracle_estimates), on the "
+                "ANN's scored windows where they exist: within a trial the median over the 7 trials of the median "
+                f"training stride at the true phase ({fw['median_oracle_template_deg']:.2f} deg) and of the same "
+                f"ankle's previous stride ({fw['median_oracle_previous_stride_deg']:.2f}) vs the ANN "
+                f"({fw['median_ann_on_oracle_windows_deg']:.2f}, preset {d}); across trials (template from 503-506) "
+                + ", ".join(f"{r['trial']} {r['oracle_template_deg']:.2f}" for r in fa)
+                + " vs the ANN " + ", ".join(f"{r['ann_on_oracle_windows_deg']:.2f}" for r in fa)
+                + f" (target {ACROSS_TARGET_DEG} deg)",
+        "within": {r["trial"]: {k: r[k] for k in (*FLOOR_KEYS, "n_oracle", "phase_shift_on_oracle_windows_deg")}
+                   for r in within[d]},
+        "across": {r["trial"]: {k: r[k] for k in (*FLOOR_KEYS, "n_oracle", "phase_shift_on_oracle_windows_deg")}
+                   for r in fa}}
     return out
 
 
@@ -472,9 +517,54 @@ def info_study(names: list[str] | None = None, seeds: tuple[int, ...] = (0, 1, 2
     return out
 
 
+# -------------------------------------------------------- seed ensembles (issue 14 §3, third pass)
+#: Variants of the ensemble study (``EchoConfig`` changes on the ``treadmill`` preset's window and mirror).
+ENSEMBLE_VARIANTS: dict[str, dict] = {
+    "seed 0": {"ensemble": 1, "seed": 0}, "seed 1": {"ensemble": 1, "seed": 1}, "seed 2": {"ensemble": 1, "seed": 2},
+    "ensemble of 3 (seeds 0-2)": {"ensemble": 3}, "ensemble of 5 (seeds 0-4)": {"ensemble": 5},
+}
+
+
+def ensemble_study(names: list[str] | None = None) -> dict:
+    """Within-trial and across-trial RMSE of single seeds and seed ensembles (``treadmill`` window and mirror),
+    with both baselines; and the across-trial learning curve (the last 1, 2, 3 or 4 of 503-506 train)."""
+    from gaitlab import echo
+
+    out: dict = {}
+    with echo.single_thread_blas():
+        for name in names or list(ENSEMBLE_VARIANTS):
+            cfg = echo.preset("treadmill", **ENSEMBLE_VARIANTS[name])
+            row = {"within": within_trial(cfg), "across": across_trials(cfg)}
+            out[name] = row
+            print(name, "within", round(float(np.median([r["ann_rmse_deg"] for r in row["within"]])), 3),
+                  [round(r["ann_rmse_deg"], 2) for r in row["within"]], "across",
+                  [round(r["ann_rmse_deg"], 2) for r in row["across"]], flush=True)
+        cfg = echo.preset("treadmill", ensemble=1)
+        tests = treadmill_pairs(ACROSS_TEST, cfg.rate)
+        curve = []
+        for k in (1, 2, 3, 4):
+            names_k = ACROSS_TRAIN[4 - k:]
+            train = treadmill_pairs(names_k, cfg.rate)
+            model, ridge, _ = echo.fit_recordings(train, cfg, [len(x) for x, _ in train])
+            res = [echo.evaluate_split(x, y, cfg.rate, cfg, echo.Split(len(x), 0), model=model, ridge=ridge)
+                   for x, y in tests]
+            curve.append({"train": [n.split("_")[0] for n in names_k],
+                          "train_strides": float(sum(len(x) / cfg.rate / echo.stride_period(x, cfg.rate)
+                                                     for x, _ in train)),
+                          "ann_rmse_deg": [r["rmse_deg"] for r in res],
+                          "phase_shift_rmse_deg": [r["phase_shift_rmse_deg"] for r in res],
+                          "ridge_rmse_deg": [r["ridge_rmse_deg"] for r in res]})
+            print(curve[-1], flush=True)
+        out["across_learning_curve"] = curve
+    return out
+
+
 if __name__ == "__main__":  # pragma: no cover
     import sys
 
+    if "--ensemble-study" in sys.argv:
+        print(json.dumps(ensemble_study(), indent=2, default=float))
+        sys.exit(0)
     if "--info-study" in sys.argv:
         print(json.dumps(info_study(), indent=2, default=float))
     elif "--treadmill-study" in sys.argv:

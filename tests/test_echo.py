@@ -393,3 +393,50 @@ def test_pig_c3d_input(shared, tmp_path):
     for side in ("left", "right"):
         a = np.degrees(bil.angle[side])
         assert len(a) == 293 and -40 < np.nanmin(a) < 0 < np.nanmax(a) < 40
+
+
+@pytest.mark.parametrize("hidden", [(16,), (8, 8, 8)])
+def test_stacked_ensemble_controller_matches_predict_for_any_depth(hidden):
+    """The controller's stacked ensemble (first layers side by side, batched hidden layers) is the members' mean."""
+    left, right = gait_like(600)
+    X, y, t = echo.make_windows(left, right, 30)
+    ens = echo.EchoMLP(echo.EchoConfig(window=30, hidden=hidden, max_epochs=2, ensemble=4)).fit(X, y)
+    ctl = echo.EchoController(ens)
+    est = np.array([ctl.step(v) for v in left])
+    np.testing.assert_allclose(est[t], ens.predict(X), atol=1e-12)
+
+
+def _strides(lengths: list[tuple[int, int]], bump: np.ndarray) -> np.ndarray:
+    """Strides of -0.3·cos(2πφ) + b·sin²(πφ) (minimum at φ 0, maximum at 0.5, continuous), halves ``(n1, n2)``
+    samples long."""
+    parts = []
+    for (n1, n2), b in zip(lengths, bump, strict=True):
+        phi = np.r_[0.5 * np.arange(n1) / n1, 0.5 + 0.5 * np.arange(n2) / n2]
+        parts.append(-0.3 * np.cos(2 * np.pi * phi) + b * np.sin(np.pi * phi) ** 2)
+    return np.concatenate(parts)
+
+
+def test_oracle_references_know_the_strides_timing():
+    """Strides of one shape with irregular timing (halves 30-50 samples): both oracle references, which place a
+    sample by the target's own marks, reproduce it; a stride-to-stride change of shape shows up as its known RMS."""
+    rng = np.random.default_rng(0)
+    lengths = [(int(a), int(b)) for a, b in rng.integers(30, 51, (30, 2))]
+    y = _strides(lengths, np.zeros(30))
+    starts = np.cumsum([0] + [a + b for a, b in lengths])
+    mins, maxs = echo.stride_marks(y, 1.0, 80.0)
+    np.testing.assert_array_equal(mins, starts[1:-1])  # the first minimum (sample 0) has no left side
+    np.testing.assert_array_equal(maxs, starts[1:-2] + [a for a, _ in lengths[1:-1]])
+    n_train = int(starts[20])
+    t = np.arange(n_train, len(y))
+    ref = echo.oracle_estimates(y, t, 80.0, 1.0, [(y, n_train)])
+    ok = np.isfinite(ref["template"])
+    assert ok.sum() > 0.8 * t.size and np.array_equal(ok, np.isfinite(ref["previous_stride"]))
+    for key in ("template", "previous_stride"):
+        assert np.max(np.abs(ref[key][ok] - y[t][ok])) < 2e-3  # linear interpolation of 30+ samples per half
+    y2 = _strides(lengths, np.where(np.arange(30) % 2 == 0, 0.0, 0.06))  # every other stride 0.06 rad higher
+    ref2 = echo.oracle_estimates(y2, t, 80.0, 1.0, [(y2, n_train)])
+    ok2 = np.isfinite(ref2["previous_stride"])
+    err = ref2["previous_stride"][ok2] - y2[t][ok2]
+    # the previous stride always has the other bump: error ±0.06·sin²(πφ), RMS 0.06·sqrt(3/8) over uniform φ
+    np.testing.assert_allclose(np.sqrt(np.mean(err ** 2)), 0.06 * np.sqrt(3 / 8), rtol=0.02)
+    assert not np.isfinite(echo.oracle_estimates(y, np.array([5]), 80.0, 1.0, [(y, n_train)])["previous_stride"][0])
