@@ -4,8 +4,9 @@
   :meth:`gaitlab.echo.EchoController.step` (ring buffer + window-128-128-1 MLP + de-standardisation),
   one BLAS thread (one core), median of 7 repeats of 5000 steps; wall time reported beside it.
   Baseline in the same run: the bare matrix-vector products of the same sizes on a preallocated
-  vector (``np.dot(x, W0, out)``, ``np.dot(h, W1, out)``, ``np.dot(h, W2, out)``) — the floor of any
-  numpy implementation.  Target: <= 50 µs per step.
+  vector (``np.dot(x, W0, out)``, ``np.dot(h, W1, out)``, ``np.dot(h, W2, out)``), once per ensemble
+  member — the floor of a member-by-member numpy implementation (the controller stacks the members).
+  Target: <= 50 µs per step.
 * ``train_xsens_opensense``: wall time of ``gaitlab.stages.echo.train`` on ``xsens_opensense``
   (read + angles + resample + MLP training + baselines + model files), BLAS at one thread; baseline:
   the same data read and prepared without training.  Target: <= 60 s on 2 cores.  Skipped (value
@@ -21,6 +22,9 @@
 * ``echo_treadmill_across_trials``: one model trained on all of 503–506 (early stopping on the last
   15 % of each), each of 507–509 scored over all of it; value = worst ANN RMSE, baseline = the
   phase shift on that trial.  Target: every RMSE <= 2.0° and below both baselines.
+* ``echo_treadmill_floor``: references that know the target ankle's own stride timing
+  (:func:`gaitlab.echo.oracle_estimates`: its previous stride and the median training stride at its true
+  phase) on the ANN's scored windows, within and across trials; every within/across row carries them too.
 * ``echo_treadmill_learning_curve``: pooled test RMSE (test parts of all seven trials) against the
   training strides (first 12.5 / 25 / 50 / 100 % of every trial's training part, one model per point).
 
@@ -29,6 +33,9 @@ Run: ``.venv/bin/python -m bench.bench_echo`` (prints JSON); ``run()`` returns t
 ``.venv/bin/python -m bench.bench_echo --treadmill-study`` reproduces the treadmill study of
 docs/methods/echo.md (window length vs stride, 100 Hz, velocity input, horizon, early stopping,
 ensembles; 3 seeds on each of the seven addbiomechanics trials; not part of ``run()``: long).
+
+``.venv/bin/python -m bench.bench_echo --ensemble-study`` reproduces the seed-ensemble table and the
+across-trial learning curve of docs/methods/echo.md ("Seed ensembles and the floor"; long).
 
 ``.venv/bin/python -m bench.bench_echo --info-study`` reproduces the "Adding information" table of
 docs/methods/echo.md for the library's variants (:data:`INFO_VARIANTS`: mirrored pair, interleaved early
@@ -504,7 +511,7 @@ def info_study(names: list[str] | None = None, seeds: tuple[int, ...] = (0, 1, 2
             parts = (("within", within_trial), ("pooled", lambda c: within_trial_pooled(pairs, c, n_train)),
                      ("across", across_trials))
             for part, fn in parts:
-                per = [fn(echo.preset(None, seed=int(s), **INFO_VARIANTS[name])) for s in seeds]
+                per = [fn(echo.preset(None, seed=int(s), ensemble=1, **INFO_VARIANTS[name])) for s in seeds]
                 ann = np.array([[r["ann_rmse_deg"] for r in rows] for rows in per])
                 row[part] = {"trials": [r["trial"] for r in per[0]], "ann_mean_deg": ann.mean(0).tolist(),
                              "ann_by_seed_deg": ann.tolist(),

@@ -217,17 +217,25 @@ VALIDATION_EVERY = 6
 #: "Treadmill study": within-trial median RMSE 2.36° at 40 samples, 1.97° at 50, 2.03° at 60).
 WINDOW_TREADMILL = 50
 
+#: Seed-ensemble size of the ``"treadmill"`` preset: the mean of 3 networks (seeds 0-2) against one
+#: (docs/methods/echo.md, "Seed ensembles and the floor"; ``python -m bench.bench_echo --ensemble-study``):
+#: within-trial median 2.17 / 2.15 / 2.08° for seeds 0 / 1 / 2 → 2.05°, across trials 2.88-3.10 / 2.75-2.84 /
+#: 2.42-2.59° → 2.89 / 2.70 / 2.39°; 5 networks gain nothing more (2.09°; 2.91 / 2.70 / 2.35°).  Controller
+#: step 23.8 µs (stacked ensemble, :class:`EchoController`) vs 12.4 µs for one network.
+ENSEMBLE_TREADMILL = 3
+
 #: Named estimator settings.  ``"avspa"``: the paper's configuration (AVSPA §III.C.2.2: 40-sample
 #: window at 80 Hz, 2 × 128 ReLU, 10 % dropout) with gaitlab's training choices — ``EchoConfig()``.
 #: ``"treadmill"``: the same network with the window the measurements chose (:data:`WINDOW_TREADMILL`)
 #: and the mirrored pair as extra training windows (``mirror``: for symmetric gait the right → left
 #: windows of the training part follow the same half-stride relation; measured on the addbiomechanics
 #: trials, seeds 0–2: within-trial median 2.25 → 2.13°, across trials 3.33 / 2.95 / 2.55 → 2.98 / 2.79 /
-#: 2.49°; docs/methods/echo.md, "Adding information"), the default (:data:`DEFAULT_PRESET`;
-#: ``python -m bench.run echo`` measures both).
+#: 2.49°; docs/methods/echo.md, "Adding information"), averaged over a seed ensemble of
+#: :data:`ENSEMBLE_TREADMILL` networks; the default (:data:`DEFAULT_PRESET`; ``python -m bench.run echo``
+#: measures both).
 PRESETS: dict[str, EchoConfig] = {
     "avspa": EchoConfig(),
-    "treadmill": EchoConfig(window=WINDOW_TREADMILL, mirror=True),
+    "treadmill": EchoConfig(window=WINDOW_TREADMILL, mirror=True, ensemble=ENSEMBLE_TREADMILL),
 }
 DEFAULT_PRESET = "treadmill"
 
@@ -1131,6 +1139,8 @@ def oracle_estimates(y: np.ndarray, t: np.ndarray, rate: float, period_s: float,
         ``(n,)`` target ankle-foot angle, rad, at ``rate`` Hz.
     t
         ``(m,)`` sample indices to estimate.
+    rate
+        Sampling rate of ``y`` and of ``templates_from``, Hz.
     period_s
         Stride period of ``y``, s (for the marks).
     templates_from

@@ -21,8 +21,8 @@ _SENSOR_MAP = click.option("--sensor-map", type=click.Path(dir_okay=False, path_
                            help="Sensor map for a directory of MT Manager exports (lines 'shank_r = 00B4227D').")
 #: Help of --preset; the names are checked against gaitlab.echo.PRESETS by tests/test_echo_opensim.py
 #: (importing gaitlab.echo here would load numpy for `gaitlab --help`).
-_PRESET_HELP = ("Named estimator settings: avspa (the paper's: 40-sample window) or treadmill (50 samples and "
-                "mirrored training windows, the default, measured best; docs/methods/echo.md).")
+_PRESET_HELP = ("Named estimator settings: avspa (the paper's: 40-sample window) or treadmill (50 samples, "
+                "mirrored training windows, mean of 3 seeds, the default, measured best; docs/methods/echo.md).")
 
 
 def _old_input_side(ctx: click.Context, param: click.Parameter, value: Any) -> Any:
