@@ -212,6 +212,20 @@ def apply_rotation(x: np.ndarray, R: np.ndarray) -> np.ndarray:
     return np.asarray(x, dtype=float) @ np.asarray(R, dtype=float).T
 
 
+def sagittal(points: np.ndarray, rotation: np.ndarray | None) -> np.ndarray:
+    """(n, 3) lab points -> (n, 2) (x, z) m in the sagittal frame of the kinematics (after ``rotation``).
+
+    Parameters
+    ----------
+    points
+        (n, 3) m, lab frame.
+    rotation
+        (3, 3) lab -> progression frame (:func:`progression_rotation`), or None when the lab x is the progression.
+    """
+    p = np.asarray(points, dtype=float)
+    return (p if rotation is None else p @ np.asarray(rotation).T)[:, [0, 2]]
+
+
 # ----------------------------------------------------------------------------- hip joint centre
 
 
@@ -767,6 +781,8 @@ def _named_set(markers: Mapping[str, np.ndarray], name: str, hjc: str, hjc_param
     notes.append(det.note())
     if det.set.hip_regression == "davis" and hjc == "harrington":
         hjc, hjc_params = "davis", {"leg_length": dict(det.set.leg_length or {})}
+    if hjc == "harrington" and all(f"{side} hip" in det.used for side in det.legs):
+        hjc = "set"  # every leg has the set's (the lab's) own hip centre
     return canon, "pig", hjc, hjc_params
 
 
@@ -850,6 +866,9 @@ def _hip_centres(rot: Mapping[str, np.ndarray], ms: str, legs: tuple[str, ...],
     if hjc == "harrington":
         hips = hjc_harrington(la, ra, mid_psis)
         notes.append("hip joint centres: Harrington et al. 2007 regression (PW, PD)")
+    elif hjc == "set":  # a gaitlab.markersets set's per-side 'hip' points (the lab's calibration)
+        hips = {side: rot[markersets.CANONICAL["hip"].format(s=side[0].upper())] for side in legs}
+        notes.append("hip joint centres: the marker set's own (the lab's calibration in the file)")
     elif hjc == "davis":
         if not hjc_params or "leg_length" not in hjc_params:
             raise InputError(path, "hjc='davis' needs hjc_params['leg_length'] = {'left': m, 'right': m}",
