@@ -24,7 +24,9 @@
   phase shift on that trial.  Target: every RMSE <= 2.0° and below both baselines.
 * ``echo_treadmill_floor``: references that know the target ankle's own stride timing
   (:func:`gaitlab.echo.oracle_estimates`: its previous stride and the median training stride at its true
-  phase) on the ANN's scored windows, within and across trials; every within/across row carries them too.
+  phase) on the ANN's scored windows, within and across trials; every within/across row carries them too;
+  and (``timing``, within) the median training stride placed by the other ankle's marks instead
+  (:func:`gaitlab.echo.other_side_template`).
 * ``echo_treadmill_learning_curve``: pooled test RMSE (test parts of all seven trials) against the
   training strides (first 12.5 / 25 / 50 / 100 % of every trial's training part, one model per point).
 
@@ -197,9 +199,31 @@ def within_trial(cfg) -> list[dict]:
         split = echo.Split.chronological(len(x), echo.TRAIN_FRACTION)
         model, ridge, _ = echo.fit_recordings([(x, y)], cfg, [split.n_train])
         res = echo.evaluate_split(x, y, cfg.rate, cfg, split, model=model, ridge=ridge)
-        floor = _floor(res, y, cfg.rate, echo.stride_period(y[:split.n_train], cfg.rate), [(y, split.n_train)])
-        rows.append({"trial": name.split("_")[0], **_scores(res), "best_epoch": model.best_epoch_, **floor})
+        period = echo.stride_period(y[:split.n_train], cfg.rate)
+        floor = _floor(res, y, cfg.rate, period, [(y, split.n_train)])
+        rows.append({"trial": name.split("_")[0], **_scores(res), "best_epoch": model.best_epoch_, **floor,
+                     **_other_side(res, x, y, cfg.rate, period, split.n_train)})
     return rows
+
+
+def _other_side(res: dict, x: np.ndarray, y: np.ndarray, rate: float, period_s: float, n_train: int) -> dict:
+    """The median training stride placed by the other ankle's marks (:func:`gaitlab.echo.other_side_template`)
+    vs by the target's own (``oracle_template``), and the ANN, on the scored windows where both exist (degrees)."""
+    from gaitlab import echo
+
+    t, yt = res["t_test"], res["y_test"]
+    other = echo.other_side_template(x, y, t, rate, period_s, n_train)
+    own = echo.oracle_estimates(y, t, rate, period_s, [(y, n_train)])["template"]
+    m = np.isfinite(other) & np.isfinite(own)
+    if m.sum() < 2:
+        return {"n_other_side": int(m.sum()), "other_side_template_deg": None, "own_marks_template_deg": None,
+                "ann_on_other_side_windows_deg": None}
+
+    def deg(a: np.ndarray) -> float:
+        return float(np.degrees(np.sqrt(np.mean((a[m] - yt[m]) ** 2))))
+
+    return {"n_other_side": int(m.sum()), "other_side_template_deg": deg(other), "own_marks_template_deg": deg(own),
+            "ann_on_other_side_windows_deg": deg(res["pred"])}
 
 
 def within_trial_pooled(pairs: list, cfg, n_train: list[int]) -> list[dict]:
@@ -317,6 +341,9 @@ def _treadmill() -> dict:
                 f"with {curve['rows'][0]['train_strides']:.0f} (preset {d}; one model per point)",
         "rows": curve["rows"]}
     fw, fa = sw[d], across[d]
+    timed = [r for r in within[d] if r["other_side_template_deg"] is not None]
+    timing = {k: float(np.median([r[k] for r in timed]))
+              for k in ("other_side_template_deg", "own_marks_template_deg", "ann_on_other_side_windows_deg")}
     out["echo_treadmill_floor"] = {
         "value": fw["median_oracle_template_deg"], "unit": "deg", "baseline": fw["median_ann_on_oracle_windows_deg"],
         "ratio": fw["median_oracle_template_deg"] / fw["median_ann_on_oracle_windows_deg"],
@@ -327,8 +354,14 @@ def _treadmill() -> dict:
                 f"({fw['median_ann_on_oracle_windows_deg']:.2f}, preset {d}); across trials (template from 503-506) "
                 + ", ".join(f"{r['trial']} {r['oracle_template_deg']:.2f}" for r in fa)
                 + " vs the ANN " + ", ".join(f"{r['ann_on_oracle_windows_deg']:.2f}" for r in fa)
-                + f" (target {ACROSS_TARGET_DEG} deg)",
-        "within": {r["trial"]: {k: r[k] for k in (*FLOOR_KEYS, "n_oracle", "phase_shift_on_oracle_windows_deg")}
+                + f" (target {ACROSS_TARGET_DEG} deg); the median training stride placed by the other ankle's "
+                f"marks {timing['other_side_template_deg']:.2f} vs by the target's own "
+                f"{timing['own_marks_template_deg']:.2f} (ANN {timing['ann_on_other_side_windows_deg']:.2f}; median "
+                f"of the {len(timed)} trials where both exist)",
+        "timing": {**timing, "n_trials": len(timed)},
+        "within": {r["trial"]: {k: r[k] for k in (*FLOOR_KEYS, "n_oracle", "phase_shift_on_oracle_windows_deg",
+                                                  "other_side_template_deg", "own_marks_template_deg",
+                                                  "ann_on_other_side_windows_deg", "n_other_side")}
                    for r in within[d]},
         "across": {r["trial"]: {k: r[k] for k in (*FLOOR_KEYS, "n_oracle", "phase_shift_on_oracle_windows_deg")}
                    for r in fa}}

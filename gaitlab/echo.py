@@ -20,12 +20,16 @@ Differences to the original implementation
 * The paper predicts the concurrent right angle; ``horizon`` > 0 optionally predicts ahead.
 * Windows are causal: the window ending at sample t (inputs t−39 … t) predicts the target at
   t + horizon, as a streaming controller can.
-* Optional training recipes (all off by default; the network stays the paper's): mirrored and
+* Optional training recipes (all off in ``EchoConfig()``; the default ``"treadmill"`` preset turns on
+  the mirror and a seed ensemble of 3; the network stays the paper's): mirrored and
   time-warped training windows, removal of idle (standing) windows, L2, a plateau learning-rate
   schedule, seed ensembles and a refit on all training windows (:class:`EchoConfig`,
   :func:`training_set`).  :func:`score_recipe` scores a recipe on a validation part of the training
   data; :func:`window_sweep` measures the test RMSE against the window length.  What they achieve on
-  xsens_opensense is in docs/methods/echo.md.
+  xsens_opensense and the addbiomechanics treadmill trials is in docs/methods/echo.md.
+* :func:`oracle_estimates` and :func:`other_side_template` are references for the floor measurement
+  (they know the target's own stride timing, or place a typical stride by the other ankle's), not
+  estimators.
 """
 
 from __future__ import annotations
@@ -1155,12 +1159,31 @@ def oracle_estimates(y: np.ndarray, t: np.ndarray, rate: float, period_s: float,
     y = np.asarray(y, dtype=float)
     t = np.asarray(t, dtype=int)
     mins, maxs = stride_marks(y, period_s, rate)
+    k, phase, ok = _stride_phase(t, mins, maxs)
+    template = np.full(t.shape, np.nan)
+    tm = _median_stride(templates_from, period_s, rate)
+    if tm is not None and ok.any():
+        template[ok] = _at_phase(tm, phase[ok])
+    grid = np.linspace(0.0, 1.0, 2 * ORACLE_POINTS, endpoint=False)
+    previous = np.full(t.shape, np.nan)
+    for i in np.flatnonzero(ok & (k >= 1)):
+        j = k[i] - 1
+        previous[i] = np.interp(phase[i], grid, _normalised_stride(y, mins[j], maxs[j], mins[j + 1]))
+    return {"previous_stride": previous, "template": template}
+
+
+def _stride_phase(t: np.ndarray, mins: np.ndarray, maxs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Stride index ``k``, phase (0 at ``mins[k]``, 0.5 at ``maxs[k]``, 1 at ``mins[k+1]``) and validity of ``t``."""
     k = np.searchsorted(mins, t, side="right") - 1
     ok = (k >= 0) & (k + 1 < len(mins))
     kk = np.where(ok, k, 0)
     a, mid, b = (mins[kk], maxs[kk], mins[kk + 1]) if len(maxs) else (kk, kk, kk + 1)
     phase = np.where(t < mid, 0.5 * (t - a) / np.maximum(mid - a, 1), 0.5 + 0.5 * (t - mid) / np.maximum(b - mid, 1))
-    grid = np.linspace(0.0, 1.0, 2 * ORACLE_POINTS, endpoint=False)
+    return k, phase, ok
+
+
+def _median_stride(templates_from: list[tuple[np.ndarray, int]], period_s: float, rate: float) -> np.ndarray | None:
+    """Pointwise median of the typical (length within 10 % of the median) time-normalised strides."""
     strides = []
     for ys, n in templates_from:
         m1, m2 = stride_marks(np.asarray(ys, dtype=float)[:n], period_s, rate)
@@ -1170,15 +1193,66 @@ def oracle_estimates(y: np.ndarray, t: np.ndarray, rate: float, period_s: float,
         typical = np.abs(lengths - np.median(lengths)) < 0.1 * np.median(lengths)
         strides += [_normalised_stride(np.asarray(ys, dtype=float), m1[j], m2[j], m1[j + 1])
                     for j in np.flatnonzero(typical)]
-    template = np.full(t.shape, np.nan)
-    if strides and ok.any():
-        tm = np.median(np.array(strides), axis=0)
-        template[ok] = np.interp(phase[ok], np.r_[grid, 1.0], np.r_[tm, tm[0]])
-    previous = np.full(t.shape, np.nan)
-    for i in np.flatnonzero(ok & (k >= 1)):
-        j = k[i] - 1
-        previous[i] = np.interp(phase[i], grid, _normalised_stride(y, mins[j], maxs[j], mins[j + 1]))
-    return {"previous_stride": previous, "template": template}
+    return np.median(np.array(strides), axis=0) if strides else None
+
+
+def _at_phase(template: np.ndarray, phase: np.ndarray) -> np.ndarray:
+    """A time-normalised stride (2 · ORACLE_POINTS points) at phases in [0, 1], periodic."""
+    grid = np.linspace(0.0, 1.0, 2 * ORACLE_POINTS, endpoint=False)
+    return np.interp(phase, np.r_[grid, 1.0], np.r_[template, template[0]])
+
+
+def other_side_template(x: np.ndarray, y: np.ndarray, t: np.ndarray, rate: float, period_s: float,
+                        n_train: int) -> np.ndarray:
+    """The median training stride of ``y`` placed by the marks of the *other* ankle ``x`` — timing from ``x`` only.
+
+    The target's marks are predicted as the input's marks (:func:`stride_marks` of ``x``) plus the median
+    delay, over the training part, from each training mark of ``y`` back to the latest mark of the same kind
+    of ``x`` (between 0 and one stride).  Set beside :func:`oracle_estimates`' ``template`` (the target's own
+    marks), it measures what the inter-limb timing — the part the other ankle does not fix — costs.
+    Not causal (a predicted mark can lie up to a stride delay after ``t``): a reference, not an estimator.
+
+    Parameters
+    ----------
+    x, y
+        ``(n,)`` input-side and target ankle-foot angles, rad, at ``rate`` Hz.
+    t
+        ``(m,)`` sample indices to estimate.
+    rate
+        Sampling rate, Hz.
+    period_s
+        Stride period, s (for the marks).
+    n_train
+        Samples ``[0, n_train)`` give the delays and the template strides.
+
+    Returns
+    -------
+    ``(m,)`` rad, NaN where ``t`` is not inside a predicted stride.
+    """
+    x, y, t = np.asarray(x, dtype=float), np.asarray(y, dtype=float), np.asarray(t, dtype=int)
+    x_min, x_max = stride_marks(x, period_s, rate)
+    y_min, y_max = stride_marks(y[:n_train], period_s, rate)
+
+    def delay(target: np.ndarray, source: np.ndarray) -> float:
+        j = np.searchsorted(source, target, side="right") - 1
+        d = target[j >= 0] - source[j[j >= 0]]
+        d = d[(d > 0) & (d < period_s * rate)]
+        return float(np.median(d)) if d.size else float("nan")
+
+    out = np.full(t.shape, np.nan)
+    d_min, d_max = delay(y_min, x_min), delay(y_max, x_max)
+    tm = _median_stride([(y, n_train)], period_s, rate)
+    if tm is None or not np.isfinite(d_min + d_max) or len(x_min) < 2:
+        return out
+    p_min, p_max = x_min + d_min, x_max + d_max
+    # one predicted maximum per predicted stride: the first inside it, else the stride's middle
+    mids = []
+    for a, b in zip(p_min[:-1], p_min[1:], strict=True):
+        inside = p_max[(p_max > a) & (p_max < b)]
+        mids.append(inside[0] if inside.size else 0.5 * (a + b))
+    k, phase, ok = _stride_phase(t.astype(float), p_min, np.array(mids))
+    out[ok] = _at_phase(tm, phase[ok])
+    return out
 
 
 # ---------------------------------------------------------------------------- streaming controller

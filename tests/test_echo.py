@@ -440,3 +440,32 @@ def test_oracle_references_know_the_strides_timing():
     # the previous stride always has the other bump: error ±0.06·sin²(πφ), RMS 0.06·sqrt(3/8) over uniform φ
     np.testing.assert_allclose(np.sqrt(np.mean(err ** 2)), 0.06 * np.sqrt(3 / 8), rtol=0.02)
     assert not np.isfinite(echo.oracle_estimates(y, np.array([5]), 80.0, 1.0, [(y, n_train)])["previous_stride"][0])
+
+
+def test_other_side_template_uses_the_input_marks_plus_the_training_delay():
+    """A target that is the input delayed by exactly 40 samples: the other side's marks plus the measured delay
+    place the template as well as the target's own marks do; when the target's maximum comes up to 3 samples
+    earlier or later than the input's says (stride to stride), only its own marks place it exactly."""
+    rng = np.random.default_rng(1)
+    lengths = [(int(a), int(b)) for a, b in rng.integers(35, 46, (30, 2))]
+    x = _strides(lengths, np.zeros(30))
+    y = np.r_[np.full(40, x[0]), x[:-40]]
+    n_train = 1500
+    t = np.arange(n_train, len(x) - 100)
+    own = echo.oracle_estimates(y, t, 80.0, 1.0, [(y, n_train)])["template"]
+    other = echo.other_side_template(x, y, t, 80.0, 1.0, n_train)
+    ok = np.isfinite(own) & np.isfinite(other)
+    assert ok.sum() > 0.9 * t.size
+    assert np.max(np.abs(other[ok] - y[t][ok])) < 2e-3 and np.max(np.abs(own[ok] - y[t][ok])) < 2e-3
+    # the same target strides, each with its maximum moved by -3 ... +3 samples (stride length unchanged)
+    jitter = rng.integers(-3, 4, 30)
+    yj = np.r_[np.full(40, x[0]), _strides([(a + j, b - j) for (a, b), j in zip(lengths, jitter, strict=True)],
+                                            np.zeros(30))[:len(x) - 40]]
+    own_j = echo.oracle_estimates(yj, t, 80.0, 1.0, [(yj, n_train)])["template"]
+    other_j = echo.other_side_template(x, yj, t, 80.0, 1.0, n_train)
+    ok = np.isfinite(own_j) & np.isfinite(other_j)
+
+    def rms(a: np.ndarray) -> float:
+        return float(np.sqrt(np.mean((a[ok] - yj[t][ok]) ** 2)))
+
+    assert rms(own_j) < 2e-3 < 0.01 < rms(other_j)
