@@ -1280,7 +1280,7 @@ class EchoController:
     An ensemble (``k`` members) is evaluated as one stacked network: the first layers' weights side by
     side (one ``window × k·units`` product), the hidden-to-hidden layers as one batched product of
     ``k`` blocks, and the output layers as one dot product over all ``k·units`` activations (their
-    sum, divided by ``k``), so a step costs three numpy calls whatever ``k`` (measured in
+    sum, divided by ``k``), so a step makes one product per layer whatever ``k`` (measured in
     ``bench/bench_echo.py``).
 
     Parameters
