@@ -230,8 +230,9 @@ def write_csv(path: str | os.PathLike, df: Any, float_format: str = "%.9g") -> P
     """Write a pandas DataFrame atomically as CSV without the index.
 
     Byte-identical to ``df.to_csv(index=False, float_format=float_format, lineterminator="\\n")``
-    (NaN as an empty field); all-numeric tables are formatted a row at a time (3.5x faster than
-    pandas' per-value formatter on a 50,000 x 25 table, measured), anything else goes through pandas.
+    (NaN as an empty field); all-numeric tables are formatted without pandas' per-value formatter:
+    all-float tables in ``%.9g`` a whole table at a time (:func:`gaitlab.io.csvformat.g9_csv_body`), other
+    numeric ones a row at a time; anything else goes through pandas.
 
     Parameters
     ----------
@@ -242,30 +243,75 @@ def write_csv(path: str | os.PathLike, df: Any, float_format: str = "%.9g") -> P
     float_format
         printf format of every float.
     """
-    text = _numeric_csv(df, float_format)
+    cols = _numeric_columns(df)
+    text = None if cols is None else _numeric_csv(cols, float_format)
+    if text is not None:
+        return atomic_write_bytes(path, text)
     with atomic_open(path, "w", encoding="utf-8", newline="") as fh:
-        if text is None:
-            df.to_csv(fh, index=False, float_format=float_format, lineterminator="\n")
-        else:
-            fh.write(text)
+        df.to_csv(fh, index=False, float_format=float_format, lineterminator="\n")
     return Path(path)
 
 
-def _numeric_csv(df: Any, float_format: str) -> str | None:
-    """CSV text of a table of float / integer columns with plain names, or None (use pandas)."""
+def write_csv_columns(path: str | os.PathLike, columns: dict[str, Any], float_format: str = "%.9g") -> Path:
+    """Write named 1-D numeric arrays of one length atomically as CSV: the bytes :func:`write_csv` writes for
+    ``pandas.DataFrame(columns)``, without building the DataFrame.
+
+    Parameters
+    ----------
+    path
+        The ``.csv`` file to write.
+    columns
+        Column name -> (n,) float or integer array, in file order.
+    float_format
+        printf format of every float.
+    """
     import numpy as np
 
+    cols = {str(k): np.asarray(v) for k, v in columns.items()}
+    text = _numeric_csv(cols, float_format) if _plain(list(cols)) else None
+    if text is None:
+        import pandas as pd
+
+        return write_csv(path, pd.DataFrame(columns), float_format)
+    return atomic_write_bytes(path, text)
+
+
+def _plain(names: list[str]) -> bool:
+    """Column names pandas writes unquoted (and a header it writes as they are)."""
+    return bool(names) and all(name and not any(ch in name for ch in ',"\r\n') for name in names) \
+        and len(set(names)) == len(names)
+
+
+def _numeric_columns(df: Any) -> dict[str, Any] | None:
+    """The columns of a DataFrame of float / integer columns with plain names, or None (use pandas)."""
     names = [str(c) for c in df.columns]
-    if not names or any(ch in name for name in names for ch in ',"\r\n') or any(not name for name in names):
+    if not _plain(names) or len(set(df.columns)) != len(names):
         return None
-    kinds = [df[c].dtype.kind for c in df.columns]
-    if any(k not in "fiu" for k in kinds) or len(set(df.columns)) != len(names):
+    if any(df[c].dtype.kind not in "fiu" for c in df.columns):
         return None
+    return {name: df[c].to_numpy() for name, c in zip(names, df.columns, strict=True)}
+
+
+def _numeric_csv(cols: dict[str, Any], float_format: str) -> bytes | None:
+    """CSV bytes of float / integer columns (1-D, one length) with plain names, or None (use pandas)."""
+    import numpy as np
+
+    from gaitlab.io.csvformat import g9_csv_body
+
+    names, arrays = list(cols), list(cols.values())
+    if len({len(a) for a in arrays}) > 1 or any(a.ndim != 1 or a.dtype.kind not in "fiu" for a in arrays):
+        return None
+    kinds = [a.dtype.kind for a in arrays]
+    nan = any(k == "f" and np.isnan(a).any() for a, k in zip(arrays, kinds, strict=True))
+    if nan and len(names) == 1:
+        return None  # pandas quotes an empty field when it is the whole line
+    head = (",".join(names) + "\n").encode("utf-8")
+    if float_format == "%.9g" and all(k == "f" for k in kinds):
+        body = g9_csv_body(np.column_stack(arrays) if arrays[0].size else np.empty((0, len(arrays))))
+        if body is not None:
+            return head + body
     fmt = ",".join(float_format if k == "f" else "%d" for k in kinds)
-    cols = [df[c].to_numpy().tolist() for c in df.columns]
-    body = "\n".join(fmt % row for row in zip(*cols, strict=True))
-    if any(k == "f" and np.isnan(df[c].to_numpy()).any() for c, k in zip(df.columns, kinds, strict=True)):
-        if len(names) == 1:
-            return None  # pandas quotes an empty field when it is the whole line
-        body = body.replace("nan", "")  # pandas' na_rep; no other numeric field contains "nan"
-    return ",".join(names) + "\n" + (body + "\n" if len(df) else "")
+    text = "\n".join(fmt % row for row in zip(*(a.tolist() for a in arrays), strict=True))
+    if nan:
+        text = text.replace("nan", "")  # pandas' na_rep; no other numeric field contains "nan"
+    return head + ((text + "\n") if len(arrays[0]) else "").encode("utf-8")

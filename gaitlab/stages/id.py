@@ -48,7 +48,7 @@ from gaitlab.id_reference import (
     sagittal,
 )
 from gaitlab.id_result import IDResult
-from gaitlab.io.atomic import write_csv
+from gaitlab.io.atomic import write_csv, write_csv_columns
 from gaitlab.io.id_figures import centres_figure, id_figures
 from gaitlab.io.read import read_trial
 from gaitlab.kinematics import MIN_FRAMES, model_kinematics
@@ -151,7 +151,7 @@ def _write_tables(outdir: Path, res: dynamics.IDResult, t: np.ndarray, events: l
     for k in res.keys():
         for qty in QUANTITIES:
             cols[f"{k}_{qty}"] = getattr(res, qty)[k]
-    write_csv(outdir / "joints.csv", pd.DataFrame(cols))
+    write_csv_columns(outdir / "joints.csv", cols)
     write_csv(outdir / "events.csv", pd.DataFrame([{"time": e.time, "side": e.side, "label": e.label,
                                                     "source": e.source} for e in events],
                                                   columns=["time", "side", "label", "source"]))
@@ -174,7 +174,7 @@ def _write_centres(outdir: Path, comp: Computation) -> None:
             lab = np.column_stack([xz[:, 0], y, xz[:, 1]]) @ R  # sagittal frame -> lab
             for i, ax in enumerate("xyz"):
                 cols[f"{key}_lab_{ax}"] = lab[:, i]
-    write_csv(outdir / "centres.csv", pd.DataFrame(cols))
+    write_csv_columns(outdir / "centres.csv", cols)
 
 
 def _validate(comp: Computation, trial: Any, ref: Path | None, preset_name: str, mass: float

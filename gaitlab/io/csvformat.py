@@ -1,0 +1,180 @@
+"""CSV text of a float table in ``%.9g``, formatted a whole table at a time with numpy.
+
+:func:`g9_csv_body` gives, byte for byte, ``"".join(",".join("%.9g" % x for x in row) + "\\n" for row in
+table)`` with NaN written as an empty field (pandas' ``na_rep``) -- the text :func:`gaitlab.io.atomic.write_csv`
+writes -- several times faster than Python's per-value formatting (the id stage writes 57 columns per frame;
+formatting them was most of the stage's time).
+
+How: a value whose ``%.9g`` form is plain decimal notation (decimal exponent X = -4 ... 8, the values of gait
+tables) gets its 9 significant digits as the correctly rounded ``|x| * 10**(8 - X)``: a product by an exact
+power of ten, off the exact product by at most 1.2e-7, so its rounding is certain unless it lies within
+:data:`_TIE_MARGIN` of a half-integer.  The digits are spread into the bytes of two 64-bit words (SWAR), the
+decimal point or the ``0.000`` head put in by shifts looked up per exponent, and the fields (16 bytes, zeros
+after the text) copied in order to their offsets in the output, each over the zero tail of the one before;
+separators and minus signs go in last.  Every other value -- exponent notation, an uncertain rounding, inf --
+is formatted by Python (``"%.9g" % x``, the reference), so the text is the reference's for every float64.  A
+zero byte left in the output would show a field not written last over its bytes: the table then returns
+``None`` and the caller formats it value by value.
+"""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+
+__all__ = ["g9_csv_body"]
+
+_U = np.uint64
+#: Decimal exponents formatted with arrays: ``%.9g`` writes plain decimal notation for -4 <= X < 9.
+_X_MIN, _X_MAX = -4, 8
+#: Correctly rounded float64 of 10**k, k = -4 ... 9: the exponent's index X + 5 is the number of them <= |x|
+#: (0: below 1e-4 or zero, 14: 1e9 and above, inf or NaN: not formatted here).  A value within an ulp of an
+#: inexact 10**-k may get the exponent one off; its product then falls outside [1e8, 1e9) and it goes to Python.
+_BOUNDS = np.array([float(f"1e{k}") for k in range(_X_MIN, _X_MAX + 2)])
+#: Per binary exponent e (the 11 exponent bits of |x|, 2**e <= |x| < 2**(e+1)): F + 5 with F = floor(log10(2**e)),
+#: clipped to 0 ... 13.  X is F or F + 1, so X + 5 is this index plus ``|x| >= _BOUNDS[index]`` (= 10**(F + 1)).
+_EXP_INDEX = np.clip(np.floor((np.arange(2048) - 1023) * np.log10(2.0)).astype(np.int64) + 1 - _X_MIN, 0,
+                     _BOUNDS.size - 1)
+#: The product's distance to a half-integer below which its rounding is left to Python (its error <= 1.2e-7).
+_TIE_MARGIN = 1e-6
+#: Bytes of one field in the packing (value; the separator and sign are written after).
+_SLOT = 16
+#: Values formatted per block (whole rows): the temporaries stay in the cache and on the heap.
+_CHUNK = 1 << 13
+
+
+def _tables() -> dict[str, np.ndarray]:
+    """Per exponent index i = X + 5 (0 and 14: not formatted here): the scale 10**(8 - X), the masks of the digits
+    before the point (lo, hi words), the head (the point, or ``0.`` and zeros), the shift of the digits after it,
+    the digits before the point and the characters a field has beyond its significant digits."""
+    n = _X_MAX - _X_MIN + 3
+    t: dict[str, np.ndarray] = {k: np.zeros(n, dtype=_U) for k in ("m_lo", "m_hi", "h_lo", "h_hi", "shift")}
+    t["scale"], t["before"], t["extra"] = np.ones(n), np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.int64)
+    for i in range(1, n - 1):
+        x = i - 1 + _X_MIN
+        t["scale"][i] = 10.0 ** (8 - x)
+        if x >= 0:  # digits 0 ... x, ".", the rest shifted one byte up
+            p = x + 1
+            mask, head, shift, before, extra = (1 << (8 * p)) - 1, 0x2E << (8 * p), 8, p, 1
+        else:  # "0.", -x-1 zeros, the digits
+            z = -x - 1
+            mask, head, shift, before, extra = 0, int.from_bytes(b"0." + b"0" * z, "little"), 8 * (2 + z), 0, 2 + z
+        t["m_lo"][i], t["m_hi"][i] = mask & (2**64 - 1), mask >> 64
+        t["h_lo"][i], t["h_hi"][i] = head & (2**64 - 1), head >> 64
+        t["shift"][i], t["before"][i], t["extra"][i] = shift, before, extra
+    t["nm_lo"], t["nm_hi"] = ~t["m_lo"], ~t["m_hi"]
+    t["rshift"] = _U(64) - t["shift"]
+    return t
+
+
+_T = _tables()
+#: Masks of the low k bytes, k = 0 ... 16, as (lo, hi) words.
+_LEN_LO = np.array([(1 << (8 * min(k, 8))) - 1 for k in range(17)], dtype=_U)
+_LEN_HI = np.array([(1 << (8 * max(k - 8, 0))) - 1 for k in range(17)], dtype=_U)
+
+
+def _digits(m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The 9 digits of m (int64 in [1e8, 1e9)) as ASCII bytes 0 ... 8 of two words (lo, hi) and the number of
+    significant digits (trailing zeros dropped, 1 ... 9)."""
+    q = (m // 10).astype(_U)  # the first eight digits
+    last = m.astype(_U) - q * _U(10)
+    a = q // _U(10_000)
+    x = a | ((q - a * _U(10_000)) << _U(32))  # two 4-digit halves in 32-bit lanes
+    y = ((x * _U(10486)) >> _U(20)) & _U(0x0000007F0000007F)  # lane // 100 (exact below 10**4)
+    w = y | ((x - y * _U(100)) << _U(16))  # four 2-digit numbers in 16-bit lanes
+    t = ((w * _U(103)) >> _U(10)) & _U(0x000F000F000F000F)  # lane // 10 (exact below 100)
+    d8 = t | ((w - t * _U(10)) << _U(8))  # eight digits, one per byte, the first in the lowest
+    top = (d8.astype(np.float64).view(np.int64) >> 52) - 1023  # its highest set bit (d8 < 2**60, first digit >= 1)
+    nsig = np.where(last != 0, 9, (top >> 3) + 1)
+    return d8 + _U(0x3030303030303030), last + _U(0x30), nsig
+
+
+def _python_fields(values: np.ndarray) -> list[bytes]:
+    """``%.9g`` of each value by Python, without the minus sign (written separately)."""
+    return [format(x, ".9g").lstrip("-").encode() for x in values.tolist()]
+
+
+def g9_csv_body(table: np.ndarray) -> bytes | None:
+    """The ``%.9g`` CSV body of a 2-D float table (rows = lines, NaN -> empty field), or None.
+
+    Parameters
+    ----------
+    table
+        (n, m) float64, any units (written as they are).
+
+    Returns
+    -------
+    bytes or None
+        ASCII text, every line ended by ``\\n`` (empty for n == 0); None on a big-endian machine or if the packing
+        check fails (the caller's per-value route then writes the table).
+    """
+    if sys.byteorder != "little":
+        return None
+    t = np.ascontiguousarray(table, dtype=np.float64)
+    n, m = t.shape
+    step = max(1, _CHUNK // max(m, 1))
+    parts = []
+    with np.errstate(all="ignore"):  # inf / nan take Python's route
+        for i in range(0, n, step):
+            part = _body(t[i:i + step].ravel(), m)
+            if part is None:
+                return None
+            parts.append(part)
+    return b"".join(parts)
+
+
+def _body(v: np.ndarray, m: int) -> bytes | None:
+    """The fields of ``v`` (whole rows of ``m`` values, flattened), separators and line ends included."""
+    if v.size == 0:
+        return b""
+    a = np.abs(v)
+    i0 = _EXP_INDEX[a.view(_U) >> _U(52)]  # from the binary exponent: X + 5 or one less
+    i = i0 + (a >= _BOUNDS[i0])
+    y = a * _T["scale"][i]
+    mant = np.rint(y)
+    ok = (np.abs(y - mant) < 0.5 - _TIE_MARGIN) & (y >= 1e8) & (mant < 1e9) & (i > 0) & (i < _BOUNDS.size)
+    s_lo, s_hi, nsig = _digits(np.clip(mant, 1e8, 999_999_999).astype(np.int64))
+    # the head (point, or "0." and zeros) | the digits before the point | the digits after it, shifted up
+    shift, rshift = _T["shift"][i], _T["rshift"][i]
+    u_lo, u_hi = s_lo & _T["nm_lo"][i], s_hi & _T["nm_hi"][i]
+    f_lo = _T["h_lo"][i] | (s_lo & _T["m_lo"][i]) | (u_lo << shift)
+    f_hi = _T["h_hi"][i] | (s_hi & _T["m_hi"][i]) | (u_hi << shift) | (u_lo >> rshift)
+    before = _T["before"][i]
+    length = np.where(nsig > before, nsig + _T["extra"][i], before)
+    neg = (v.view(_U) >> _U(63)).astype(np.int64)  # the sign bit (so -0.0 -> "-0", as %g)
+    special = np.flatnonzero(~ok)
+    if special.size:
+        sv = v[special]
+        is_zero, is_nan = sv == 0, np.isnan(sv)
+        f_lo[special], f_hi[special] = np.where(is_zero, _U(0x30), _U(0)), _U(0)
+        length[special] = np.where(is_zero, 1, 0)
+        neg[special[is_nan]] = 0
+        rest = special[~is_zero & ~is_nan]
+        if rest.size:  # exponent notation, uncertain roundings, inf: Python's own formatting
+            texts = _python_fields(v[rest])
+            if max(map(len, texts)) > _SLOT:
+                return None
+            raw = np.frombuffer(b"".join(s.ljust(_SLOT, b"\0") for s in texts), dtype=_U).reshape(-1, 2)
+            f_lo[rest], f_hi[rest] = raw[:, 0], raw[:, 1]
+            length[rest] = [len(s) for s in texts]
+    f_lo &= _LEN_LO[length]
+    f_hi &= _LEN_HI[length]
+    width = length + neg + 1
+    ends = np.cumsum(width)
+    total = int(ends[-1])
+    starts = ends - width
+    out = np.zeros(total + _SLOT, dtype=np.uint8)
+    slots = np.empty((v.size, 2), dtype=_U)
+    slots[:, 0], slots[:, 1] = f_lo, f_hi
+    field = np.dtype((np.void, _SLOT))
+    # each field's 16 bytes at its offset, in order: a later field overwrites the zero tail of the one before
+    view = np.ndarray(shape=(total + 1,), dtype=field, buffer=out, strides=(1,))
+    view[starts + neg] = slots.view(field).ravel()
+    out[ends - 1] = 0x2C
+    out[ends[m - 1::m] - 1] = 0x0A
+    out[starts[neg.astype(bool)]] = 0x2D
+    text = out[:total].tobytes()
+    if b"\0" in text:  # a field not written last over its bytes (an ordered copy cannot leave one)
+        return None
+    return text

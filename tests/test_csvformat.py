@@ -1,0 +1,79 @@
+"""The array ``%.9g`` CSV formatter against Python's own ``"%.9g" % x`` (the reference), byte for byte.
+
+Expected text: ``",".join("%.9g" % x ...)`` per row, NaN as an empty field -- what pandas' ``to_csv`` writes with
+``float_format="%.9g"`` (tests/test_io_atomic.py checks that equality for write_csv).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from gaitlab.io import csvformat
+from gaitlab.io.csvformat import g9_csv_body
+
+
+def _reference(t: np.ndarray) -> bytes:
+    rows = (",".join("" if x != x else "%.9g" % x for x in row) for row in t.tolist())  # noqa: UP031 - printf's %g
+    return "".join(r + "\n" for r in rows).encode()
+
+
+def _edges() -> np.ndarray:
+    e = np.array([0.0, -0.0, 1e-4, 1e-5, 9.99999999e-5, 0.000099999999995, 1e8, 1e9, 999999999.4, 999999999.5,
+                  99999999.95, 123456789.5, 12345678.25, 0.5, 1.5, 2.5, 1.0, 10.0, 0.1, 0.01, 0.001, 1 / 3, np.pi,
+                  np.inf, -np.inf, np.nan, 5e-324, 1e-200, 1e22, 4.35, 0.30000000000000004, 1.0000000005, 2.0 ** 53,
+                  -1e-4, 0.1234567895, 9.9999999995, 0.99999999995, 9999.99999])
+    p = np.array([float(f"1e{k}") for k in range(-8, 12)])
+    vals = np.concatenate([e, p, 9.999999995 * p, 9.9999999949 * p, 5.0000000005 * p])
+    vals = np.concatenate([vals, np.nextafter(vals, np.inf), np.nextafter(vals, -np.inf)])
+    vals = np.concatenate([vals, -vals])
+    return vals[: vals.size // 6 * 6].reshape(-1, 6)
+
+
+def _tables() -> dict[str, np.ndarray]:
+    rng = np.random.default_rng(16)
+    return {
+        "gait-like": rng.standard_normal((3000, 13)) * 50,
+        "all magnitudes": rng.standard_normal((2000, 7)) * 10.0 ** rng.integers(-8, 12, (2000, 7)),
+        "few decimals": np.round(rng.standard_normal((2000, 5)) * 1000, 3),
+        "edges, neighbours, signs": _edges(),
+        "half-way in the 10th digit": (np.arange(1, 20001) * 0.5e-4).reshape(-1, 4),
+        "x.5 at 9 digits": ((np.arange(100000000, 100008000) + 0.5) / 1e4).reshape(-1, 4),
+        "time base": np.column_stack([np.arange(5000) / 100, 7.0 + np.arange(5000) / 100]),
+        "one value": np.array([[1.0]]),
+        "empty": np.empty((0, 3)),
+    }
+
+
+@pytest.mark.parametrize("name", list(_tables()))
+def test_equals_python_percent_g(name):
+    t = _tables()[name]
+    assert g9_csv_body(t) == _reference(t)
+
+
+def test_rows_split_into_blocks(monkeypatch):
+    """Blocks of whole rows (here 3 values: one row per block) give the same text as one block."""
+    t = np.random.default_rng(1).standard_normal((50, 3))
+    monkeypatch.setattr(csvformat, "_CHUNK", 3)
+    assert g9_csv_body(t) == _reference(t)
+
+
+def test_gait_values_take_the_array_route(monkeypatch):
+    """Values of gait magnitudes (1e-4 ... 1e9) never reach Python's formatter; exponent notation does."""
+    seen: list[int] = []
+    real = csvformat._python_fields
+
+    def spy(values):
+        seen.append(values.size)
+        return real(values)
+
+    monkeypatch.setattr(csvformat, "_python_fields", spy)
+    t = np.random.default_rng(2).uniform(1e-3, 1e3, (4000, 5)) * np.sign(np.random.default_rng(3).normal(size=5))
+    assert g9_csv_body(t) == _reference(t) and seen == []
+    assert g9_csv_body(np.array([[1e-7, 2.0]])) == b"1e-07,2\n" and seen == [1]
+
+
+def test_three_digit_exponents():
+    """The longest ``%.9g`` fields (sign, 9 digits, 3-digit exponent) go through Python's route and fit."""
+    t = np.array([[-1.23456789e-100, 1.0], [1e-300, -9.87654321e300]])
+    assert g9_csv_body(t) == _reference(t)
