@@ -2,6 +2,13 @@
 
 A run killed at any point leaves either the old file or the complete new one under
 the final name, never a partial file (lesson of opensim-core#2564).
+
+Durability against a power loss or an OS crash (``fsync`` of every file before its rename) is opt-in:
+``GAITLAB_FSYNC=1``.  On this project's machines an fsync costs 5-10 ms per file -- more than the whole
+inverse-dynamics computation of a 7,000-frame trial, four times per id stage -- while a killed run, the case
+the temporary-and-rename protects against, needs none (the rename is atomic; the written data are in the
+page cache).  Without it, a file written just before a power loss may come back empty on file systems
+that do not flush a file renamed over another (ext4 does: ``auto_da_alloc``).
 """
 
 from __future__ import annotations
@@ -21,6 +28,13 @@ from gaitlab.errors import InputError
 
 #: Suffix of :func:`atomic_open`'s temporary files (``.<name>.<random>.tmp``).
 TMP_SUFFIX = ".tmp"
+#: Environment variable: ``1`` makes :func:`atomic_open` fsync every file before renaming it (see above).
+FSYNC_ENV = "GAITLAB_FSYNC"
+
+
+def durable() -> bool:
+    """Whether :func:`atomic_open` fsyncs each file before its rename (``GAITLAB_FSYNC=1``)."""
+    return os.environ.get(FSYNC_ENV, "").strip() == "1"
 
 
 def _default_mode() -> int:
@@ -85,7 +99,8 @@ def remove_stale_temporaries(directory: str | os.PathLike) -> list[Path]:
 
 @contextlib.contextmanager
 def atomic_open(path: str | os.PathLike, mode: str = "w", **kwargs: Any) -> Iterator[IO]:
-    """Open a temporary sibling of ``path``; on success fsync and rename it over ``path``.
+    """Open a temporary sibling of ``path``; on success rename it over ``path`` (fsynced first when
+    :func:`durable`).
 
     Parameters
     ----------
@@ -102,7 +117,8 @@ def atomic_open(path: str | os.PathLike, mode: str = "w", **kwargs: Any) -> Iter
         with open(tmp, mode, **kwargs) as fh:
             yield fh
             fh.flush()
-            os.fsync(fh.fileno())
+            if durable():
+                os.fsync(fh.fileno())
         os.chmod(tmp, _MODE)  # mkstemp creates 0600; outputs get ordinary permissions
         os.replace(tmp, path)
     except BaseException:

@@ -48,7 +48,7 @@ from gaitlab.id_reference import (
     sagittal,
 )
 from gaitlab.id_result import IDResult
-from gaitlab.io.atomic import write_csv, write_csv_columns
+from gaitlab.io.atomic import write_csv, write_csv_columns, write_json
 from gaitlab.io.id_figures import centres_figure, id_figures
 from gaitlab.io.read import read_trial
 from gaitlab.kinematics import MIN_FRAMES, model_kinematics
@@ -278,5 +278,6 @@ def run(input: str | Path | None, outdir: str | Path, *, mass: float | None = No
         raise InputError(None, "no input; expected a recording, a trial directory or the OpenSim route options")
     else:
         result = _marker_route(Path(input), outdir, config)
-    result.write(outdir / "results.json")
-    return result.to_dict()
+    out = result.to_dict()  # schema-checked once: the text result.write would write, and the return value
+    write_json(outdir / "results.json", out)
+    return out
