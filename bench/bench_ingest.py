@@ -3,16 +3,18 @@
 Metrics (best of :data:`REPEATS` runs each, wall time, value and baselines interleaved in one loop so that
 they see the same machine state; :func:`bench.timing.best_interleaved`):
 
-* ``ingest_vs_ezc3d``: :func:`gaitlab.stages.ingest.run` (structural validation, ezc3d in a child
-  process with force-plate extraction, conversion to SI / lab frame, baselines, COP, trial
-  directory, results.json, gaps.csv, overview PNG) / plain ``ezc3d.c3d(path)``; ``ingest_vs_ezc3d_plates``
+* ``ingest_vs_ezc3d``: :func:`gaitlab.stages.ingest.run` as called by default (structural validation, ezc3d in
+  a child process with force-plate extraction, conversion to SI / lab frame, baselines, COP, trial
+  directory, results.json, gaps.csv; no figure) / plain ``ezc3d.c3d(path)``; ``ingest_vs_ezc3d_plates``
   the same / ``ezc3d.c3d(path, extract_forceplat_data=True)`` (issue 16 target <= 1.5);
-  ``ingest_no_figures_vs_ezc3d_plates`` the stage with ``figures=False`` (the overview drawn on request).
+  ``ingest_with_figure_vs_ezc3d_plates`` the stage with ``figures=True`` (the overview PNG, drawn on request:
+  ``gaitlab ingest --figures``, a pipeline's ``figures = true``).
 * ``read_c3d_vs_ezc3d_plates``: :func:`gaitlab.io.c3d.read_c3d` (isolated) /
   ``ezc3d.c3d(path, extract_forceplat_data=True)`` -- the reader's own overhead.
 * ``guard``: :func:`gaitlab.io.c3d_guard.inspect_c3d` alone vs plain ezc3d.
 * ``cli_ingest_process``: ``gaitlab ingest`` as a new process (interpreter start and imports
-  included) / a new process running ``import ezc3d; ezc3d.c3d(path, extract_forceplat_data=True)``.
+  included; no figure, the CLI's default) / a new process running ``import ezc3d; ezc3d.c3d(path,
+  extract_forceplat_data=True)``.
 
 Run: ``python -m bench.bench_ingest`` (prints JSON); ``run()`` returns the dict.
 """
@@ -70,7 +72,7 @@ def run() -> dict[str, Any]:
             "reader": lambda: read_c3d(path),
             "guard": lambda: inspect_c3d(path),
             "stage": lambda: ingest(path, Path(tmp) / "trial"),
-            "stage_nofig": lambda: ingest(path, Path(tmp) / "trial_nofig", figures=False),
+            "stage_fig": lambda: ingest(path, Path(tmp) / "trial_fig", figures=True),
         }, repeats=REPEATS)
         env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1]))
 
@@ -86,12 +88,12 @@ def run() -> dict[str, Any]:
     plain, plates, stage = t["plain"], t["plates"], t["stage"]
     return {
         "ingest_vs_ezc3d": _entry(stage, plain, "s", f"gaitlab.stages.ingest.run vs plain ezc3d.c3d() on {where}"),
-        "ingest_vs_ezc3d_plates": _entry(stage, plates, "s", f"gaitlab.stages.ingest.run (read, checks, trial "
-                                         f"directory, gaps.csv, overview PNG, results.json) vs ezc3d.c3d("
+        "ingest_vs_ezc3d_plates": _entry(stage, plates, "s", f"gaitlab.stages.ingest.run, default (read, checks, "
+                                         f"trial directory, gaps.csv, results.json; no figure) vs ezc3d.c3d("
                                          f"extract_forceplat_data=True) on {where} (issue 16 target <= 1.5)"),
-        "ingest_no_figures_vs_ezc3d_plates": _entry(t["stage_nofig"], plates, "s", f"gaitlab.stages.ingest.run("
-                                                    f"figures=False: the overview PNG left to render_figures) vs "
-                                                    f"ezc3d.c3d(extract_forceplat_data=True) on {where}"),
+        "ingest_with_figure_vs_ezc3d_plates": _entry(t["stage_fig"], plates, "s", f"gaitlab.stages.ingest.run("
+                                                     f"figures=True: the overview PNG, on request) vs "
+                                                     f"ezc3d.c3d(extract_forceplat_data=True) on {where}"),
         "read_c3d_vs_ezc3d_plates": _entry(t["reader"], plates, "s", f"read_c3d (guard + isolated child + conversion) "
                                            f"vs ezc3d.c3d(extract_forceplat_data=True) on {where}"),
         "guard": _entry(t["guard"], plain, "s",

@@ -1,7 +1,7 @@
 """gaitlab.stages.ingest: the overview figure off the critical path (issue 16 §3).
 
-``run(..., figures=False)`` writes no PNG and lists none; :func:`render_figures` on that directory then
-gives the same PNG and the same results.json, byte for byte, as ``run(..., figures=True)``.
+``run(...)`` (default ``figures=False``) writes no PNG and lists none; :func:`render_figures` on that directory
+then gives the same PNG and the same results.json, byte for byte, as ``run(..., figures=True)``.
 """
 
 from __future__ import annotations
@@ -14,8 +14,8 @@ DEMO = Path(__file__).resolve().parents[1] / "data" / "demo" / "walk.c3d"
 
 
 def test_deferred_overview_equals_the_inline_one(tmp_path):
-    inline = run(DEMO, tmp_path / "inline")
-    later = run(DEMO, tmp_path / "later", figures=False)
+    inline = run(DEMO, tmp_path / "inline", figures=True)
+    later = run(DEMO, tmp_path / "later")
     assert later["figures"] == [] and not (tmp_path / "later" / "ingest_overview.png").exists()
     figs = render_figures(tmp_path / "later")
     assert figs == inline["figures"]

@@ -92,12 +92,15 @@ def info(file: str, as_json: bool, fmt: str | None) -> None:
 @click.option("--format", "fmt", default=None, help=FORMAT_HELP)
 @click.option("--fz-threshold", type=float, default=20.0, show_default=True,
               help="C3D: mask the COP where |Fz| is below this (N).")
+@click.option("--figures", is_flag=True, help="Also draw ingest_overview.png (plate forces, marker coverage).")
 @click.option("--json", "as_json", is_flag=True, help="Print results.json to stdout.")
 @click.pass_context
 def ingest(ctx: click.Context, file: str, out: str, mass: float | None, height: float | None, fmt: str | None,
-           fz_threshold: float, as_json: bool) -> None:
-    """Read FILE into the trial directory OUT (trial.json + tables, results.json, overview figure)."""
-    res = run_ingest(Path(file), Path(out), mass=mass, height=height, format=fmt, fz_threshold=fz_threshold)
+           fz_threshold: float, figures: bool, as_json: bool) -> None:
+    """Read FILE into the trial directory OUT (trial.json + tables, results.json; the overview figure with
+    --figures)."""
+    res = run_ingest(Path(file), Path(out), mass=mass, height=height, format=fmt, fz_threshold=fz_threshold,
+                     figures=figures)
     if as_json:
         click.echo(to_json(res), nl=False)
         return

@@ -9,8 +9,8 @@ Outputs in ``outdir``:
   (sign and geometry of the force plates, same record layout; a failure is also a warning),
   ``warnings``, ``figures``, ``tables``;
 * ``gaps.csv``: per marker, number of gaps and longest gap (frames, s);
-* ``ingest_overview.png``: vertical force of every plate and marker coverage over time (``figures=False``
-  leaves it out of the critical path: :func:`render_figures` draws it later from the trial directory).
+* ``ingest_overview.png``, on request only (``figures=True``, ``gaitlab ingest --figures``, or
+  :func:`render_figures` later on the trial directory): vertical force of every plate and marker coverage.
 """
 
 from __future__ import annotations
@@ -223,7 +223,7 @@ def render_figures(outdir: Path | str) -> list[dict[str, str]]:
 
 
 def run(input: Path | str, outdir: Path | str, *, mass: float | None = None, height: float | None = None,  # noqa: A002
-        format: str | None = None, fz_threshold: float = 20.0, figures: bool = True) -> dict[str, Any]:  # noqa: A002
+        format: str | None = None, fz_threshold: float = 20.0, figures: bool = False) -> dict[str, Any]:  # noqa: A002
     """Read ``input`` and write the trial directory and ``results.json`` into ``outdir``.
 
     Parameters
@@ -240,8 +240,8 @@ def run(input: Path | str, outdir: Path | str, *, mass: float | None = None, hei
     fz_threshold
         C3D only: COP masked where ``|Fz|`` < this (N).
     figures
-        Draw ``ingest_overview.png`` (most of the stage's time on a typical file); ``False``: no figure,
-        :func:`render_figures` draws it on request.
+        Draw ``ingest_overview.png`` (most of the stage's time on a typical file); default ``False``: no
+        figure, :func:`render_figures` draws it on request.
 
     Returns
     -------
