@@ -438,28 +438,47 @@ def joint_work(time: np.ndarray, power: np.ndarray, intervals: Sequence[tuple[fl
     list of ``{"t0", "t1", "positive", "negative", "net"}`` (J; ``negative`` <= 0).
     """
     t = np.asarray(time, dtype=float)
-    p = np.asarray(power, dtype=float)
     intervals = intervals or [(float(t[0]), float(t[-1]))]
-    dt = float(np.median(np.diff(t)))  # once, not per interval (hundreds of strides x joints on long trials)
-    # every interval's np.linspace / np.interp / np.trapezoid, in one pass over all intervals' samples with
-    # numpy's own arithmetic (bitwise equal to the per-interval calls; the sums stay per interval)
-    nums = np.array([max(3, int(round((t1 - t0) / dt * 4)) + 1) for t0, t1 in intervals])
-    t0s = np.array([t0 for t0, _ in intervals], dtype=float)
-    t1s = np.array([t1 for _, t1 in intervals], dtype=float)
-    starts = np.concatenate([[0], np.cumsum(nums)[:-1]])
-    k = np.arange(int(nums.sum()), dtype=float) - np.repeat(starts, nums)
-    div, delta = nums - 1, t1s - t0s
-    step = delta / div
-    zero = step == 0  # np.linspace's denormal branch: (k / div) * delta
-    tt = np.where(np.repeat(zero, nums), k / np.repeat(div, nums) * np.repeat(delta, nums), k * np.repeat(step, nums))
-    tt += np.repeat(t0s, nums)
-    tt[starts + nums - 1] = t1s
-    pp = np.interp(tt, t, p)
-    d = np.diff(tt)
-    pos_terms = d * (np.clip(pp[1:], 0, None) + np.clip(pp[:-1], 0, None)) / 2.0
-    neg_terms = d * (np.clip(pp[1:], None, 0) + np.clip(pp[:-1], None, 0)) / 2.0
+    return _work_on_grid(_WorkGrid.build(t, intervals), t, np.asarray(power, dtype=float))
+
+
+@dataclass(frozen=True)
+class _WorkGrid:
+    """The resampled times of :func:`joint_work`'s intervals (s), built once for every joint of a side."""
+
+    intervals: list[tuple[float, float]]
+    tt: np.ndarray
+    d: np.ndarray
+    starts: list[int]
+    nums: list[int]
+
+    @classmethod
+    def build(cls, t: np.ndarray, intervals: Sequence[tuple[float, float]]) -> _WorkGrid:
+        dt = float(np.median(np.diff(t)))  # once, not per interval (hundreds of strides x joints on long trials)
+        # every interval's np.linspace, in one pass over all intervals' samples with numpy's own arithmetic
+        # (bitwise equal to the per-interval calls; the sums stay per interval)
+        nums = np.array([max(3, int(round((t1 - t0) / dt * 4)) + 1) for t0, t1 in intervals])
+        t0s = np.array([t0 for t0, _ in intervals], dtype=float)
+        t1s = np.array([t1 for _, t1 in intervals], dtype=float)
+        starts = np.concatenate([[0], np.cumsum(nums)[:-1]])
+        k = np.arange(int(nums.sum()), dtype=float) - np.repeat(starts, nums)
+        div, delta = nums - 1, t1s - t0s
+        step = delta / div
+        zero = step == 0  # np.linspace's denormal branch: (k / div) * delta
+        tt = np.where(np.repeat(zero, nums), k / np.repeat(div, nums) * np.repeat(delta, nums),
+                      k * np.repeat(step, nums))
+        tt += np.repeat(t0s, nums)
+        tt[starts + nums - 1] = t1s
+        return cls(list(intervals), tt, np.diff(tt), starts.tolist(), nums.tolist())
+
+
+def _work_on_grid(g: _WorkGrid, t: np.ndarray, p: np.ndarray) -> list[dict[str, float]]:
+    """:func:`joint_work` of the power ``p`` (W on ``t`` s) over the intervals of ``g``."""
+    pp = np.interp(g.tt, t, p)
+    pos_terms = g.d * (np.clip(pp[1:], 0, None) + np.clip(pp[:-1], 0, None)) / 2.0
+    neg_terms = g.d * (np.clip(pp[1:], None, 0) + np.clip(pp[:-1], None, 0)) / 2.0
     out = []
-    for (t0, t1), a, n in zip(intervals, starts.tolist(), nums.tolist(), strict=True):
+    for (t0, t1), a, n in zip(g.intervals, g.starts, g.nums, strict=True):
         pos = pos_terms[a:a + n - 1].sum()
         neg = neg_terms[a:a + n - 1].sum()
         out.append({"t0": float(t0), "t1": float(t1), "positive": float(pos), "negative": float(neg),
@@ -642,8 +661,8 @@ def prosthesis_effect(intact: IDResult, pros: IDResult, side: str, events: Seque
 
 
 # ====================================================================== summaries of a result
-def _mean_work(t: np.ndarray, power: np.ndarray, intervals: list[tuple[float, float]] | None) -> dict[str, float]:
-    w = joint_work(t, power, intervals)
+def _mean_work(t: np.ndarray, power: np.ndarray, grid: _WorkGrid) -> dict[str, float]:
+    w = _work_on_grid(grid, t, np.asarray(power, dtype=float))
     return {key: float(np.mean([c[key] for c in w])) for key in ("positive", "negative", "net")}
 
 
@@ -681,16 +700,21 @@ def joint_summary(res: IDResult, events: Sequence[Any]) -> dict[str, Any]:
     for side in res.legs:
         hs = sorted(e.time for e in events if e.side == side and e.label == "Foot Strike" and t[0] <= e.time <= t[-1])
         cycles = list(zip(hs[:-1], hs[1:], strict=True))
+        # the resampled times of each interval set, once for the side's three joints
+        whole = _WorkGrid.build(t, cycles or [(float(t[0]), float(t[-1]))])
+        phases = {}
+        for phase, (a, b) in (("stance", ("Foot Strike", "Foot Off")), ("swing", ("Foot Off", "Foot Strike"))):
+            iv = [(x, y) for x, y in phase_intervals(events, side, a, b) if t[0] <= x and y <= t[-1]]
+            if iv:
+                phases[phase] = _WorkGrid.build(t, iv)
         for j in JOINTS:
             k = f"{side[0]}_{j}"
             joints[k] = {**joint_peaks(peak(res.moment[k]), peak(res.power[k]), body_mass),
-                         "work_per_cycle_J": _mean_work(t, res.power[k], cycles or None),
+                         "work_per_cycle_J": _mean_work(t, res.power[k], whole),
                          "work_basis": f"{len(cycles)} cycles" if cycles else "whole record"}
-            for phase, (a, b) in (("stance", ("Foot Strike", "Foot Off")), ("swing", ("Foot Off", "Foot Strike"))):
-                iv = [(x, y) for x, y in phase_intervals(events, side, a, b) if t[0] <= x and y <= t[-1]]
-                if iv:
-                    joints[k][f"work_{phase}_J"] = _mean_work(t, res.power[k], iv)
-                    joints[k][f"work_{phase}_J"]["n"] = len(iv)
+            for phase, grid in phases.items():
+                joints[k][f"work_{phase}_J"] = _mean_work(t, res.power[k], grid)
+                joints[k][f"work_{phase}_J"]["n"] = len(grid.intervals)
     return joints
 
 
