@@ -58,6 +58,9 @@ class IDConfig:
         Results to validate against; ``None``: leg2d's refresults / a synth ``truth.csv`` beside the input.
     figures
         Write the PNG figures.
+    centres
+        Also write ``centres.csv``, the model's joint centres per frame (31 columns: about as much text as
+        ``joints.csv``; off by default, like a figure, so the file route costs less than the computation).
     """
 
     mass: float | None = None
@@ -70,6 +73,7 @@ class IDConfig:
     format: str | None = None
     reference: str | None = None
     figures: bool = True
+    centres: bool = False
 
     def __post_init__(self) -> None:
         lo, hi = BODY_MASS_RANGE_KG

@@ -36,15 +36,18 @@ import click
               help="TOML naming which labels play which anatomical role, for a marker set gaitlab does not know "
                    "(see gaitlab.markersets.read_marker_map).")
 @click.option("--no-figures", is_flag=True, help="Skip the PNG figures.")
+@click.option("--centres", is_flag=True,
+              help="Also write centres.csv: the model's joint centres per frame, sagittal and lab frame.")
 @click.option("--json", "as_json", is_flag=True, help="Print the results as JSON.")
 def id_cmd(input: str | None, out: str, mass: float | None, cutoff: float | None, prosthesis_side: str | None,  # noqa: A002
            prosthesis_mass: float | None, prosthesis_inertia: tuple[float, float] | None, preset: str | None,
            fmt: str | None,
            coordinates: str | None, external_loads: str | None, osim: str | None, reference: str | None,
-           marker_map: str | None, no_figures: bool, as_json: bool) -> None:
+           marker_map: str | None, no_figures: bool, centres: bool, as_json: bool) -> None:
     """Joint moments and powers of INPUT (C3D, trial directory or leg2d text) by Pinocchio inverse dynamics.
 
-    Writes DIR/joints.csv, DIR/events.csv, DIR/results.json and moment / power figures.
+    Writes DIR/joints.csv, DIR/events.csv, DIR/results.json and moment / power figures (DIR/centres.csv with
+    --centres).
     """
     from pathlib import Path
 
@@ -53,7 +56,7 @@ def id_cmd(input: str | None, out: str, mass: float | None, cutoff: float | None
     cfg = IDConfig(mass=mass, cutoff=cutoff, preset=preset or "gaitlab", prosthesis_side=prosthesis_side,
                    prosthesis_mass=PROSTHESIS_EXTRA_MASS_KG if prosthesis_mass is None else prosthesis_mass,
                    prosthesis_inertia=prosthesis_inertia, marker_map=marker_map, format=fmt, reference=reference,
-                   figures=not no_figures)
+                   figures=not no_figures, centres=centres)
     run(input, out, coordinates=coordinates, external_loads=external_loads, osim=osim, config=cfg)
     path = Path(out) / "results.json"
     if as_json:

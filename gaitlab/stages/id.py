@@ -18,9 +18,9 @@ comparisons with reference results :mod:`gaitlab.id_reference`; figures :mod:`ga
 Outputs in ``outdir``: ``joints.csv`` (``time`` s from the first frame — the time base of ``events.csv`` —,
 ``recording_time`` s on the recording's own clock (e.g. leg2d's text starts at 7.00 s), then
 ``{side}_{joint}_{angle,velocity,moment,power}`` — rad, rad/s, N·m internal extensor +, W — for
-the sides present), ``events.csv`` (``time, side, label, source``), ``centres.csv`` (the model's joint
-centres, sagittal and lab frame), ``results.json``, ``moments.png``, ``powers.png``, ``centres.png`` (and
-``prosthesis.png`` with ``prosthesis_side``).
+the sides present), ``events.csv`` (``time, side, label, source``), ``results.json``, ``moments.png``,
+``powers.png``, ``centres.png`` (and ``prosthesis.png`` with ``prosthesis_side``); with ``centres=True``
+(``--centres``) also ``centres.csv`` (the model's joint centres, sagittal and lab frame).
 """
 
 from __future__ import annotations
@@ -211,7 +211,8 @@ def _marker_route(path: Path, outdir: Path, cfg: IDConfig) -> IDResult:
     events = list(trial.events) or events_from_contacts(comp.contacts, t)
     events_source = "file" if trial.events else "force plate contacts"
     _write_tables(outdir, res, t, events, float(trial.start_time))
-    _write_centres(outdir, comp)
+    if cfg.centres:
+        _write_centres(outdir, comp)
     joints = joint_summary(res, events)
     residual = dynamics.residual_summary(res, model)
     if residual is None:
@@ -237,8 +238,8 @@ def _marker_route(path: Path, outdir: Path, cfg: IDConfig) -> IDResult:
         tables_=[{"file": "joints.csv", "caption": "time (s from the first frame), recording_time (s, the "
                                                    "recording's clock), joint angles (rad), velocities (rad/s), "
                                                    "internal moments (N·m, extensor +) and powers (W) per side."},
-                 {"file": "events.csv", "caption": f"Gait events ({events_source})."},
-                 {"file": "centres.csv", "caption": CENTRES_CAPTION}])
+                 {"file": "events.csv", "caption": f"Gait events ({events_source})."}]
+        + ([{"file": "centres.csv", "caption": CENTRES_CAPTION}] if cfg.centres else []))
 
 
 # ============================================================================ stage
@@ -248,21 +249,21 @@ def run(input: str | Path | None, outdir: str | Path, *, mass: float | None = No
         format: str | None = None, coordinates: str | Path | None = None,  # noqa: A002
         external_loads: str | Path | None = None, osim: str | Path | None = None,
         reference: str | Path | None = None, figures: bool = True, marker_map: str | Path | None = None,
-        config: IDConfig | None = None) -> dict[str, Any]:
+        centres: bool = False, config: IDConfig | None = None) -> dict[str, Any]:
     """Inverse dynamics of one recording; writes joints.csv, events.csv, results.json, figures.
 
     ``input`` recording / trial directory / leg2d text (``None`` with the OpenSim route: ``coordinates``,
     ``external_loads``, ``osim`` together); ``outdir`` created.  Settings (:class:`gaitlab.id_config.IDConfig`,
     where each is described): ``mass`` kg, ``cutoff`` Hz, ``prosthesis_side`` / ``_mass`` kg / ``_inertia``
     kg·m², ``preset``, ``format``, ``reference``, ``figures``, ``marker_map`` (a TOML, recorded as results.json
-    ``marker_map`` when a map is in effect); or ``config`` (then the
+    ``marker_map`` when a map is in effect), ``centres`` (also write centres.csv); or ``config`` (then the
     keywords must be left at their defaults).  Returns the results.json object
     (:class:`gaitlab.id_result.IDResult`, schema-checked).
     """
     given: dict[str, Any] = dict(mass=mass, cutoff=cutoff, prosthesis_side=prosthesis_side,
                                  prosthesis_mass=prosthesis_mass, prosthesis_inertia=prosthesis_inertia,
                                  preset=preset or "gaitlab", format=format, reference=reference, figures=figures,
-                                 marker_map=marker_map)
+                                 marker_map=marker_map, centres=centres)
     if config is None:
         config = IDConfig(**given)
     elif IDConfig(**given) != IDConfig():
