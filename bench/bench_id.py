@@ -11,11 +11,12 @@ legs, one force plate per foot), held in memory.  Measured on one core, best of 
   (``pinocchio.rnea`` with fext per frame) the issue measured at 51-55 µs/frame.
 * ``id_compute_residual_cutoff`` — the same with the cutoff chosen by residual analysis (the
   default when ``--cutoff`` is not given).
-* ``id_stage_files`` — the whole ``gaitlab.stages.id.run`` on a C3D of a 68-stride walk (read, compute,
-  write joints.csv / events.csv / centres.csv / results.json; no figures), per frame, against ezc3d's parse
+* ``id_stage_files`` — the whole ``gaitlab.stages.id.run`` on a C3D of a 68-stride walk as called by default
+  (read, compute, write joints.csv / events.csv / results.json; no figures), per frame, against ezc3d's parse
   plus the computation (issue 16: <= 2x), split into reading the C3D (vs ezc3d with plates, <= 1.3x, and vs
   the bare parse) and writing (the remainder after reading and computing, vs the computation, <= 1x); all
-  interleaved in one loop so that a value and its baseline see the same machine state.
+  interleaved in one loop so that a value and its baseline see the same machine state.  ``centres=True``
+  (centres.csv, on request) is timed beside it.
 * OpenSim's InverseDynamicsSolver on gait10dof18musc is compared in :mod:`bench.bench_opensim`.
 """
 
@@ -128,6 +129,7 @@ def run() -> dict:
         size_mb = p.stat().st_size / 1e6
         ft = best_interleaved({
             "files": lambda: stage_run(p, Path(tmp) / "out", cutoff=6.0, figures=False),
+            "files_centres": lambda: stage_run(p, Path(tmp) / "out_c", cutoff=6.0, figures=False, centres=True),
             "read": lambda: read_trial(p),
             "ezc3d": lambda: ezc3d.c3d(str(p)),
             "ezc3d_plates": lambda: ezc3d.c3d(str(p), extract_forceplat_data=True),
@@ -161,9 +163,13 @@ def run() -> dict:
             "value": t_files_us, "unit": "us/frame", "baseline": t_compute_s * 1e6 / ns,
             "ratio": t_files / t_compute_s,
             "note": f"gaitlab.stages.id.run on a C3D ({ns} frames, {FILE_STRIDES} strides, 2 plates, "
-                    f"{size_mb:.1f} MB): read + compute + write joints.csv / events.csv / centres.csv / results.json, "
-                    f"no figures, "
-                    f"vs the in-memory computation on the same walk"},
+                    f"{size_mb:.1f} MB): read + compute + write joints.csv / events.csv / results.json (the "
+                    f"default: no figures, no centres.csv) vs the in-memory computation on the same walk"},
+        "id_stage_files_with_centres_us_per_frame": {
+            "value": ft["files_centres"] * 1e6 / ns, "unit": "us/frame", "baseline": t_files_us,
+            "ratio": ft["files_centres"] / t_files,
+            "note": "the same stage with centres=True (centres.csv, 31 columns, on request: gaitlab id --centres) vs "
+                    "the default call"},
         "id_stage_files_vs_ezc3d_plus_compute": {
             "value": t_files_us, "unit": "us/frame", "baseline": (t_ezc3d + t_compute_s) * 1e6 / ns,
             "ratio": t_files / (t_ezc3d + t_compute_s),
@@ -180,8 +186,9 @@ def run() -> dict:
         "id_stage_writing_us_per_frame": {
             "value": t_rest_us, "unit": "us/frame", "baseline": t_compute_s * 1e6 / ns,
             "ratio": t_rest_us / (t_compute_s * 1e6 / ns),
-            "note": "of which everything but reading and computing: per-stride summaries, work per phase, CSV (25 "
-                    "columns of %.9g text per frame), centres.csv and JSON, vs the computation (issue 16 target <= 1)"},
+            "note": "of which everything but reading and computing: per-stride summaries, work per phase, CSV (26 "
+                    "columns of %.9g text per frame, gaitlab.io.csvformat), events.csv, lab checks and results.json, "
+                    "vs the computation (issue 16 target <= 1)"},
     }
 
 

@@ -325,6 +325,22 @@ class StageResult:
         """
         return atomic_write_text(path, self.to_json())
 
+    def write_dict(self, path: str | os.PathLike) -> dict[str, Any]:
+        """:meth:`write`, returning :meth:`to_dict`'s object: encoded and schema-checked once, not twice.
+
+        Parameters
+        ----------
+        path
+            The results.json to write (its folder must exist).
+        """
+        out = self.to_dict(check=False)
+        text = _json_text(out)
+        errors = self.schema_errors(json.loads(text))
+        if errors:
+            raise ResultSchemaError(f"{type(self).__name__}: " + "; ".join(errors[:5]))
+        atomic_write_text(path, text)
+        return out
+
     @classmethod
     def schema_errors(cls, data: Any) -> list[str]:
         """Errors of a JSON object against this kind's schema entry (empty: valid).

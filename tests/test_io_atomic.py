@@ -26,6 +26,15 @@ def _tables() -> dict[str, pd.DataFrame]:
         "uint8 and float32": pd.DataFrame({"u": np.array([1, 2], dtype=np.uint8),
                                            "f32": np.array([0.1, 1e-9], dtype=np.float32)}),
         "bool": pd.DataFrame({"flag": [True, False], "x": [0.5, 0.25]}),
+        "events: numbers and plain text": pd.DataFrame({"time": [0.1, 1.0 / 3], "side": ["left", "right"],
+                                                        "label": ["Foot Strike", "Foot Off"],
+                                                        "source": ["force plate", "file 100%"]}),
+        "no events": pd.DataFrame(columns=["time", "side", "label", "source"]),
+        "text with nan": pd.DataFrame({"s": ["nan", "a"], "x": [np.nan, 1.0]}),
+        "empty text": pd.DataFrame({"s": ["", "a"], "x": [1.0, 2.0]}),
+        "text and None": pd.DataFrame({"s": [None, "a"], "x": [1.0, 2.0]}),
+        "long float table": pd.DataFrame(np.random.default_rng(1).normal(size=(300, 4)) * 1e3,
+                                         columns=["a", "b", "c", "d"]),
     }
 
 

@@ -246,9 +246,10 @@ def write_csv(path: str | os.PathLike, df: Any, float_format: str = "%.9g") -> P
     """Write a pandas DataFrame atomically as CSV without the index.
 
     Byte-identical to ``df.to_csv(index=False, float_format=float_format, lineterminator="\\n")``
-    (NaN as an empty field); all-numeric tables are formatted without pandas' per-value formatter:
-    all-float tables in ``%.9g`` a whole table at a time (:func:`gaitlab.io.csvformat.g9_csv_body`), other
-    numeric ones a row at a time; anything else goes through pandas.
+    (NaN as an empty field); tables of numbers and plain text (strings without a separator, quote or line
+    break) are formatted without pandas' per-value formatter: all-float tables in ``%.9g`` a whole table at
+    a time (:func:`gaitlab.io.csvformat.g9_csv_body`), the others a row at a time; anything else goes
+    through pandas.
 
     Parameters
     ----------
@@ -299,25 +300,38 @@ def _plain(names: list[str]) -> bool:
 
 
 def _numeric_columns(df: Any) -> dict[str, Any] | None:
-    """The columns of a DataFrame of float / integer columns with plain names, or None (use pandas)."""
+    """The columns of a DataFrame of float / integer / plain-text columns with plain names, or None (use
+    pandas)."""
     names = [str(c) for c in df.columns]
     if not _plain(names) or len(set(df.columns)) != len(names):
         return None
-    if any(df[c].dtype.kind not in "fiu" for c in df.columns):
+    cols = {name: df[c].to_numpy() for name, c in zip(names, df.columns, strict=True)}
+    if not all(a.dtype.kind in "fiu" or _plain_text(a) for a in cols.values()):
         return None
-    return {name: df[c].to_numpy() for name, c in zip(names, df.columns, strict=True)}
+    return cols
+
+
+def _plain_text(a: Any) -> bool:
+    """A column of non-empty strings pandas writes as they are (no separator, quote or line break to quote)."""
+    if a.dtype.kind not in "OUT":
+        return False
+    values = a.tolist()
+    return all(isinstance(v, str) and v and not any(ch in v for ch in ',"\r\n') for v in values)
 
 
 def _numeric_csv(cols: dict[str, Any], float_format: str) -> bytes | None:
-    """CSV bytes of float / integer columns (1-D, one length) with plain names, or None (use pandas)."""
+    """CSV bytes of float / integer / plain-text columns (1-D, one length) with plain names, or None (use
+    pandas)."""
     import numpy as np
 
     from gaitlab.io.csvformat import g9_csv_body
 
     names, arrays = list(cols), list(cols.values())
-    if len({len(a) for a in arrays}) > 1 or any(a.ndim != 1 or a.dtype.kind not in "fiu" for a in arrays):
+    if len({len(a) for a in arrays}) > 1 or any(a.ndim != 1 or a.dtype.kind not in "fiuOUT" for a in arrays):
         return None
-    kinds = [a.dtype.kind for a in arrays]
+    kinds = ["s" if a.dtype.kind in "OUT" else a.dtype.kind for a in arrays]
+    if "s" in kinds and not all(_plain_text(a) for a, k in zip(arrays, kinds, strict=True) if k == "s"):
+        return None
     nan = any(k == "f" and np.isnan(a).any() for a, k in zip(arrays, kinds, strict=True))
     if nan and len(names) == 1:
         return None  # pandas quotes an empty field when it is the whole line
@@ -326,8 +340,10 @@ def _numeric_csv(cols: dict[str, Any], float_format: str) -> bytes | None:
         body = g9_csv_body(np.column_stack(arrays) if arrays[0].size else np.empty((0, len(arrays))))
         if body is not None:
             return head + body
-    fmt = ",".join(float_format if k == "f" else "%d" for k in kinds)
+    fmt = ",".join(float_format if k == "f" else "%s" if k == "s" else "%d" for k in kinds)
     text = "\n".join(fmt % row for row in zip(*(a.tolist() for a in arrays), strict=True))
     if nan:
+        if "s" in kinds:
+            return None  # "nan" could be part of a text
         text = text.replace("nan", "")  # pandas' na_rep; no other numeric field contains "nan"
     return head + ((text + "\n") if len(arrays[0]) else "").encode("utf-8")

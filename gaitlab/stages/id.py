@@ -48,7 +48,7 @@ from gaitlab.id_reference import (
     sagittal,
 )
 from gaitlab.id_result import IDResult
-from gaitlab.io.atomic import write_csv, write_csv_columns, write_json
+from gaitlab.io.atomic import write_csv, write_csv_columns
 from gaitlab.io.id_figures import centres_figure, id_figures
 from gaitlab.io.read import read_trial
 from gaitlab.kinematics import MIN_FRAMES, model_kinematics
@@ -152,9 +152,9 @@ def _write_tables(outdir: Path, res: dynamics.IDResult, t: np.ndarray, events: l
         for qty in QUANTITIES:
             cols[f"{k}_{qty}"] = getattr(res, qty)[k]
     write_csv_columns(outdir / "joints.csv", cols)
-    write_csv(outdir / "events.csv", pd.DataFrame([{"time": e.time, "side": e.side, "label": e.label,
-                                                    "source": e.source} for e in events],
-                                                  columns=["time", "side", "label", "source"]))
+    write_csv_columns(outdir / "events.csv", {"time": np.array([e.time for e in events], dtype=float),
+                                              **{k: np.array([getattr(e, k) for e in events], dtype=object)
+                                                 for k in ("side", "label", "source")}})
 
 
 def _write_centres(outdir: Path, comp: Computation) -> None:
@@ -279,6 +279,4 @@ def run(input: str | Path | None, outdir: str | Path, *, mass: float | None = No
         raise InputError(None, "no input; expected a recording, a trial directory or the OpenSim route options")
     else:
         result = _marker_route(Path(input), outdir, config)
-    out = result.to_dict()  # schema-checked once: the text result.write would write, and the return value
-    write_json(outdir / "results.json", out)
-    return out
+    return result.write_dict(outdir / "results.json")
