@@ -14,14 +14,17 @@ legs, one force plate per foot), held in memory.  Measured on one core, best of 
 * ``id_stage_files`` — the whole ``gaitlab.stages.id.run`` on a C3D of a 68-stride walk as called by default
   (read, compute, write joints.csv / events.csv / results.json; no figures), per frame, against ezc3d's parse
   plus the computation (issue 16: <= 2x), split into reading the C3D (vs ezc3d with plates, <= 1.3x, and vs
-  the bare parse) and writing (the remainder after reading and computing, vs the computation, <= 1x); all
-  interleaved in one loop so that a value and its baseline see the same machine state.  ``centres=True``
-  (centres.csv, on request) is timed beside it.
+  the bare parse) and writing (the remainder after reading and computing in the same call, vs that computation,
+  <= 1x); all
+  interleaved in one loop so that a value and its baseline see the same machine state.  Each call writes into a
+  new folder (as batch runs and pipeline stages do); rewriting an earlier run's files in place and
+  ``centres=True`` (centres.csv, on request) are timed beside it.
 * OpenSim's InverseDynamicsSolver on gait10dof18musc is compared in :mod:`bench.bench_opensim`.
 """
 
 from __future__ import annotations
 
+import itertools
 import sys
 import tempfile
 from pathlib import Path
@@ -32,6 +35,37 @@ N_STRIDES = 450
 #: Strides of the walk the whole-stage (files) measurement writes as C3D: ~7,600 frames, ~95 m of progression.
 FILE_STRIDES = 68
 LOOP_FRAMES = 5000
+
+
+def _stage_split(p: Path, out: Path, log: list[tuple[float, float, float]], **kw) -> None:
+    """One ``gaitlab.stages.id.run`` call; appends its (total, reading, computing) wall time, s, to ``log``: the
+    writing of that very call is the rest (subtracting the separate best reading and computing from the best
+    total would charge the reading child process's scheduling noise to the writing)."""
+    import time
+
+    import gaitlab.stages.id as sid
+
+    spent = {"read_trial": 0.0, "compute": 0.0}
+    orig = {k: getattr(sid, k) for k in spent}
+
+    def timed(name: str):
+        def call(*a, **k):
+            t0 = time.perf_counter()
+            try:
+                return orig[name](*a, **k)
+            finally:
+                spent[name] += time.perf_counter() - t0
+        return call
+
+    for k in spent:
+        setattr(sid, k, timed(k))
+    try:
+        t0 = time.perf_counter()
+        sid.run(p, out, **kw)
+        log.append((time.perf_counter() - t0, spent["read_trial"], spent["compute"]))
+    finally:
+        for k, f in orig.items():
+            setattr(sid, k, f)
 
 
 def _compute(trial, cutoff: float | None) -> dict:
@@ -127,9 +161,13 @@ def run() -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         p = write_c3d(trial_s.with_(events=[]), Path(tmp) / "walk.c3d")
         size_mb = p.stat().st_size / 1e6
+        split: list[tuple[float, float, float]] = []
+        fresh = itertools.count()  # a new output folder per call, as batch runs and pipeline stages write
         ft = best_interleaved({
-            "files": lambda: stage_run(p, Path(tmp) / "out", cutoff=6.0, figures=False),
-            "files_centres": lambda: stage_run(p, Path(tmp) / "out_c", cutoff=6.0, figures=False, centres=True),
+            "files": lambda: _stage_split(p, Path(tmp) / f"out{next(fresh)}", split, cutoff=6.0, figures=False),
+            "files_centres": lambda: stage_run(p, Path(tmp) / f"out{next(fresh)}", cutoff=6.0, figures=False,
+                                               centres=True),
+            "files_rewrite": lambda: stage_run(p, Path(tmp) / "out_again", cutoff=6.0, figures=False),
             "read": lambda: read_trial(p),
             "ezc3d": lambda: ezc3d.c3d(str(p)),
             "ezc3d_plates": lambda: ezc3d.c3d(str(p), extract_forceplat_data=True),
@@ -139,7 +177,9 @@ def run() -> dict:
                                                                           "compute"))
     ns = ws.time.size
     t_files_us = t_files * 1e6 / ns
-    t_rest_us = (t_files - t_read - t_compute_s) * 1e6 / ns
+    t_write_in = min(total - rd - cp for total, rd, cp in split)  # the writing of each call, best of them
+    t_compute_in = min(cp for _, _, cp in split)
+    t_rest = t_files - t_read - t_compute_s
 
     note = f"{n} frames, 2 legs, synthetic walk; 1 core"
     return {
@@ -164,7 +204,13 @@ def run() -> dict:
             "ratio": t_files / t_compute_s,
             "note": f"gaitlab.stages.id.run on a C3D ({ns} frames, {FILE_STRIDES} strides, 2 plates, "
                     f"{size_mb:.1f} MB): read + compute + write joints.csv / events.csv / results.json (the "
-                    f"default: no figures, no centres.csv) vs the in-memory computation on the same walk"},
+                    f"default: no figures, no centres.csv; into a new folder) vs the in-memory computation on the "
+                    f"same walk"},
+        "id_stage_files_rewrite_us_per_frame": {
+            "value": ft["files_rewrite"] * 1e6 / ns, "unit": "us/frame", "baseline": t_files_us,
+            "ratio": ft["files_rewrite"] / t_files,
+            "note": "the same call rewriting the files of an earlier run in place vs into a new folder: each atomic "
+                    "rename over an existing file makes ext4 write the new file back first (auto_da_alloc)"},
         "id_stage_files_with_centres_us_per_frame": {
             "value": ft["files_centres"] * 1e6 / ns, "unit": "us/frame", "baseline": t_files_us,
             "ratio": ft["files_centres"] / t_files,
@@ -184,11 +230,17 @@ def run() -> dict:
             "value": t_read * 1e6 / ns, "unit": "us/frame", "baseline": t_ezc3d * 1e6 / ns, "ratio": t_read / t_ezc3d,
             "note": "the same read vs ezc3d.c3d() parsing alone (no plates) in this process"},
         "id_stage_writing_us_per_frame": {
-            "value": t_rest_us, "unit": "us/frame", "baseline": t_compute_s * 1e6 / ns,
-            "ratio": t_rest_us / (t_compute_s * 1e6 / ns),
+            "value": t_write_in * 1e6 / ns, "unit": "us/frame", "baseline": t_compute_in * 1e6 / ns,
+            "ratio": t_write_in / t_compute_in,
             "note": "of which everything but reading and computing: per-stride summaries, work per phase, CSV (26 "
                     "columns of %.9g text per frame, gaitlab.io.csvformat), events.csv, lab checks and results.json, "
-                    "vs the computation (issue 16 target <= 1)"},
+                    "vs the computation, both timed inside the same stage calls (best of 5; issue 16 target <= 1)"},
+        "id_stage_writing_vs_separate_compute": {
+            "value": t_rest * 1e6 / ns, "unit": "us/frame", "baseline": t_compute_s * 1e6 / ns,
+            "ratio": t_rest / t_compute_s,
+            "note": "the writing as best stage call minus best separate read minus best separate in-memory "
+                    "computation (the previous estimate: it charges the read's scheduling noise to the writing) vs "
+                    "that computation"},
     }
 
 

@@ -8,13 +8,13 @@ formatting them was most of the stage's time).
 How: a value whose ``%.9g`` form is plain decimal notation (decimal exponent X = -4 ... 8, the values of gait
 tables) gets its 9 significant digits as the correctly rounded ``|x| * 10**(8 - X)``: a product by an exact
 power of ten, off the exact product by at most 1.2e-7, so its rounding is certain unless it lies within
-:data:`_TIE_MARGIN` of a half-integer.  The digits are spread into the bytes of two 64-bit words (SWAR), the
-decimal point or the ``0.000`` head put in by shifts looked up per exponent, and the fields (16 bytes, zeros
-after the text) copied in order to their offsets in the output, each over the zero tail of the one before;
-separators and minus signs go in last.  Every other value -- exponent notation, an uncertain rounding, inf --
-is formatted by Python (``"%.9g" % x``, the reference), so the text is the reference's for every float64.  A
-zero byte left in the output would show a field not written last over its bytes: the table then returns
-``None`` and the caller formats it value by value.
+:data:`_TIE_MARGIN` of a half-integer.  The digits are looked up four at a time as ASCII bytes of two 64-bit
+words, the decimal point or the ``0.000`` head put in by shifts looked up per exponent, the minus sign shifted
+in front, and the fields (16 bytes, zeros after the text) copied in order to their offsets in the output, each
+over the zero tail of the one before; the separators go in last.  Every other value -- exponent notation, an
+uncertain rounding, inf -- is formatted by Python (``"%.9g" % x``, the reference), so the text is the
+reference's for every float64.  A zero byte left in the output would show a field not written last over its
+bytes: the table then returns ``None`` and the caller formats it value by value.
 """
 
 from __future__ import annotations
@@ -38,6 +38,8 @@ _EXP_INDEX = np.clip(np.floor((np.arange(2048) - 1023) * np.log10(2.0)).astype(n
                      _BOUNDS.size - 1)
 #: The product's distance to a half-integer below which its rounding is left to Python (its error <= 1.2e-7).
 _TIE_MARGIN = 1e-6
+#: The products formatted with arrays, [1e8, 999999999.5], as centre +- half width (exact in float64).
+_MID, _HALF = (1e8 + 999_999_999.5) / 2, (999_999_999.5 - 1e8) / 2
 #: Bytes of one field in the packing (value; the separator and sign are written after).
 _SLOT = 16
 #: Values formatted per block (whole rows): the temporaries stay in the cache and on the heap.
@@ -50,7 +52,7 @@ def _tables() -> dict[str, np.ndarray]:
     the digits before the point and the characters a field has beyond its significant digits."""
     n = _X_MAX - _X_MIN + 3
     t: dict[str, np.ndarray] = {k: np.zeros(n, dtype=_U) for k in ("m_lo", "m_hi", "h_lo", "h_hi", "shift")}
-    t["scale"], t["before"], t["extra"] = np.ones(n), np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.int64)
+    t["scale"], t["before"], t["extra"] = np.zeros(n), np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.int64)
     for i in range(1, n - 1):
         x = i - 1 + _X_MIN
         t["scale"][i] = 10.0 ** (8 - x)
@@ -74,24 +76,26 @@ _LEN_LO = np.array([(1 << (8 * min(k, 8))) - 1 for k in range(17)], dtype=_U)
 _LEN_HI = np.array([(1 << (8 * max(k - 8, 0))) - 1 for k in range(17)], dtype=_U)
 
 
+#: ASCII of every 4-digit group 0000 ... 9999 (the first digit in the lowest byte) and its significant digits
+#: with trailing zeros dropped (0 for 0000).
+_ASCII4 = np.frombuffer(b"".join(f"{k:04d}".encode() + b"\0" * 4 for k in range(10_000)), dtype=_U)
+_SIG4 = np.array([len(f"{k:04d}".rstrip("0")) for k in range(10_000)], dtype=np.int64)
+
+
 def _digits(m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The 9 digits of m (int64 in [1e8, 1e9)) as ASCII bytes 0 ... 8 of two words (lo, hi) and the number of
     significant digits (trailing zeros dropped, 1 ... 9)."""
-    q = (m // 10).astype(_U)  # the first eight digits
-    last = m.astype(_U) - q * _U(10)
-    a = q // _U(10_000)
-    x = a | ((q - a * _U(10_000)) << _U(32))  # two 4-digit halves in 32-bit lanes
-    y = ((x * _U(10486)) >> _U(20)) & _U(0x0000007F0000007F)  # lane // 100 (exact below 10**4)
-    w = y | ((x - y * _U(100)) << _U(16))  # four 2-digit numbers in 16-bit lanes
-    t = ((w * _U(103)) >> _U(10)) & _U(0x000F000F000F000F)  # lane // 10 (exact below 100)
-    d8 = t | ((w - t * _U(10)) << _U(8))  # eight digits, one per byte, the first in the lowest
-    top = (d8.astype(np.float64).view(np.int64) >> 52) - 1023  # its highest set bit (d8 < 2**60, first digit >= 1)
-    nsig = np.where(last != 0, 9, (top >> 3) + 1)
-    return d8 + _U(0x3030303030303030), last + _U(0x30), nsig
+    head = m // 100_000  # digits 1-4
+    tail = m - head * 100_000
+    mid = tail // 10  # digits 5-8
+    last = tail - mid * 10  # digit 9
+    lo = _ASCII4[head] | (_ASCII4[mid] << _U(32))
+    nsig = np.where(last != 0, 9, np.where(mid != 0, 4 + _SIG4[mid], _SIG4[head]))
+    return lo, last.astype(_U) + _U(0x30), nsig
 
 
 def _python_fields(values: np.ndarray) -> list[bytes]:
-    """``%.9g`` of each value by Python, without the minus sign (written separately)."""
+    """``%.9g`` of each value by Python, without the minus sign (put in front with the others')."""
     return [format(x, ".9g").lstrip("-").encode() for x in values.tolist()]
 
 
@@ -133,8 +137,9 @@ def _body(v: np.ndarray, m: int) -> bytes | None:
     i = i0 + (a >= _BOUNDS[i0])
     y = a * _T["scale"][i]
     mant = np.rint(y)
-    ok = (np.abs(y - mant) < 0.5 - _TIE_MARGIN) & (y >= 1e8) & (mant < 1e9) & (i > 0) & (i < _BOUNDS.size)
-    s_lo, s_hi, nsig = _digits(np.clip(mant, 1e8, 999_999_999).astype(np.int64))
+    # 1e8 <= y <= 999999999.5 (the scale is 0 where i is out of range, NaN fails) and a certain rounding
+    ok = (np.abs(y - _MID) <= _HALF) & (np.abs(y - mant) < 0.5 - _TIE_MARGIN)
+    s_lo, s_hi, nsig = _digits(np.where(ok, mant, 1e8).astype(np.int64))
     # the head (point, or "0." and zeros) | the digits before the point | the digits after it, shifted up
     shift, rshift = _T["shift"][i], _T["rshift"][i]
     u_lo, u_hi = s_lo & _T["nm_lo"][i], s_hi & _T["nm_hi"][i]
@@ -153,27 +158,29 @@ def _body(v: np.ndarray, m: int) -> bytes | None:
         rest = special[~is_zero & ~is_nan]
         if rest.size:  # exponent notation, uncertain roundings, inf: Python's own formatting
             texts = _python_fields(v[rest])
-            if max(map(len, texts)) > _SLOT:
+            if max(len(t) + int(k) for t, k in zip(texts, neg[rest].tolist(), strict=True)) > _SLOT:
                 return None
             raw = np.frombuffer(b"".join(s.ljust(_SLOT, b"\0") for s in texts), dtype=_U).reshape(-1, 2)
             f_lo[rest], f_hi[rest] = raw[:, 0], raw[:, 1]
             length[rest] = [len(s) for s in texts]
     f_lo &= _LEN_LO[length]
     f_hi &= _LEN_HI[length]
+    # the minus sign in front: the field shifted up one byte (8 bits; 0 without a sign)
+    sign = neg.astype(_U)
+    k = sign * _U(8)
+    slots = np.empty((v.size, 2), dtype=_U)
+    slots[:, 1] = (f_hi << k) | (f_lo >> (_U(64) - k))
+    slots[:, 0] = (f_lo << k) | (sign * _U(0x2D))
     width = length + neg + 1
     ends = np.cumsum(width)
     total = int(ends[-1])
-    starts = ends - width
     out = np.zeros(total + _SLOT, dtype=np.uint8)
-    slots = np.empty((v.size, 2), dtype=_U)
-    slots[:, 0], slots[:, 1] = f_lo, f_hi
     field = np.dtype((np.void, _SLOT))
     # each field's 16 bytes at its offset, in order: a later field overwrites the zero tail of the one before
     view = np.ndarray(shape=(total + 1,), dtype=field, buffer=out, strides=(1,))
-    view[starts + neg] = slots.view(field).ravel()
+    view[ends - width] = slots.view(field).ravel()
     out[ends - 1] = 0x2C
     out[ends[m - 1::m] - 1] = 0x0A
-    out[starts[neg.astype(bool)]] = 0x2D
     text = out[:total].tobytes()
     if b"\0" in text:  # a field not written last over its bytes (an ordered copy cannot leave one)
         return None
