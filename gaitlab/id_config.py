@@ -57,7 +57,7 @@ class IDConfig:
     reference
         Results to validate against; ``None``: leg2d's refresults / a synth ``truth.csv`` beside the input.
     figures
-        Write the PNG figures.
+        Write the PNG figures (on request: they take about ten times the rest of the stage on a short trial).
     centres
         Also write ``centres.csv``, the model's joint centres per frame (31 columns: about as much text as
         ``joints.csv``; off by default, like a figure, so the file route costs less than the computation).
@@ -72,7 +72,7 @@ class IDConfig:
     marker_map: str | None = None
     format: str | None = None
     reference: str | None = None
-    figures: bool = True
+    figures: bool = False
     centres: bool = False
 
     def __post_init__(self) -> None:

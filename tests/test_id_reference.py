@@ -70,14 +70,14 @@ def test_pig_checks_bars_and_names():
 
 
 def test_stage_writes_centres_on_the_lab_centres(shared, tmp_path):
-    """``gaitlab id --centres`` on PiG_Motion3_FF (Plug-in Gait, recorded widths, zero rotation offsets):
+    """``gaitlab id --centres --figures`` on PiG_Motion3_FF (Plug-in Gait, recorded widths, zero rotation offsets):
     centres.csv holds the model's joint centres; the knee / ankle checks against the file's LFEO/LTIO/RFEO/RTIO
     pass (measured < 0.03 mm median), the hips 4.6 mm (the model's one hip point vs each side's LFEP / RFEP); the static
     cross-check and centres.png are written."""
     from gaitlab.stages.id import run
 
     out = tmp_path / "pig"
-    res = run(shared("btkdata", "PiG/PiG_Motion3_FF.c3d"), out, centres=True)
+    res = run(shared("btkdata", "PiG/PiG_Motion3_FF.c3d"), out, centres=True, figures=True)
     df = pd.read_csv(out / "centres.csv")
     for s in "lr":
         for j in ("hip", "knee", "ankle"):

@@ -28,7 +28,7 @@ def test_config_defaults_and_round_trip():
     d = cfg.to_json()
     assert d == {"mass": 70.0, "cutoff": 8.0, "preset": "leg2d", "prosthesis_side": "right",
                  "prosthesis_mass": PROSTHESIS_EXTRA_MASS_KG, "prosthesis_inertia": [0.05, 0.01],
-                 "marker_map": "map.toml", "format": None, "reference": None, "figures": True, "centres": False}
+                 "marker_map": "map.toml", "format": None, "reference": None, "figures": False, "centres": False}
     assert IDConfig.from_json(json.loads(json.dumps(d))) == cfg
     old = {k: v for k, v in d.items() if k != "centres"}  # results.json written before centres was an option
     assert IDConfig.from_json(old) == cfg

@@ -35,7 +35,9 @@ import click
 @click.option("--marker-map", type=click.Path(dir_okay=False), default=None,
               help="TOML naming which labels play which anatomical role, for a marker set gaitlab does not know "
                    "(see gaitlab.markersets.read_marker_map).")
-@click.option("--no-figures", is_flag=True, help="Skip the PNG figures.")
+@click.option("--figures/--no-figures", default=False, show_default=True,
+              help="Draw the PNG figures (moments, powers, joint centres); off by default: they take about ten "
+                   "times the rest of the stage.")
 @click.option("--centres", is_flag=True,
               help="Also write centres.csv: the model's joint centres per frame, sagittal and lab frame.")
 @click.option("--json", "as_json", is_flag=True, help="Print the results as JSON.")
@@ -43,11 +45,11 @@ def id_cmd(input: str | None, out: str, mass: float | None, cutoff: float | None
            prosthesis_mass: float | None, prosthesis_inertia: tuple[float, float] | None, preset: str | None,
            fmt: str | None,
            coordinates: str | None, external_loads: str | None, osim: str | None, reference: str | None,
-           marker_map: str | None, no_figures: bool, centres: bool, as_json: bool) -> None:
+           marker_map: str | None, figures: bool, centres: bool, as_json: bool) -> None:
     """Joint moments and powers of INPUT (C3D, trial directory or leg2d text) by Pinocchio inverse dynamics.
 
-    Writes DIR/joints.csv, DIR/events.csv, DIR/results.json and moment / power figures (DIR/centres.csv with
-    --centres).
+    Writes DIR/joints.csv, DIR/events.csv, DIR/results.json; moment / power figures with --figures,
+    DIR/centres.csv with --centres.
     """
     from pathlib import Path
 
@@ -56,7 +58,7 @@ def id_cmd(input: str | None, out: str, mass: float | None, cutoff: float | None
     cfg = IDConfig(mass=mass, cutoff=cutoff, preset=preset or "gaitlab", prosthesis_side=prosthesis_side,
                    prosthesis_mass=PROSTHESIS_EXTRA_MASS_KG if prosthesis_mass is None else prosthesis_mass,
                    prosthesis_inertia=prosthesis_inertia, marker_map=marker_map, format=fmt, reference=reference,
-                   figures=not no_figures, centres=centres)
+                   figures=figures, centres=centres)
     run(input, out, coordinates=coordinates, external_loads=external_loads, osim=osim, config=cfg)
     path = Path(out) / "results.json"
     if as_json:

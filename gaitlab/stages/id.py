@@ -18,9 +18,10 @@ comparisons with reference results :mod:`gaitlab.id_reference`; figures :mod:`ga
 Outputs in ``outdir``: ``joints.csv`` (``time`` s from the first frame — the time base of ``events.csv`` —,
 ``recording_time`` s on the recording's own clock (e.g. leg2d's text starts at 7.00 s), then
 ``{side}_{joint}_{angle,velocity,moment,power}`` — rad, rad/s, N·m internal extensor +, W — for
-the sides present), ``events.csv`` (``time, side, label, source``), ``results.json``, ``moments.png``,
-``powers.png``, ``centres.png`` (and ``prosthesis.png`` with ``prosthesis_side``); with ``centres=True``
-(``--centres``) also ``centres.csv`` (the model's joint centres, sagittal and lab frame).
+the sides present), ``events.csv`` (``time, side, label, source``), ``results.json``; with ``figures=True``
+(``--figures``) ``moments.png``, ``powers.png``, ``centres.png`` (and ``prosthesis.png`` with
+``prosthesis_side``); with ``centres=True`` (``--centres``) ``centres.csv`` (the model's joint centres,
+sagittal and lab frame).
 """
 
 from __future__ import annotations
@@ -248,9 +249,9 @@ def run(input: str | Path | None, outdir: str | Path, *, mass: float | None = No
         prosthesis_inertia: tuple[float, float] | None = None, preset: str | None = None,
         format: str | None = None, coordinates: str | Path | None = None,  # noqa: A002
         external_loads: str | Path | None = None, osim: str | Path | None = None,
-        reference: str | Path | None = None, figures: bool = True, marker_map: str | Path | None = None,
+        reference: str | Path | None = None, figures: bool = False, marker_map: str | Path | None = None,
         centres: bool = False, config: IDConfig | None = None) -> dict[str, Any]:
-    """Inverse dynamics of one recording; writes joints.csv, events.csv, results.json, figures.
+    """Inverse dynamics of one recording; writes joints.csv, events.csv, results.json (figures on request).
 
     ``input`` recording / trial directory / leg2d text (``None`` with the OpenSim route: ``coordinates``,
     ``external_loads``, ``osim`` together); ``outdir`` created.  Settings (:class:`gaitlab.id_config.IDConfig`,
