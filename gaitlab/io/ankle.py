@@ -4,7 +4,7 @@
 ``{l,r}_ankle_angle`` rad dorsiflexion +, ``{l,r}_ankle_moment`` N·m internal plantarflexion +;
 ``events.csv``; ``results.json`` with ``mass``) or any recording / trial directory
 :func:`gaitlab.io.read.read_trial` reads (Plug-in Gait ankle angles and moments when present, else
-computed by the id stage's :func:`gaitlab.stages.id.compute`) into :class:`gaitlab.phases.Kinetics`;
+computed like the id stage, :func:`gaitlab.dynamics.compute`) into :class:`gaitlab.phases.Kinetics`;
 :func:`read_strides` adds the HS / TO events and the stride table both stages start from;
 :func:`read_phases_table` reads a phases stage's ``phases.csv``.
 """
@@ -20,16 +20,17 @@ import pandas as pd
 from gaitlab import events as ev
 from gaitlab import markersets
 from gaitlab import phases as ph
+from gaitlab.dynamics import compute as id_compute  # the one kinematics + kinetics entry (model, loads, ID)
 from gaitlab.errors import InputError
 from gaitlab.id_reference import pig_body_mass
 from gaitlab.io.events import dropped_labels_text, empty_events, read_events_csv
 from gaitlab.io.read import read_trial
 from gaitlab.io.tables import read_gaitmap_imu
 from gaitlab.markersets import MarkerSet
+from gaitlab.model.anthropometry import WALKING_MASS_RANGE_KG
 from gaitlab.model.presets import PRESETS
 from gaitlab.phases import STRIDE_COLUMNS, Kinetics
-from gaitlab.stages.id import compute as id_compute  # the one kinematics + kinetics entry (model, loads, ID)
-from gaitlab.trial import WALKING_MASS_RANGE_KG, Trial
+from gaitlab.trial import Trial
 
 SIDE_LETTER = {"left": "l", "right": "r"}
 
@@ -248,7 +249,7 @@ def select_sides(kin: Kinetics, side: str | None) -> list[str]:
 
 
 def read_strides(input: Path, side: str | None = None, events_from: str = "auto", imu: Path | None = None,
-                 mass: float | None = None, max_stride: float = 3.0, marker_map: MarkerSet | None = None
+                 mass: float | None = None, max_stride: float = ph.MAX_STRIDE_S, marker_map: MarkerSet | None = None
                  ) -> tuple[Kinetics, list[str], pd.DataFrame, pd.DataFrame, str, list[str], dict]:
     """Read the input, resolve events and segment stances and strides (shared with the stiffness stage).
 
