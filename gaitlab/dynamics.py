@@ -700,6 +700,7 @@ def joint_summary(res: IDResult, events: Sequence[Any]) -> dict[str, Any]:
         Gait events (``label`` Foot Strike / Foot Off, ``side``, ``time`` s on ``res.time``).
     """
     t, body_mass = res.time, res.body_mass
+    moment, power = res.moment, res.power  # properties computing every joint: once, not per access
     joints: dict[str, Any] = {}
     for side in res.legs:
         hs = sorted(e.time for e in events if e.side == side and e.label == "Foot Strike" and t[0] <= e.time <= t[-1])
@@ -713,11 +714,11 @@ def joint_summary(res: IDResult, events: Sequence[Any]) -> dict[str, Any]:
                 phases[phase] = _WorkGrid.build(t, iv)
         for j in JOINTS:
             k = f"{side[0]}_{j}"
-            joints[k] = {**joint_peaks(peak(res.moment[k]), peak(res.power[k]), body_mass),
-                         "work_per_cycle_J": _mean_work(t, res.power[k], whole),
+            joints[k] = {**joint_peaks(peak(moment[k]), peak(power[k]), body_mass),
+                         "work_per_cycle_J": _mean_work(t, power[k], whole),
                          "work_basis": f"{len(cycles)} cycles" if cycles else "whole record"}
             for phase, grid in phases.items():
-                joints[k][f"work_{phase}_J"] = _mean_work(t, res.power[k], grid)
+                joints[k][f"work_{phase}_J"] = _mean_work(t, power[k], grid)
                 joints[k][f"work_{phase}_J"]["n"] = len(grid.intervals)
     return joints
 

@@ -90,9 +90,10 @@ def _opensim_route(outdir: Path, coordinates: Path, external_loads: Path, osim: 
 # ============================================================================ pieces of run()
 def _write_tables(outdir: Path, res: dynamics.IDResult, t: np.ndarray, events: list[Any], start_time: float) -> None:
     cols: dict[str, np.ndarray] = {"time": t, "recording_time": t + start_time}
+    values = {qty: getattr(res, qty) for qty in QUANTITIES}  # properties computing every joint: once each
     for k in res.keys():
         for qty in QUANTITIES:
-            cols[f"{k}_{qty}"] = getattr(res, qty)[k]
+            cols[f"{k}_{qty}"] = values[qty][k]
     write_csv_columns(outdir / "joints.csv", cols)
     write_csv_columns(outdir / "events.csv", {"time": np.array([e.time for e in events], dtype=float),
                                               **{k: np.array([getattr(e, k) for e in events], dtype=object)
