@@ -12,8 +12,10 @@ else from a synthetic walk written by :func:`gaitlab.io.c3d.write_c3d`.
 
 * ``corrupt_cli_worst_s``: the slowest of the five ``gaitlab info`` processes (best of :data:`REPEATS` each,
   interleaved with the baseline) vs the ezc3d process on the intact file.
-* ``corrupt_cli_peak_rss_mb``: the largest peak RSS of those processes (``os.wait4``: the process and the
-  ezc3d reader child it waits for) vs the baseline process's.
+* ``corrupt_cli_peak_rss_mb``: the largest peak RSS of those processes vs the baseline process's: each
+  process reports at exit its own ``VmHWM`` and the largest of the children it waited for (the ezc3d reader);
+  ``os.wait4`` / ``RUSAGE_CHILDREN`` in this process would not do: a child started by this (large) process
+  inherits its peak RSS through fork and exec.
 
 Run: ``python -m bench.bench_corrupt`` (prints JSON); ``run()`` returns the dict.
 """
@@ -59,14 +61,33 @@ def cases(src: Path) -> dict[str, bytes]:
             "notc3d.c3d": b"hello world\n" * 100, "unknown.xyz": b"\x00\x01\x02"}
 
 
-def _process(args: list[str], env: dict[str, str]) -> tuple[float, int, int]:
-    """Wall time s, peak RSS bytes (the process and its waited-for children) and exit code of one process."""
+#: Run in each measured process first: at exit it writes its peak RSS (its own VmHWM, or the largest child's)
+#: in kB to the file named by BENCH_RSS_FILE, then runs argv[1:] (``-m module args`` or ``-c code``).
+_WRAP = """
+import atexit, os, resource, runpy, sys
+def _peak():
+    with open('/proc/self/status') as fh:
+        own = int(next(line for line in fh if line.startswith('VmHWM')).split()[1])
+    kids = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    with open(os.environ['BENCH_RSS_FILE'], 'w') as fh:
+        fh.write(str(max(own, kids)))
+atexit.register(_peak)
+if sys.argv[1] == '-m':
+    sys.argv = sys.argv[2:]
+    runpy.run_module(sys.argv[0], run_name='__main__', alter_sys=True)
+else:
+    exec(sys.argv[2])
+"""
+
+
+def _process(args: list[str], env: dict[str, str], rss_file: Path) -> tuple[float, int, int]:
+    """Wall time s, peak RSS bytes (the process and its waited-for children) and exit code of one process
+    (``args``: ``["-m", module, ...]`` or ``["-c", code]``)."""
     t0 = time.perf_counter()
-    p = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
-    _, status, usage = os.wait4(p.pid, 0)
+    r = subprocess.run([sys.executable, "-c", _WRAP, *args], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                       env=dict(env, BENCH_RSS_FILE=str(rss_file)), check=False)
     dt = time.perf_counter() - t0
-    p.returncode = os.waitstatus_to_exitcode(status)
-    return dt, usage.ru_maxrss * 1024, p.returncode  # ru_maxrss: kB on Linux
+    return dt, int(rss_file.read_text()) * 1024, r.returncode
 
 
 def run() -> dict[str, Any]:
@@ -77,13 +98,13 @@ def run() -> dict[str, Any]:
         for name, data in cases(src).items():
             files[name] = Path(tmp) / name
             files[name].write_bytes(data)
-        jobs = {name: [sys.executable, "-m", "gaitlab", "info", str(p), "--json"] for name, p in files.items()}
-        jobs["baseline"] = [sys.executable, "-c", f"import ezc3d; ezc3d.c3d({str(src)!r})"]
+        jobs = {name: ["-m", "gaitlab", "info", str(p), "--json"] for name, p in files.items()}
+        jobs["baseline"] = ["-c", f"import ezc3d; ezc3d.c3d({str(src)!r})"]
         best = dict.fromkeys(jobs, float("inf"))
         rss = dict.fromkeys(jobs, 0)
         for _ in range(REPEATS):
             for name, args in jobs.items():
-                dt, peak, code = _process(args, env)
+                dt, peak, code = _process(args, env, Path(tmp) / "rss.txt")
                 if code != (0 if name == "baseline" else 3):
                     raise RuntimeError(f"{name}: exit code {code}; expected {0 if name == 'baseline' else 3}")
                 best[name], rss[name] = min(best[name], dt), max(rss[name], peak)
@@ -99,8 +120,8 @@ def run() -> dict[str, Any]:
         "corrupt_cli_peak_rss_mb": {
             "value": rss[big] / 1e6, "unit": "MB", "baseline": rss["baseline"] / 1e6,
             "ratio": rss[big] / rss["baseline"],
-            "note": f"largest peak RSS of those processes ({big}; os.wait4: the process and its reader child) vs the "
-                    f"ezc3d process's; issue 2 budget {BUDGET_BYTES >> 20} MB: "
+            "note": f"largest peak RSS of those processes ({big}; VmHWM of the process or of its reader child) vs "
+                    f"the ezc3d process's; issue 2 budget {BUDGET_BYTES >> 20} MB: "
                     f"{'within' if rss[big] < BUDGET_BYTES else 'OVER'}"},
     }
 
