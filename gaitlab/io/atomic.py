@@ -316,7 +316,10 @@ def _plain_text(a: Any) -> bool:
     if a.dtype.kind not in "OUT":
         return False
     values = a.tolist()
-    return all(isinstance(v, str) and v and not any(ch in v for ch in ',"\r\n') for v in values)
+    if not all(isinstance(v, str) and v for v in values):
+        return False
+    text = "".join(values)
+    return not any(ch in text for ch in ',"\r\n')
 
 
 def _numeric_csv(cols: dict[str, Any], float_format: str) -> bytes | None:

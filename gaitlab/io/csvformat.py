@@ -42,8 +42,10 @@ _TIE_MARGIN = 1e-6
 _MID, _HALF = (1e8 + 999_999_999.5) / 2, (999_999_999.5 - 1e8) / 2
 #: Bytes of one field in the packing (value; the separator and sign are written after).
 _SLOT = 16
-#: Values formatted per block (whole rows): the temporaries stay in the cache and on the heap.
-_CHUNK = 1 << 13
+#: Values formatted per block (whole rows): the temporaries (256 kB each) stay in the cache and on the heap.
+#: Measured on a 57 x 6,789 table: 56-62 ns/value at 2**15 vs 68 at 2**13 with gaitlab's allocator setting
+#: (:mod:`gaitlab.allocator`, on in the CLI, batch workers and benchmarks); 77-80 vs 70-73 without it.
+_CHUNK = 1 << 15
 
 
 def _tables() -> dict[str, np.ndarray]:
