@@ -282,3 +282,87 @@ def sweep_figure(sweep: dict[str, Any], path: Path, window: int) -> Path:
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
     return _save(plt, fig, path)
+
+
+# ------------------------------------------------------------------------ the stage's figure / table lists
+def estimates_table(res: dict[str, Any], path: Path, k: np.ndarray) -> Path:
+    """``estimates.csv``: test-part time (s), input, true and estimated angles, both baselines (rad), command.
+
+    Parameters
+    ----------
+    res, k
+        As :func:`estimates_figure`.
+    path
+        The CSV file to write.
+    """
+    import pandas as pd
+
+    cfg = res["model"].config
+    t = res["t_test"]
+    other = "right" if cfg.input_side == "left" else "left"
+    df = pd.DataFrame({"time_s": (t + cfg.horizon) / cfg.rate, f"{cfg.input_side}_input_rad": res["x"][t],
+                       f"{other}_true_rad": res["y_test"], "estimate_rad": res["pred"],
+                       "phase_shift_rad": res["phase"], "ridge_rad": res["ridge_pred"],
+                       "stiffness_nm_per_rad": k})
+    return write_csv(path, df)
+
+
+FileRefs = list[dict[str, str]]
+
+#: Captions of figures and tables this module writes, by file name (results.json ``figures`` / ``tables``).
+CAPTIONS = {
+    "echo_learning_curve.png": "Learning curve: pooled test RMSE against the training strides (first part of every "
+                               "training recording; same test windows).",
+    "echo_learning_curve.csv": "Learning curve: pooled test RMSE (deg) per amount of training data.",
+    "echo_window_sweep.png": "Test RMSE of the ANN, ridge regression and the half-stride phase shift against the "
+                             "window length, on the same test targets.",
+    "window_sweep.csv": "Window-length sweep: test RMSE (deg) per window (samples, s).",
+}
+
+
+def entries(*paths: Path) -> FileRefs:
+    """results.json ``{"file", "caption"}`` entries of files this module wrote (captions: :data:`CAPTIONS`).
+
+    Parameters
+    ----------
+    paths
+        The files, each named in :data:`CAPTIONS`.
+    """
+    return [{"file": p.name, "caption": CAPTIONS[p.name]} for p in paths]
+
+
+def recording_outputs(recs: list[dict[str, Any]], rows: list[dict[str, Any]], outdir: Path,
+                      target_deg: float) -> tuple[FileRefs, FileRefs]:
+    """Per-recording table + figure (several recordings) and the test stretch of the median recording.
+
+    Parameters
+    ----------
+    recs
+        Each training recording's evaluation (with ``bilateral``, ``rmse_deg``).
+    rows
+        :func:`gaitlab.echo_result.recording_row` of every recording scored (training and unseen).
+    outdir
+        Folder written into.
+    target_deg
+        The published RMSE drawn as the target line, deg.
+
+    Returns
+    -------
+    (figures, tables)
+        Their results.json entries.
+    """
+    figures: FileRefs = []
+    tables: FileRefs = []
+    if len(rows) > 1:
+        figures.append({"file": recordings_figure(rows, outdir / "echo_recordings.png", target_deg).name,
+                        "caption": "RMSE of the ANN and both baselines per recording (training recordings: "
+                                   "their held-back part; unseen recordings: all of it)."})
+        tables.append({"file": recordings_table(rows, outdir / "echo_recordings.csv").name,
+                       "caption": "Per-recording RMSE (deg) of the ANN, the half-stride phase shift and ridge "
+                                  "regression on the same windows."})
+    mid = sorted(range(len(recs)), key=lambda i: recs[i]["rmse_deg"])[len(recs) // 2]
+    name = Path(str(recs[mid]["bilateral"].source)).stem
+    figures.append({"file": stretch_figure(recs[mid], outdir / "echo_test_stretch.png", name).name,
+                    "caption": f"{STRETCH_S:g} s of the held-back part of {name} (the recording "
+                               "with the median ANN RMSE): true vs estimated angle with both baselines."})
+    return figures, tables
