@@ -2,6 +2,13 @@
 
 A run killed at any point leaves either the old file or the complete new one under
 the final name, never a partial file (lesson of opensim-core#2564).
+
+Durability against a power loss or an OS crash (``fsync`` of every file before its rename) is opt-in:
+``GAITLAB_FSYNC=1``.  On this project's machines an fsync costs 5-10 ms per file -- more than the whole
+inverse-dynamics computation of a 7,000-frame trial, four times per id stage -- while a killed run, the case
+the temporary-and-rename protects against, needs none (the rename is atomic; the written data are in the
+page cache).  Without it, a file written just before a power loss may come back empty on file systems
+that do not flush a file renamed over another (ext4 does: ``auto_da_alloc``).
 """
 
 from __future__ import annotations
@@ -21,6 +28,13 @@ from gaitlab.errors import InputError
 
 #: Suffix of :func:`atomic_open`'s temporary files (``.<name>.<random>.tmp``).
 TMP_SUFFIX = ".tmp"
+#: Environment variable: ``1`` makes :func:`atomic_open` fsync every file before renaming it (see above).
+FSYNC_ENV = "GAITLAB_FSYNC"
+
+
+def durable() -> bool:
+    """Whether :func:`atomic_open` fsyncs each file before its rename (``GAITLAB_FSYNC=1``)."""
+    return os.environ.get(FSYNC_ENV, "").strip() == "1"
 
 
 def _default_mode() -> int:
@@ -85,7 +99,8 @@ def remove_stale_temporaries(directory: str | os.PathLike) -> list[Path]:
 
 @contextlib.contextmanager
 def atomic_open(path: str | os.PathLike, mode: str = "w", **kwargs: Any) -> Iterator[IO]:
-    """Open a temporary sibling of ``path``; on success fsync and rename it over ``path``.
+    """Open a temporary sibling of ``path``; on success rename it over ``path`` (fsynced first when
+    :func:`durable`).
 
     Parameters
     ----------
@@ -102,7 +117,8 @@ def atomic_open(path: str | os.PathLike, mode: str = "w", **kwargs: Any) -> Iter
         with open(tmp, mode, **kwargs) as fh:
             yield fh
             fh.flush()
-            os.fsync(fh.fileno())
+            if durable():
+                os.fsync(fh.fileno())
         os.chmod(tmp, _MODE)  # mkstemp creates 0600; outputs get ordinary permissions
         os.replace(tmp, path)
     except BaseException:
@@ -230,8 +246,10 @@ def write_csv(path: str | os.PathLike, df: Any, float_format: str = "%.9g") -> P
     """Write a pandas DataFrame atomically as CSV without the index.
 
     Byte-identical to ``df.to_csv(index=False, float_format=float_format, lineterminator="\\n")``
-    (NaN as an empty field); all-numeric tables are formatted a row at a time (3.5x faster than
-    pandas' per-value formatter on a 50,000 x 25 table, measured), anything else goes through pandas.
+    (NaN as an empty field); tables of numbers and plain text (strings without a separator, quote or line
+    break) are formatted without pandas' per-value formatter: all-float tables in ``%.9g`` a whole table at
+    a time (:func:`gaitlab.io.csvformat.g9_csv_body`), the others a row at a time; anything else goes
+    through pandas.
 
     Parameters
     ----------
@@ -242,30 +260,93 @@ def write_csv(path: str | os.PathLike, df: Any, float_format: str = "%.9g") -> P
     float_format
         printf format of every float.
     """
-    text = _numeric_csv(df, float_format)
+    cols = _numeric_columns(df)
+    text = None if cols is None else _numeric_csv(cols, float_format)
+    if text is not None:
+        return atomic_write_bytes(path, text)
     with atomic_open(path, "w", encoding="utf-8", newline="") as fh:
-        if text is None:
-            df.to_csv(fh, index=False, float_format=float_format, lineterminator="\n")
-        else:
-            fh.write(text)
+        df.to_csv(fh, index=False, float_format=float_format, lineterminator="\n")
     return Path(path)
 
 
-def _numeric_csv(df: Any, float_format: str) -> str | None:
-    """CSV text of a table of float / integer columns with plain names, or None (use pandas)."""
+def write_csv_columns(path: str | os.PathLike, columns: dict[str, Any], float_format: str = "%.9g") -> Path:
+    """Write named 1-D numeric arrays of one length atomically as CSV: the bytes :func:`write_csv` writes for
+    ``pandas.DataFrame(columns)``, without building the DataFrame.
+
+    Parameters
+    ----------
+    path
+        The ``.csv`` file to write.
+    columns
+        Column name -> (n,) float or integer array, in file order.
+    float_format
+        printf format of every float.
+    """
     import numpy as np
 
+    cols = {str(k): np.asarray(v) for k, v in columns.items()}
+    text = _numeric_csv(cols, float_format) if _plain(list(cols)) else None
+    if text is None:
+        import pandas as pd
+
+        return write_csv(path, pd.DataFrame(columns), float_format)
+    return atomic_write_bytes(path, text)
+
+
+def _plain(names: list[str]) -> bool:
+    """Column names pandas writes unquoted (and a header it writes as they are)."""
+    return bool(names) and all(name and not any(ch in name for ch in ',"\r\n') for name in names) \
+        and len(set(names)) == len(names)
+
+
+def _numeric_columns(df: Any) -> dict[str, Any] | None:
+    """The columns of a DataFrame of float / integer / plain-text columns with plain names, or None (use
+    pandas)."""
     names = [str(c) for c in df.columns]
-    if not names or any(ch in name for name in names for ch in ',"\r\n') or any(not name for name in names):
+    if not _plain(names) or len(set(df.columns)) != len(names):
         return None
-    kinds = [df[c].dtype.kind for c in df.columns]
-    if any(k not in "fiu" for k in kinds) or len(set(df.columns)) != len(names):
+    cols = {name: df[c].to_numpy() for name, c in zip(names, df.columns, strict=True)}
+    if not all(a.dtype.kind in "fiu" or _plain_text(a) for a in cols.values()):
         return None
-    fmt = ",".join(float_format if k == "f" else "%d" for k in kinds)
-    cols = [df[c].to_numpy().tolist() for c in df.columns]
-    body = "\n".join(fmt % row for row in zip(*cols, strict=True))
-    if any(k == "f" and np.isnan(df[c].to_numpy()).any() for c, k in zip(df.columns, kinds, strict=True)):
-        if len(names) == 1:
-            return None  # pandas quotes an empty field when it is the whole line
-        body = body.replace("nan", "")  # pandas' na_rep; no other numeric field contains "nan"
-    return ",".join(names) + "\n" + (body + "\n" if len(df) else "")
+    return cols
+
+
+def _plain_text(a: Any) -> bool:
+    """A column of non-empty strings pandas writes as they are (no separator, quote or line break to quote)."""
+    if a.dtype.kind not in "OUT":
+        return False
+    values = a.tolist()
+    if not all(isinstance(v, str) and v for v in values):
+        return False
+    text = "".join(values)
+    return not any(ch in text for ch in ',"\r\n')
+
+
+def _numeric_csv(cols: dict[str, Any], float_format: str) -> bytes | None:
+    """CSV bytes of float / integer / plain-text columns (1-D, one length) with plain names, or None (use
+    pandas)."""
+    import numpy as np
+
+    from gaitlab.io.csvformat import g9_csv_body
+
+    names, arrays = list(cols), list(cols.values())
+    if len({len(a) for a in arrays}) > 1 or any(a.ndim != 1 or a.dtype.kind not in "fiuOUT" for a in arrays):
+        return None
+    kinds = ["s" if a.dtype.kind in "OUT" else a.dtype.kind for a in arrays]
+    if "s" in kinds and not all(_plain_text(a) for a, k in zip(arrays, kinds, strict=True) if k == "s"):
+        return None
+    nan = any(k == "f" and np.isnan(a).any() for a, k in zip(arrays, kinds, strict=True))
+    if nan and len(names) == 1:
+        return None  # pandas quotes an empty field when it is the whole line
+    head = (",".join(names) + "\n").encode("utf-8")
+    if float_format == "%.9g" and all(k == "f" for k in kinds):
+        body = g9_csv_body(np.column_stack(arrays) if arrays[0].size else np.empty((0, len(arrays))))
+        if body is not None:
+            return head + body
+    fmt = ",".join(float_format if k == "f" else "%s" if k == "s" else "%d" for k in kinds)
+    text = "\n".join(fmt % row for row in zip(*(a.tolist() for a in arrays), strict=True))
+    if nan:
+        if "s" in kinds:
+            return None  # "nan" could be part of a text
+        text = text.replace("nan", "")  # pandas' na_rep; no other numeric field contains "nan"
+    return head + ((text + "\n") if len(arrays[0]) else "").encode("utf-8")
