@@ -20,12 +20,16 @@ Differences to the original implementation
 * The paper predicts the concurrent right angle; ``horizon`` > 0 optionally predicts ahead.
 * Windows are causal: the window ending at sample t (inputs t−39 … t) predicts the target at
   t + horizon, as a streaming controller can.
-* Optional training recipes (all off by default; the network stays the paper's): mirrored and
+* Optional training recipes (all off in ``EchoConfig()``; the default ``"treadmill"`` preset turns on
+  the mirror and a seed ensemble of 3; the network stays the paper's): mirrored and
   time-warped training windows, removal of idle (standing) windows, L2, a plateau learning-rate
   schedule, seed ensembles and a refit on all training windows (:class:`EchoConfig`,
   :func:`training_set`).  :func:`score_recipe` scores a recipe on a validation part of the training
   data; :func:`window_sweep` measures the test RMSE against the window length.  What they achieve on
-  xsens_opensense is in docs/methods/echo.md.
+  xsens_opensense and the addbiomechanics treadmill trials is in docs/methods/echo.md.
+* :func:`oracle_estimates` and :func:`other_side_template` are references for the floor measurement
+  (they know the target's own stride timing, or place a typical stride by the other ankle's), not
+  estimators.
 """
 
 from __future__ import annotations
@@ -217,17 +221,25 @@ VALIDATION_EVERY = 6
 #: "Treadmill study": within-trial median RMSE 2.36° at 40 samples, 1.97° at 50, 2.03° at 60).
 WINDOW_TREADMILL = 50
 
+#: Seed-ensemble size of the ``"treadmill"`` preset: the mean of 3 networks (seeds 0-2) against one
+#: (docs/methods/echo.md, "Seed ensembles and the floor"; ``python -m bench.bench_echo --ensemble-study``):
+#: within-trial median 2.17 / 2.15 / 2.08° for seeds 0 / 1 / 2 → 2.05°, across trials 2.88-3.10 / 2.75-2.84 /
+#: 2.42-2.59° → 2.89 / 2.70 / 2.39°; 5 networks gain nothing more (2.09°; 2.91 / 2.70 / 2.35°).  Controller
+#: step 23.8 µs (stacked ensemble, :class:`EchoController`) vs 12.4 µs for one network.
+ENSEMBLE_TREADMILL = 3
+
 #: Named estimator settings.  ``"avspa"``: the paper's configuration (AVSPA §III.C.2.2: 40-sample
 #: window at 80 Hz, 2 × 128 ReLU, 10 % dropout) with gaitlab's training choices — ``EchoConfig()``.
 #: ``"treadmill"``: the same network with the window the measurements chose (:data:`WINDOW_TREADMILL`)
 #: and the mirrored pair as extra training windows (``mirror``: for symmetric gait the right → left
 #: windows of the training part follow the same half-stride relation; measured on the addbiomechanics
 #: trials, seeds 0–2: within-trial median 2.25 → 2.13°, across trials 3.33 / 2.95 / 2.55 → 2.98 / 2.79 /
-#: 2.49°; docs/methods/echo.md, "Adding information"), the default (:data:`DEFAULT_PRESET`;
-#: ``python -m bench.run echo`` measures both).
+#: 2.49°; docs/methods/echo.md, "Adding information"), averaged over a seed ensemble of
+#: :data:`ENSEMBLE_TREADMILL` networks; the default (:data:`DEFAULT_PRESET`; ``python -m bench.run echo``
+#: measures both).
 PRESETS: dict[str, EchoConfig] = {
     "avspa": EchoConfig(),
-    "treadmill": EchoConfig(window=WINDOW_TREADMILL, mirror=True),
+    "treadmill": EchoConfig(window=WINDOW_TREADMILL, mirror=True, ensemble=ENSEMBLE_TREADMILL),
 }
 DEFAULT_PRESET = "treadmill"
 
@@ -1072,6 +1084,177 @@ def window_sweep(x: np.ndarray, y: np.ndarray, rate: float, config: EchoConfig, 
             "period_s": period, "n_test": int(t.size), "crossover_window": cross, "seeds": list(seeds)}
 
 
+# ---------------------------------------------------------------------- oracle floors (issue 14 §3)
+#: Prominence of the plantarflexion minimum that marks a stride in :func:`stride_marks`, rad (8°).
+STRIDE_MARK_PROMINENCE = float(np.radians(8.0))
+#: Points per half (minimum → maximum, maximum → next minimum) of a time-normalised stride.
+ORACLE_POINTS = 100
+
+
+def stride_marks(y: np.ndarray, period_s: float, rate: float) -> tuple[np.ndarray, np.ndarray]:
+    """Two marks per stride of an ankle-foot angle: the plantarflexion minima and the maximum between them.
+
+    Parameters
+    ----------
+    y
+        ``(n,)`` ankle-foot angle, rad (dorsiflexion +).
+    period_s, rate
+        Stride period, s, and sampling rate, Hz.
+
+    Returns
+    -------
+    mins, maxs
+        Sample indices of the minima (prominence ≥ :data:`STRIDE_MARK_PROMINENCE`, at least 0.6 stride
+        apart; the push-off peak) and, for each pair of consecutive minima, of the largest angle between
+        them (``len(mins) - 1`` entries; late-stance dorsiflexion).
+    """
+    from scipy.signal import find_peaks
+
+    y = np.asarray(y, dtype=float)
+    mins, _ = find_peaks(-y, distance=max(1, int(0.6 * period_s * rate)), prominence=STRIDE_MARK_PROMINENCE)
+    maxs = np.array([a + int(np.argmax(y[a:b])) for a, b in zip(mins[:-1], mins[1:], strict=True)], dtype=int)
+    return mins, maxs
+
+
+def _normalised_stride(y: np.ndarray, a: int, m: int, b: int) -> np.ndarray:
+    """Stride ``a … b`` with maximum ``m`` resampled to 2 · ORACLE_POINTS points (each half on its own)."""
+    k, i = ORACLE_POINTS, np.arange(len(y))
+    return np.r_[np.interp(np.linspace(a, m, k, endpoint=False), i, y),
+                 np.interp(np.linspace(m, b, k, endpoint=False), i, y)]
+
+
+def oracle_estimates(y: np.ndarray, t: np.ndarray, rate: float, period_s: float,
+                     templates_from: list[tuple[np.ndarray, int]]) -> dict[str, np.ndarray]:
+    """Estimates of ``y[t]`` that know the target's own stride timing — references, not estimators.
+
+    Both place ``t`` in its stride by the target's own marks (:func:`stride_marks`: phase 0 at the
+    minimum, 0.5 at the maximum, 1 at the next minimum, linear in between) — timing that an estimator
+    working from the other ankle does not have:
+
+    * ``previous_stride``: the same ankle one stride earlier at the same phase (stride-to-stride
+      variability of the target);
+    * ``template``: the pointwise median of the time-normalised strides of ``templates_from`` (strides
+      whose minima both lie before ``n_i`` and whose length is within 10 % of their median), at the
+      same phase (the shape variability around a typical stride).
+
+    Parameters
+    ----------
+    y
+        ``(n,)`` target ankle-foot angle, rad, at ``rate`` Hz.
+    t
+        ``(m,)`` sample indices to estimate.
+    rate
+        Sampling rate of ``y`` and of ``templates_from``, Hz.
+    period_s
+        Stride period of ``y``, s (for the marks).
+    templates_from
+        ``[(y_i (n_i,), n_i), ...]`` — angles (rad) whose first ``n_i`` samples give the template strides.
+
+    Returns
+    -------
+    dict
+        ``previous_stride``, ``template``: ``(m,)`` rad, NaN where ``t`` is not inside a marked stride (or,
+        for ``previous_stride``, in the first one).
+    """
+    y = np.asarray(y, dtype=float)
+    t = np.asarray(t, dtype=int)
+    mins, maxs = stride_marks(y, period_s, rate)
+    k, phase, ok = _stride_phase(t, mins, maxs)
+    template = np.full(t.shape, np.nan)
+    tm = _median_stride(templates_from, period_s, rate)
+    if tm is not None and ok.any():
+        template[ok] = _at_phase(tm, phase[ok])
+    grid = np.linspace(0.0, 1.0, 2 * ORACLE_POINTS, endpoint=False)
+    previous = np.full(t.shape, np.nan)
+    for i in np.flatnonzero(ok & (k >= 1)):
+        j = k[i] - 1
+        previous[i] = np.interp(phase[i], grid, _normalised_stride(y, mins[j], maxs[j], mins[j + 1]))
+    return {"previous_stride": previous, "template": template}
+
+
+def _stride_phase(t: np.ndarray, mins: np.ndarray, maxs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Stride index ``k``, phase (0 at ``mins[k]``, 0.5 at ``maxs[k]``, 1 at ``mins[k+1]``) and validity of ``t``."""
+    k = np.searchsorted(mins, t, side="right") - 1
+    ok = (k >= 0) & (k + 1 < len(mins))
+    kk = np.where(ok, k, 0)
+    a, mid, b = (mins[kk], maxs[kk], mins[kk + 1]) if len(maxs) else (kk, kk, kk + 1)
+    phase = np.where(t < mid, 0.5 * (t - a) / np.maximum(mid - a, 1), 0.5 + 0.5 * (t - mid) / np.maximum(b - mid, 1))
+    return k, phase, ok
+
+
+def _median_stride(templates_from: list[tuple[np.ndarray, int]], period_s: float, rate: float) -> np.ndarray | None:
+    """Pointwise median of the typical (length within 10 % of the median) time-normalised strides."""
+    strides = []
+    for ys, n in templates_from:
+        m1, m2 = stride_marks(np.asarray(ys, dtype=float)[:n], period_s, rate)
+        if len(m1) < 2:
+            continue
+        lengths = np.diff(m1)
+        typical = np.abs(lengths - np.median(lengths)) < 0.1 * np.median(lengths)
+        strides += [_normalised_stride(np.asarray(ys, dtype=float), m1[j], m2[j], m1[j + 1])
+                    for j in np.flatnonzero(typical)]
+    return np.median(np.array(strides), axis=0) if strides else None
+
+
+def _at_phase(template: np.ndarray, phase: np.ndarray) -> np.ndarray:
+    """A time-normalised stride (2 · ORACLE_POINTS points) at phases in [0, 1], periodic."""
+    grid = np.linspace(0.0, 1.0, 2 * ORACLE_POINTS, endpoint=False)
+    return np.interp(phase, np.r_[grid, 1.0], np.r_[template, template[0]])
+
+
+def other_side_template(x: np.ndarray, y: np.ndarray, t: np.ndarray, rate: float, period_s: float,
+                        n_train: int) -> np.ndarray:
+    """The median training stride of ``y`` placed by the marks of the *other* ankle ``x`` — timing from ``x`` only.
+
+    The target's marks are predicted as the input's marks (:func:`stride_marks` of ``x``) plus the median
+    delay, over the training part, from each training mark of ``y`` back to the latest mark of the same kind
+    of ``x`` (between 0 and one stride).  Set beside :func:`oracle_estimates`' ``template`` (the target's own
+    marks), it measures what the inter-limb timing — the part the other ankle does not fix — costs.
+    Not causal (a predicted mark can lie up to a stride delay after ``t``): a reference, not an estimator.
+
+    Parameters
+    ----------
+    x, y
+        ``(n,)`` input-side and target ankle-foot angles, rad, at ``rate`` Hz.
+    t
+        ``(m,)`` sample indices to estimate.
+    rate
+        Sampling rate, Hz.
+    period_s
+        Stride period, s (for the marks).
+    n_train
+        Samples ``[0, n_train)`` give the delays and the template strides.
+
+    Returns
+    -------
+    ``(m,)`` rad, NaN where ``t`` is not inside a predicted stride.
+    """
+    x, y, t = np.asarray(x, dtype=float), np.asarray(y, dtype=float), np.asarray(t, dtype=int)
+    x_min, x_max = stride_marks(x, period_s, rate)
+    y_min, y_max = stride_marks(y[:n_train], period_s, rate)
+
+    def delay(target: np.ndarray, source: np.ndarray) -> float:
+        j = np.searchsorted(source, target, side="right") - 1
+        d = target[j >= 0] - source[j[j >= 0]]
+        d = d[(d > 0) & (d < period_s * rate)]
+        return float(np.median(d)) if d.size else float("nan")
+
+    out = np.full(t.shape, np.nan)
+    d_min, d_max = delay(y_min, x_min), delay(y_max, x_max)
+    tm = _median_stride([(y, n_train)], period_s, rate)
+    if tm is None or not np.isfinite(d_min + d_max) or len(x_min) < 2:
+        return out
+    p_min, p_max = x_min + d_min, x_max + d_max
+    # one predicted maximum per predicted stride: the first inside it, else the stride's middle
+    mids = []
+    for a, b in zip(p_min[:-1], p_min[1:], strict=True):
+        inside = p_max[(p_max > a) & (p_max < b)]
+        mids.append(inside[0] if inside.size else 0.5 * (a + b))
+    k, phase, ok = _stride_phase(t.astype(float), p_min, np.array(mids))
+    out[ok] = _at_phase(tm, phase[ok])
+    return out
+
+
 # ---------------------------------------------------------------------------- streaming controller
 def stiffness_command(angle: np.ndarray | float, gain: float, offset: float,
                       k_min: float | None = None, k_max: float | None = None) -> np.ndarray | float:
@@ -1094,6 +1277,12 @@ class EchoController:
     step allocates nothing but the returned float.  Until ``window`` samples have arrived the buffer
     is padded with the first sample (``ready`` is False meanwhile).
 
+    An ensemble (``k`` members) is evaluated as one stacked network: the first layers' weights side by
+    side (one ``window × k·units`` product), the hidden-to-hidden layers as one batched product of
+    ``k`` blocks, and the output layers as one dot product over all ``k·units`` activations (their
+    sum, divided by ``k``), so a step makes one product per layer whatever ``k`` (measured in
+    ``bench/bench_echo.py``).
+
     Parameters
     ----------
     model
@@ -1114,6 +1303,18 @@ class EchoController:
         self._W, self._b = self._members[0]
         self._h = [np.empty(w.shape[1]) for w in self._W[:-1]]
         self._out = np.empty(1)
+        k = len(self._members)
+        if k > 1:  # stacked ensemble (see the class docstring)
+            Ws = [[m[0][j] for m in self._members] for j in range(len(self._W))]
+            bs = [[m[1][j] for m in self._members] for j in range(len(self._W))]
+            self._W0 = np.ascontiguousarray(np.concatenate(Ws[0], axis=1))  # (window, k·h0)
+            self._b0 = np.concatenate(bs[0])
+            self._Wm = [np.ascontiguousarray(np.stack(w)) for w in Ws[1:-1]]  # (k, h_j, h_j+1)
+            self._bm = [np.stack(b)[:, None, :] for b in bs[1:-1]]  # (k, 1, h_j+1)
+            self._hm = [np.empty((k, 1, w.shape[2])) for w in self._Wm]
+            self._h0 = np.empty(self._W0.shape[1])
+            self._Wout = np.ascontiguousarray(np.concatenate([w[:, 0] for w in Ws[-1]]))  # (k·h_last,)
+            self._bout = float(np.mean([b[0] for b in bs[-1]]))
         self._buf = np.zeros(2 * self.window)
         self.reset()
 
@@ -1139,6 +1340,8 @@ class EchoController:
         self._i = i + 1 if i + 1 < w else 0
         self._n += 1
         x = buf[self._i:self._i + w]  # oldest ... newest
+        if len(self._members) > 1:
+            return self._stacked(x) * self._y_std + self._y_mean
         acc = 0.0
         for Ws, bs in self._members:
             h = x
@@ -1150,6 +1353,20 @@ class EchoController:
             np.dot(h, Ws[-1], out=self._out)
             acc += self._out[0] + bs[-1][0]
         return acc / len(self._members) * self._y_std + self._y_mean
+
+    def _stacked(self, x: np.ndarray) -> float:
+        """Mean standardised output of the ensemble members for the standardised window ``x``."""
+        h = self._h0
+        np.dot(x, self._W0, out=h)
+        h += self._b0
+        np.maximum(h, 0.0, out=h)
+        hk = h.reshape(len(self._members), 1, -1)
+        for W, b, out in zip(self._Wm, self._bm, self._hm, strict=True):
+            np.matmul(hk, W, out=out)
+            out += b
+            np.maximum(out, 0.0, out=out)
+            hk = out
+        return float(np.dot(hk.reshape(-1), self._Wout)) / len(self._members) + self._bout
 
     def stiffness(self, estimate: float) -> float:
         """Stiffness command (N·m/rad) for an estimate (rad)."""
