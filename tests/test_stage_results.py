@@ -38,7 +38,7 @@ def outputs(tmp_path_factory) -> dict[str, Path]:
     from gaitlab.stages import echo, ingest, phases, stiffness
 
     out = tmp_path_factory.mktemp("stage_results")
-    ingest.run(DEMO, out / "ingest")
+    ingest.run(DEMO, out / "ingest", figures=True)  # the overview figure is drawn on request only
     phases.run(out / "ingest", out / "phases")
     stiffness.run(out / "ingest", out / "stiffness")
     echo.run(out / "ingest", out / "echo", **ECHO_QUICK)
