@@ -302,7 +302,8 @@ def _stage_functions(path: Path, out: Path, mass: Callable[[], float | None], ma
 
     return {
         "info": info,
-        "id": lambda: id_stage.run(path, out / "id", mass=mass(), figures=False, marker_map=marker_map),
+        "id": lambda: id_stage.run(path, out / "id", mass=mass(), figures=False, centres=True,
+                                   marker_map=marker_map),
         "phases": lambda: phases_stage.run(path, out / "phases", mass=mass(), marker_map=marker_map),
         "stiffness": lambda: stiffness_stage.run(path, out / "stiffness", mass=mass(), marker_map=marker_map),
         INGEST_ID: ingest_id,

@@ -14,7 +14,8 @@ from gaitlab.stages import id as id_stage
 
 def _diagnosis(shared, tmp_path, name: str, missed: list[str]) -> dict[str, str]:
     path = shared("corpus", name)
-    res = id_stage.run(path, tmp_path / "id", figures=False, mass=corpus.ASSUMED_MASS_KG)  # centres need no mass
+    res = id_stage.run(path, tmp_path / "id", figures=False, centres=True,  # centres need no mass
+                       mass=corpus.ASSUMED_MASS_KG)
     return corpus.centre_diagnosis(path, tmp_path / "id", str(res.get("marker_set") or ""), missed)
 
 
