@@ -887,6 +887,7 @@ def _named_set(markers: Mapping[str, np.ndarray], name: str, hjc: str, hjc_param
     regression unless the caller chose one."""
     canon, det = markersets.canonical_markers(markers, name, path)
     notes.append(det.note())
+    notes += [f"marker-set alternative: {c}" for c in det.choices]
     if det.set.hip_regression == "davis" and hjc == "harrington":
         hjc, hjc_params = "davis", {"leg_length": dict(det.set.leg_length or {})}
     if hjc == "harrington" and all(f"{side} hip" in det.used for side in det.legs):

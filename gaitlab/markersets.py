@@ -157,6 +157,8 @@ class Detection:
     set: MarkerSet
     legs: tuple[str, ...]
     used: Mapping[str, tuple[str, ...]]  # "left knee" -> ("LLE", "LME")
+    #: Roles that do not use their first alternative: which they use and why (:func:`canonical_markers`).
+    choices: tuple[str, ...] = ()
 
     @property
     def name(self) -> str:
@@ -364,30 +366,65 @@ def canonical_markers(markers: Mapping[str, np.ndarray], name: str, path: Any = 
     return out, det
 
 
-def _seen_frames(markers: Mapping[str, np.ndarray], labels: Sequence[str]) -> int:
-    """Frames on which every marker of ``labels`` is seen (finite)."""
-    ok = np.all([np.isfinite(np.asarray(markers[lab], dtype=float)).all(axis=1) for lab in labels], axis=0)
-    return int(np.count_nonzero(ok))
+def _seen(markers: Mapping[str, np.ndarray], labels: Sequence[str]) -> np.ndarray:
+    """(n,) bool: the frames on which every marker of ``labels`` is seen (finite)."""
+    return np.all([np.isfinite(np.asarray(markers[lab], dtype=float)).all(axis=1) for lab in labels], axis=0)
+
+
+def _longest_run(ok: np.ndarray) -> tuple[int, int]:
+    """``[start, stop)`` of the longest run of True in ``ok`` (the earlier on a tie; (0, 0) without one)."""
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], ok.astype(np.int8), [0]])))
+    runs = list(zip(edges[::2], edges[1::2], strict=True))
+    if not runs:
+        return 0, 0
+    a, b = max(runs, key=lambda r: r[1] - r[0])
+    return int(a), int(b)
 
 
 def _best_seen(det: Detection, markers: Mapping[str, np.ndarray]) -> Detection:
-    """The detection with each role's alternative (of those the file names) chosen as the one seen on the most
-    frames, the earlier on a tie: a landmark's first alternative, when its markers drop out where another's are
-    seen, does not cut the analysed frames to where it is seen (motonms Walking1: right IMH + VMH seen together
-    on 41 of 288 frames, the forefoot marker RIIT on 119, the right plate stance wholly among them)."""
+    """The detection with each role's alternative chosen as the richest (the earliest of the set's table, e.g.
+    lateral + medial before lateral alone) whose markers are seen on every frame of the *usable window*: the
+    longest run of frames on which every role the route needs (pelvis, legs, the set's hip) is seen through at
+    least one of its alternatives.  Without one that covers the window, the alternative seen on most of its
+    frames (the earlier on a tie).  One alternative for the whole trial: a joint centre never jumps between
+    constructions.  A role that does not get its first alternative says which and why in
+    :attr:`Detection.choices` (the kinematics route writes it into results.json).
+
+    The route counts after its <= 0.1 s gap fill, so a short medial-marker gap keeps the midpoint; a gap outside
+    the window (where another role is unseen anyway) does too.  motonms Walking1: right IMH + VMH seen together
+    on 41 of 288 frames, the forefoot marker RIIT on the whole window: RIIT, the right plate stance in it.
+    """
     lut = _lookup(markers)
-    used = dict(det.used)
-    for key in det.used:
+    options: dict[str, list[tuple[str, ...]]] = {}
+    for key, labels in det.used.items():
         parts = key.split(" ")
-        if parts[0] not in SIDES:
+        alts = [labels]
+        if parts[0] in SIDES:
+            alts = [tuple(lut[lab.upper()] for lab in alt) for alt in det.set.labels(parts[1], parts[0])
+                    if alt and all(lab.upper() in lut for lab in alt)] or [labels]
+        options[key] = alts
+    if all(len(alts) == 1 for alts in options.values()):
+        return det
+    seen = {key: [_seen(markers, alt) for alt in alts] for key, alts in options.items()}
+    needed = [np.any(masks, axis=0) for key, masks in seen.items() if key != "trunk"]
+    a, b = _longest_run(np.all(needed, axis=0))
+    used = dict(det.used)
+    choices: list[str] = []
+    for key, alts in options.items():
+        if len(alts) == 1:
             continue
-        side, role = parts[0], parts[1]
-        alts = [tuple(lut[lab.upper()] for lab in alt) for alt in det.set.labels(role, side)
-                if alt and all(lab.upper() in lut for lab in alt)]
-        if len(alts) > 1:
-            seen = [_seen_frames(markers, alt) for alt in alts]
-            used[key] = alts[int(np.argmax(seen))]
-    return det if used == dict(det.used) else Detection(det.set, det.legs, used)
+        cover = [int(np.count_nonzero(m[a:b])) for m in seen[key]]
+        full = [i for i, c in enumerate(cover) if c == b - a]
+        pick = full[0] if full else int(np.argmax(cover))
+        used[key] = alts[pick]
+        if pick:
+            first = alts[0]
+            unseen = [lab for lab in first if not np.isfinite(np.asarray(markers[lab], float)[a:b]).all()]
+            choices.append(f"{key} = {' + '.join(alts[pick])}, not {' + '.join(first)}: {', '.join(unseen)} "
+                           f"unseen on {b - a - cover[0]} of the frames {a}-{b} where every role is seen "
+                           f"(after the gap fill); {' + '.join(alts[pick])} "
+                           f"{'is seen on all of them' if full else f'on {cover[pick]}'}")
+    return replace(det, used=used, choices=tuple(choices))
 
 
 @contextlib.contextmanager
