@@ -17,7 +17,6 @@ from gaitlab.errors import InputError
 from gaitlab.events import CONTACT_THRESHOLD_N
 from gaitlab.io.tables import read_leg2d_reference
 from gaitlab.kinematics import MIN_FRAMES, sagittal
-from gaitlab.model.anthropometry import WALKING_MASS_RANGE_KG
 from gaitlab.signal import butter_lowpass
 
 JOINTS = ("hip", "knee", "ankle")
@@ -154,12 +153,22 @@ def reference_file(trial: Any, path: Path, reference: str | Path | None) -> Path
     return None
 
 
+#: Body mass (kg, exclusive bounds) :func:`pig_body_mass` accepts as inferred from the ratio plate force /
+#: Plug-in Gait's normalised GRF.  Narrower at the bottom than the walking range
+#: (:data:`gaitlab.model.anthropometry.WALKING_MASS_RANGE_KG`, 10 kg, for a mass a user *enters*): the ratio is
+#: not an entry but a measurement, and a low one (a plate shared by both feet, a PiG GRF not from that plate,
+#: N/kg of a different mass) is a bad ratio, not a 10-20 kg walker; 20 kg is the bound it had before the
+#: constants refactor aedcb4b, which changed it to 10 without a measurement (review 2 #15).  Corpus: the ratio
+#: gives 24.2-77.8 kg on the 34 trials with PiG GRF outputs (moissenet children from 24.2 kg), none in 10-20 kg.
+PIG_INFERRED_MASS_RANGE_KG = (20.0, 300.0)
+
+
 def pig_body_mass(trial: Any) -> float | None:
     """The body mass Nexus normalised the Plug-in Gait outputs by, kg (None without them).
 
     Median over loaded frames (plate |F| > 300 N, PiG |GRF| > 5 N/kg) of |plate force| (N) / |PiG
     ``{S}GroundReactionForce``| (N/kg), pooled over side x plate pairs (median of the pair medians); None
-    outside :data:`gaitlab.model.anthropometry.WALKING_MASS_RANGE_KG`.
+    outside :data:`PIG_INFERRED_MASS_RANGE_KG` (exclusive).
     """
     grf = {k: v for k, v in trial.model_outputs.items()
            if k[:1] in "LR" and "GroundReactionForce" in k and trial.model_units.get(k) == "N/kg"}
@@ -177,7 +186,8 @@ def pig_body_mass(trial: Any) -> float | None:
     if not ratios:
         return None
     m = float(np.median(ratios))
-    return m if WALKING_MASS_RANGE_KG[0] <= m <= WALKING_MASS_RANGE_KG[1] else None
+    lo, hi = PIG_INFERRED_MASS_RANGE_KG
+    return m if lo < m < hi else None
 
 
 def lab_centres(trial: Any) -> dict[str, tuple[str, np.ndarray]]:

@@ -93,3 +93,26 @@ def test_stage_writes_centres_on_the_lab_centres(shared, tmp_path):
             assert c["pass"] is True, c
     assert any(c["name"].startswith("static cross-check") for c in res["checks"])
     assert (out / "centres.png").is_file() and any(f["file"] == "centres.png" for f in res["figures"])
+
+
+def _grf_trial(mass_kg: float):
+    """A trial whose plate force is ``mass_kg`` x Plug-in Gait's normalised GRF (N/kg) on 40 loaded frames."""
+    from types import SimpleNamespace
+
+    g = np.zeros((40, 3))
+    g[:, 2] = 25.0 + np.linspace(0.0, 2.0, 40)  # N/kg: plate force > 300 N (loaded) for every mass tested
+    plate = SimpleNamespace(force=mass_kg * g)
+    return SimpleNamespace(model_outputs={"LGroundReactionForce": g}, model_units={"LGroundReactionForce": "N/kg"},
+                           force_plates=[plate], plates_at_point_rate=lambda: [plate])
+
+
+@pytest.mark.parametrize("mass, expected", [(67.0, 67.0), (25.0, 25.0), (15.0, None), (20.0, None), (10.0, None),
+                                            (300.0, None)])
+def test_pig_body_mass_bounds(mass, expected):
+    """Review 2 #15: an inferred mass must lie in (20, 300) kg, PIG_INFERRED_MASS_RANGE_KG, as before the constants
+    refactor (aedcb4b accepted 10-20 kg, and 300): a 15 kg ratio (a bad ratio, not a walker) is refused."""
+    from gaitlab.id_reference import PIG_INFERRED_MASS_RANGE_KG, pig_body_mass
+
+    assert PIG_INFERRED_MASS_RANGE_KG == (20.0, 300.0)
+    got = pig_body_mass(_grf_trial(mass))
+    assert got == (pytest.approx(expected) if expected is not None else None)
