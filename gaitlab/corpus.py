@@ -32,10 +32,9 @@ from urllib.parse import quote
 
 from gaitlab import datasets
 from gaitlab import events as ev
-from gaitlab.cli.ingest import info_dict
 from gaitlab.errors import DatasetMissing, GaitlabError, InputError
 from gaitlab.io.atomic import atomic_write_text, write_json
-from gaitlab.io.read import read_trial
+from gaitlab.io.read import info_dict, read_trial
 from gaitlab.kinematics import detect_marker_set
 from gaitlab.model.anthropometry import WALKING_MASS_RANGE_KG
 from gaitlab.stages import id as id_stage

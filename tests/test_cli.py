@@ -326,3 +326,15 @@ def test_cli_reference_is_current():
 
     assert (ROOT / "docs" / "cli.md").read_text(encoding="utf-8") == markdown(), \
         "docs/cli.md is stale: run `python -m gaitlab.cli.reference docs/cli.md` (make docs)"
+
+
+def test_corpus_does_not_import_the_cli():
+    """Review 2 #3: gaitlab.corpus (a library module) takes info_dict from gaitlab.io.read, not from the CLI, so
+    importing it loads neither click nor gaitlab.cli."""
+    import subprocess
+    import sys
+
+    code = ("import sys, gaitlab.corpus; "
+            "print(sorted(m for m in sys.modules if m == 'click' or m.startswith('gaitlab.cli')))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]"

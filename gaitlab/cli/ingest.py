@@ -15,30 +15,10 @@ from gaitlab.cli.options import out_option
 from gaitlab.events import CONTACT_THRESHOLD_N
 from gaitlab.ingest_result import IngestResult
 from gaitlab.io.atomic import to_json
-from gaitlab.io.read import read_trial, sniff_format
+from gaitlab.io.read import info_dict
 from gaitlab.stages.ingest import run as run_ingest
 
 FORMAT_HELP = "Force a reader (c3d, trc, cortex, mvnx, xsens, leg2d, winter, gaitmap_mocap, biomec, gaitkit, trial)."
-
-
-def info_dict(path: str, fmt: str | None = None) -> dict[str, Any]:
-    """The ``gaitlab info --json`` object for ``path``.
-
-    Parameters
-    ----------
-    path
-        A recording (any format :func:`gaitlab.io.read.read_trial` reads).
-    fmt
-        Force a reader (a key of :data:`gaitlab.io.read.READERS`); sniffed when None.
-    """
-    obj = read_trial(path, format=fmt)
-    if hasattr(obj, "summary"):
-        out = obj.summary()
-        out["notes"] = obj.provenance.get("notes", [])
-        return out
-    # readers returning a table (IMU exports): shape and columns only
-    cols = [str(c) for c in getattr(obj, "columns", [])]
-    return {"format": fmt or sniff_format(path), "source": str(path), "rows": int(len(obj)), "columns": cols}
 
 
 def _human(d: dict[str, Any]) -> str:

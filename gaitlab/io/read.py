@@ -209,3 +209,23 @@ def read_trial(path: str | os.PathLike, *, format: str | None = None, **options:
     if isinstance(prov, dict):
         prov.setdefault("format", fmt)
     return trial
+
+
+def info_dict(path: str, fmt: str | None = None) -> dict[str, Any]:
+    """The ``gaitlab info --json`` object for ``path`` (the CLI and :mod:`gaitlab.corpus` both use it).
+
+    Parameters
+    ----------
+    path
+        A recording (any format :func:`read_trial` reads).
+    fmt
+        Force a reader (a key of :data:`READERS`); sniffed when None.
+    """
+    obj = read_trial(path, format=fmt)
+    if hasattr(obj, "summary"):
+        out = obj.summary()
+        out["notes"] = obj.provenance.get("notes", [])
+        return out
+    # readers returning a table (IMU exports): shape and columns only
+    cols = [str(c) for c in getattr(obj, "columns", [])]
+    return {"format": fmt or sniff_format(path), "source": str(path), "rows": int(len(obj)), "columns": cols}
