@@ -111,7 +111,9 @@ def test_project_on_line():
 
 def _uwa_trial(n=25, helical=1.0):
     """Synthetic UWA trial: left thigh / shank triads moved by known transforms; the landmarks' triad-frame
-    coordinates (mm) as the model writes them into PROCESSING."""
+    coordinates (mm) as the model writes them into PROCESSING.  Written with :func:`cal.uwa_triad_frame` itself,
+    so the round trip checks the plumbing (units, stems, helical axis), not the frame rule: that is
+    :func:`test_uwa_frame_rules_on_fast_walking`."""
     R, t = _rotations(n, seed=3)
     thigh = np.array([[0.0, 0.1, 0.05], [0.04, 0.0, 0.06], [0.0, -0.1, 0.05]])
     shank = thigh + [0.0, 0.0, -0.4]
@@ -167,7 +169,8 @@ def test_uwa_landmarks_on_the_motonms_trial(shared):
     """motonms__Fast_Walking.c3d (UWA model, Nexus 1.5): the reader rebuilds both legs' condyles, malleoli and knee
     centres; the condyles keep the digitised knee width (|LFC - MFC| of the parameters: 97.6 / 106.1 mm) in every
     frame the triad is seen, and the knee centre sits between the condyles' ends (within half the knee width of
-    their midpoint)."""
+    their midpoint).  Plumbing and units only: two points fixed in one orthonormal frame keep their distance under
+    any rule; the rule is checked by :func:`test_uwa_frame_rules_on_fast_walking`."""
     from gaitlab.io.read import read_trial
 
     trial = read_trial(shared("corpus", "motonms__Fast_Walking.c3d"))
@@ -247,3 +250,74 @@ def test_uwa_optimal_hip_in_the_pelvis_frame():
     np.testing.assert_allclose(reltech.optimal_hip(proc, sacr, "L", 1e-3)[0], [0.06, 0.092, 0.895], atol=1e-12)
     assert reltech.optimal_hip({**proc, "OptimalHip": [0.0]}, markers, "L", 1e-3) is None
     assert reltech.optimal_hip(proc, markers, "R", 1e-3) is None
+
+
+def _triad_rules():
+    """Every three-marker frame rule of the kind UWALBStatic.mod uses: origin the triad's centroid O, the 6 axis
+    orders x the two (a, b) assignments of (M1 - M3, M2 - O) -> ``fr(m1, m2, m3) -> (origin, axes)``."""
+    import itertools
+
+    def rule(order, swap):
+        def fr(m1, m2, m3):
+            o = (m1 + m2 + m3) / 3.0
+            a, b = (m2 - o, m1 - m3) if swap else (m1 - m3, m2 - o)
+            return cal.segment_frame(o, a, b, order)
+        return fr
+    return {("".join(o), s): rule("".join(o), s) for o in itertools.permutations("xyz") for s in (False, True)}
+
+
+def test_uwa_frame_rules_on_fast_walking(shared):
+    """Reference test (review 2 #4), motonms__Fast_Walking.c3d (UWA model, Nexus 1.5): the frame rule must be the
+    model's, not any rule.  The malleoli (shank triad TB1-3) must keep a steady distance to the foot markers CAL /
+    MT1 / MT5, and the thigh-stored hip centre (``Thigh{S}HJCRelTech``, thigh triad TH1-3) to the pelvis markers
+    LASI / RASI / SACR.  Score: the median of those 9 distance SDs per side.  Measured 2026-12-17 over the 12
+    rules of :func:`_triad_rules`: UWA's (``yzx``, a = M1 - M3) 3.25 / 4.16 mm (L / R); the next best is
+    4.57 (yxz) / 4.67 mm (zxy, swapped); ``xyz`` 5.82 / 10.2 mm.  Bars: the UWA rule is the smallest, at most
+    5 mm, and every other rule is at least 10 % larger.  :func:`gaitlab.calibration.uwa_triad_frame` must be that
+    rule.  The pelvis rule of :func:`gaitlab.io.reltech.optimal_hip` (``zyx``, a = RASI - LASI, b = SACR - PELO):
+    the pelvis-stored hip (``{S}OptimalHip``) is 11.3 / 13.4 mm (median) from the thigh-stored one under it, and
+    >= 83.5 mm under any of the other 11 pelvis rules; bar 15 mm, and every other rule >= 50 mm."""
+    import itertools
+
+    from gaitlab.io.c3d import read_raw
+    from gaitlab.io.read import read_trial
+
+    path = shared("corpus", "motonms__Fast_Walking.c3d")
+    proc = read_raw(path)["parameters"]["PROCESSING"]
+    m = read_trial(path).markers  # lab frame; distances do not depend on it
+
+    def local(stem):
+        return np.array([float(np.ravel(proc[stem + ax])[0]) for ax in "XYZ"]) * 1e-3  # mm -> m
+
+    rules = _triad_rules()
+    for s in "LR":
+        score = {}
+        for key, fr in rules.items():
+            sds = []
+            for stem, triad, targets in ((f"{s}LMALAnatRelTech", "TB", (f"{s}CAL", f"{s}MT1", f"{s}MT5")),
+                                         (f"{s}MMALAnatRelTech", "TB", (f"{s}CAL", f"{s}MT1", f"{s}MT5")),
+                                         (f"Thigh{s}HJCRelTech", "TH", ("LASI", "RASI", "SACR"))):
+                p = cal.to_global(*fr(*(m[f"{s}{triad}{i}"] for i in (1, 2, 3))), local(stem))
+                sds += [np.nanstd(np.linalg.norm(p - m[t], axis=1)) * 1e3 for t in targets]
+            score[key] = float(np.median(sds))
+        uwa = score[("yzx", False)]
+        others = [v for k, v in score.items() if k != ("yzx", False)]
+        assert uwa <= 5.0 and min(others) >= 1.1 * uwa, (s, sorted(score.items(), key=lambda kv: kv[1])[:3])
+        tri = [m[f"{s}TH{i}"] for i in (1, 2, 3)]
+        for got, want in zip(cal.uwa_triad_frame(*tri), rules[("yzx", False)](*tri), strict=True):
+            np.testing.assert_allclose(got, want, atol=1e-12, equal_nan=True)
+        # the pelvis rule: the pelvis-stored and the thigh-stored hip centre agree only under the model's rule
+        thigh_hip = cal.to_global(*cal.uwa_triad_frame(*tri), local(f"Thigh{s}HJCRelTech"))
+        la, ra, sacr = m["LASI"], m["RASI"], 0.5 * (m["LPSI"] + m["RPSI"])
+        pelo = 0.5 * (la + ra)
+        dist = {}
+        for order in itertools.permutations("xyz"):
+            for swap in (False, True):
+                a, b = (sacr - pelo, ra - la) if swap else (ra - la, sacr - pelo)
+                hip = cal.to_global(*cal.segment_frame(pelo, a, b, "".join(order)), local(f"{s}OptimalHip"))
+                dist["".join(order), swap] = float(np.nanmedian(np.linalg.norm(hip - thigh_hip, axis=1))) * 1e3
+        model = reltech.optimal_hip(proc, m, s, 1e-3)
+        assert model is not None
+        d_model = float(np.nanmedian(np.linalg.norm(model - thigh_hip, axis=1))) * 1e3
+        assert d_model == pytest.approx(dist["zyx", False], abs=1e-9)
+        assert d_model <= 15.0 and min(v for k, v in dist.items() if k != ("zyx", False)) >= 50.0, (s, dist)
