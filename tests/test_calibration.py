@@ -321,3 +321,41 @@ def test_uwa_frame_rules_on_fast_walking(shared):
         d_model = float(np.nanmedian(np.linalg.norm(model - thigh_hip, axis=1))) * 1e3
         assert d_model == pytest.approx(dist["zyx", False], abs=1e-9)
         assert d_model <= 15.0 and min(v for k, v in dist.items() if k != ("zyx", False)) >= 50.0, (s, dist)
+
+
+@pytest.mark.parametrize("key, value, field", [
+    ("LLFCpointerRelTechY", ["abc"], "PROCESSING:LLFCpointerRelTechY"),
+    ("LLMALAnatRelTechZ", [], "PROCESSING:LLMALAnatRelTechZ"),
+    ("LMMALAnatRelTechX", [float("nan")], "PROCESSING:LMMALAnatRelTechX"),
+    ("HelicalKnee", ["yes"], "PROCESSING:HelicalKnee"),
+])
+def test_uwa_malformed_parameter_names_the_field(key, value, field):
+    """Review 2 #18: a calibration value the file has but cannot be read (not a number, empty, NaN) is an
+    InputError naming the file and PROCESSING:<name>, not a landmark silently dropped (before: the leg's
+    landmarks vanished and the trial failed later with a generic marker-set error)."""
+    from gaitlab.errors import InputError
+
+    params, markers, _ = _uwa_trial()
+    params["PROCESSING"][key] = value
+    with pytest.raises(InputError, match="expected a number") as exc:
+        reltech.uwa_landmarks(params, markers, 1e-3, path="trial.c3d")
+    assert exc.value.field == field and "trial.c3d" in str(exc.value)
+
+
+def test_uwa_incomplete_xyz_and_one_sided_set():
+    """Review 2 #18: an X / Y / Z triple with a member missing names the stem; a side with a condyle but no medial
+    condyle in PROCESSING is skipped with a note saying what it lacks (before: skipped without a word)."""
+    from gaitlab.errors import InputError
+
+    params, markers, _ = _uwa_trial()
+    del params["PROCESSING"]["LKHA1Z"]
+    with pytest.raises(InputError, match="has only LKHA1X, LKHA1Y; expected X, Y and Z") as exc:
+        reltech.uwa_landmarks(params, markers, 1e-3, path="trial.c3d")
+    assert exc.value.field == "PROCESSING:LKHA1"
+    params, markers, _ = _uwa_trial()
+    for axis in "XYZ":
+        del params["PROCESSING"]["LMFCpointerRelTech" + axis]
+    notes: list[str] = []
+    assert reltech.uwa_landmarks(params, markers, 1e-3, notes) == {}
+    assert notes == ["L UWA static calibration incomplete, the leg's condyles / malleoli not rebuilt: MFC "
+                     "(LMFCpointerRelTech / LMFCAnatRelTech X/Y/Z not in PROCESSING)"]

@@ -775,7 +775,7 @@ def trial_from_raw(p: Path, raw: dict[str, Any], *, fz_threshold: float = CONTAC
     rot = _lab_rotation(markers_raw, plates_raw, raw["points"].shape[2], rotate_to_lab, notes)
     markers = {k: v @ rot.T for k, v in markers_raw.items()}
     # landmarks of a UWA static calibration stored in PROCESSING (*RelTech), rebuilt from the triads (CAST)
-    markers.update({k: v @ rot.T for k, v in uwa_landmarks(params, markers_raw, to_m, notes).items()
+    markers.update({k: v @ rot.T for k, v in uwa_landmarks(params, markers_raw, to_m, notes, p).items()
                     if k not in markers})
     plates = [_plate(p, k, pl, rot, analog_rate or rate, fz_threshold, subtract_baseline, notes)
               for k, pl in enumerate(plates_raw)]
