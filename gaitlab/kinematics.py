@@ -475,8 +475,13 @@ ANKLE_ABADD_ZERO_RAD = 1e-9
 #: about the lateral malleolus marker, axis ``(KJC - ANK) × (AJC - ANK)`` (in the frontal plane of the shank),
 #: per side (:func:`rotate_about`).  Measured, not assumed: on corpus/pyc3dserver__pyCGM2_lower_limb_CGM24_Walking01
 #: (AnkleAbAdd +8.9° / -13.2° L / R) the file's LTIO / RTIO are reproduced to 0.05 / 0.04 mm (median) with -offset
-#: on the left and +offset on the right (the chord alone: 6.7 / 9.7 mm sagittal); Nexus Plug-in Gait trials store 0.
+#: on the left and +offset on the right (the chord alone: 6.7 / 9.7 mm sagittal).  Verified on that one writer only
+#: (pyCGM2, CGM 2.4): every Nexus Plug-in Gait trial of the corpus stores 0, so the sign for Nexus is unverified,
+#: and :func:`plug_in_gait_options` says so in the notes (results.json) whenever it applies a non-zero value.
 ANKLE_ABADD_SIGN = {"left": -1.0, "right": 1.0}
+#: Largest ankle ab / adduction rotation :func:`sagittal_kinematics` accepts (rad): a quarter turn; more is a value
+#: in degrees or a units error (the corpus' only non-zero values: 8.9° / 13.2°).
+ANKLE_ABADD_MAX_RAD = np.pi / 2
 
 
 def rotate_about(points: np.ndarray, centre: np.ndarray, axis: np.ndarray, angle: float) -> np.ndarray:
@@ -846,6 +851,7 @@ def sagittal_kinematics(markers: Mapping[str, np.ndarray], rate: float, *, marke
     SagittalKinematics
     """
     markers, ms, notes = _usable_markers(markers, rate, marker_set, path)
+    ankle_abadd = _checked_ankle_abadd(ankle_abadd, joint_widths, path)
     named = None if ms in MARKER_SETS else ms
     if named is not None:
         markers, ms, hjc, hjc_params = _named_set(markers, named, hjc, hjc_params, path, notes)
@@ -878,6 +884,32 @@ def sagittal_kinematics(markers: Mapping[str, np.ndarray], rate: float, *, marke
     kin = _assemble(raw, trunk, pelvis_markers is not None, legs, ms, n, rate, pitch_from, foot_offset, R, path,
                     notes)
     return kin if named is None else replace(kin, marker_set=named)
+
+
+def _checked_ankle_abadd(ankle_abadd: Mapping[str, Any] | None, joint_widths: Any, path: Any
+                         ) -> dict[str, float] | None:
+    """``sagittal_kinematics(ankle_abadd=)`` as ``{side: rad}``: sides of :data:`SIDES`, finite numbers within
+    ±:data:`ANKLE_ABADD_MAX_RAD`, and only with ``joint_widths`` (it turns the chord's ankle centre; without the
+    chord it would be ignored)."""
+    if not ankle_abadd:
+        return None
+    if not isinstance(ankle_abadd, Mapping):
+        raise InputError(path, f"ankle_abadd {ankle_abadd!r}; expected {{side: rad}}", field="ankle_abadd")
+    if joint_widths is None:
+        raise InputError(path, "ankle_abadd given without joint_widths; expected joint_widths too (it rotates the "
+                         "chord's ankle centre, which needs the knee / ankle widths)", field="ankle_abadd")
+    out: dict[str, float] = {}
+    for side, v in ankle_abadd.items():
+        if side not in SIDES:
+            raise InputError(path, f"ankle_abadd side {side!r}; expected one of {SIDES}", field="ankle_abadd")
+        try:
+            out[side] = float(v)
+        except (TypeError, ValueError):
+            raise InputError(path, f"ankle_abadd {side} {v!r}; expected a number (rad)", field="ankle_abadd") from None
+        if not (np.isfinite(out[side]) and abs(out[side]) <= ANKLE_ABADD_MAX_RAD):
+            raise InputError(path, f"ankle_abadd {side} {out[side]:g} rad; expected |v| <= {ANKLE_ABADD_MAX_RAD:.4f} "
+                             "rad (pi / 2; a value in degrees?)", field="ankle_abadd")
+    return out
 
 
 def _named_set(markers: Mapping[str, np.ndarray], name: str, hjc: str, hjc_params: Mapping[str, Any] | None,
@@ -1039,8 +1071,8 @@ def _knee_ankle_centres(raw: dict[str, np.ndarray], rot: Mapping[str, np.ndarray
             raw[f"{s}_ankle"] = rotate_about(raw[f"{s}_ankle"], ank, axis, abadd)
     notes.append("knee and ankle centres by the Plug-in Gait chord function (THI / TIB wands, joint widths)")
     if ankle_abadd and any(ankle_abadd.values()):
-        notes.append("ankle centres rotated about ANK by the ankle ab / adduction offsets (AnkleAbAdd): "
-                     + ", ".join(f"{side} {np.rad2deg(v):.1f}°" for side, v in ankle_abadd.items()))
+        notes.append("ankle centres rotated about ANK in the shank's frontal plane (ankle_abadd): "
+                     + ", ".join(f"{side} {np.rad2deg(v):+.1f}°" for side, v in ankle_abadd.items()))
     if wand_rotations and any(v for j in wand_rotations.values() for v in j.values()):
         notes.append("chord function with the thigh / shank wand rotation offsets: "
                      + ", ".join(f"{side} {j} {np.rad2deg(v):.1f}°" for j, d in wand_rotations.items()
@@ -1383,6 +1415,11 @@ def plug_in_gait_options(markers: Mapping[str, np.ndarray], measurements: Mappin
                  if abs(m.get(f"ankle_abadd_{s}", 0.0)) > ANKLE_ABADD_ZERO_RAD}
         if abadd:
             opts["ankle_abadd"] = abadd
+            notes.append("ankle ab / adduction offsets: the file's {S}AnkleAbAdd "
+                         + ", ".join(f"{s} {np.rad2deg(m[f'ankle_abadd_{s}']):+.1f}°" for s in abadd)
+                         + " applied as rotations " + ", ".join(f"{s} {np.rad2deg(v):+.1f}°" for s, v in abadd.items())
+                         + " (ANKLE_ABADD_SIGN, measured on one pyCGM2 CGM 2.4 file; unverified for Nexus Plug-in "
+                         "Gait, whose corpus trials all store 0)")
     elif widths:
         notes.append(f"{source} not used: the thigh / shank wand markers (THI, TIB) are missing")
     return opts, notes

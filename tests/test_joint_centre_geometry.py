@@ -14,7 +14,6 @@ from gaitlab.kinematics import (
     hjc_functional,
     hjc_harrington,
     pelvis_frame,
-    pig_wand_rotation,
     point_in_pelvis,
     rotate_about,
 )
@@ -81,19 +80,52 @@ def test_rotate_about_known_answer():
 
 
 def test_cgm24_ankle_centre_from_chord_and_ankle_abadd(shared):
-    """Reference data (corpus/pyc3dserver__pyCGM2_lower_limb_CGM24_Walking01.c3d, pyCGM2 CGM 2.4): the chord
-    centre (the file's FEO, TIB, ANK; AnkleWidth; ShankRotation as the wand rotation) rotated about ANK by the
-    file's AnkleAbAdd (ANKLE_ABADD_SIGN) is the file's LTIO / RTIO within 0.1 mm (median; measured 0.05 / 0.04);
-    the chord alone is 6.7 / 9.9 mm off (3-D)."""
+    """Reference data (corpus/pyc3dserver__pyCGM2_lower_limb_CGM24_Walking01.c3d, pyCGM2 CGM 2.4), through the
+    route (review 2 #13): ``sagittal_kinematics(**plug_in_gait_options(...))`` on the file's markers, PROCESSING
+    measurements and virtual points.  Its ankle centres (chord from gaitlab's own Davis hip and chord knee, the
+    file's AnkleWidth, ShankRotation, marker diameter, rotated by the file's AnkleAbAdd with ANKLE_ABADD_SIGN) sit
+    on the file's LTIO / RTIO within 0.2 mm (median; measured 2026-12-17: 0.11 / 0.08 mm; knee centres 0.29 /
+    0.25 mm from LFEO / RFEO); without the rotation 6.7 / 9.9 mm; with the opposite signs more than 1 mm."""
     from gaitlab.io.read import read_trial
+    from gaitlab.kinematics import legs_with_markers, plug_in_gait_options, sagittal_kinematics
 
     trial = read_trial(shared("corpus", "pyc3dserver__pyCGM2_lower_limb_CGM24_Walking01.c3d"))
-    m, v, meas = trial.markers, trial.model_outputs, trial.subject.measurements
-    for side, S in (("left", "L"), ("right", "R")):
-        k, c, b = v[f"{S}FEO"], m[f"{S}ANK"], m[f"{S}TIB"]
-        off = meas[f"ankle_width_{side}"] / 2 + 0.007
-        j0 = chord_joint_centre(k, b, c, off, pig_wand_rotation(meas[f"shank_rotation_{side}"], side))
-        j = rotate_about(j0, c, np.cross(k - c, j0 - c), ANKLE_ABADD_SIGN[side] * meas[f"ankle_abadd_{side}"])
-        err = np.nanmedian(np.linalg.norm(j - v[f"{S}TIO"], axis=1))
-        assert err < 1e-4
-        assert np.nanmedian(np.linalg.norm(j0 - v[f"{S}TIO"], axis=1)) > 6e-3
+    virtual = {k: v for k, v in trial.model_outputs.items() if trial.model_units.get(k) == "m"}
+    opts, notes = plug_in_gait_options(trial.markers, trial.subject.measurements, virtual,
+                                       legs_with_markers(trial.markers, "pig"))
+    assert opts["ankle_abadd"] == {s: ANKLE_ABADD_SIGN[s] * trial.subject.measurements[f"ankle_abadd_{s}"]
+                                   for s in ("left", "right")}
+    assert any("the file's {S}AnkleAbAdd left +8.9°, right -13.2° applied as rotations left -8.9°, right -13.2°"
+               in n for n in notes)
+
+    def ankle_error(**o):
+        kin = sagittal_kinematics(trial.markers, trial.point_rate, progression="none", **o)
+        return [float(np.nanmedian(np.linalg.norm(kin.joint_centres_3d[f"{S.lower()}_ankle"] - virtual[f"{S}TIO"],
+                                                  axis=1))) for S in "LR"]
+
+    assert max(ankle_error(**opts)) < 2e-4
+    assert min(ankle_error(**{k: v for k, v in opts.items() if k != "ankle_abadd"})) > 6e-3
+    flipped = {s: -v for s, v in opts["ankle_abadd"].items()}
+    assert min(ankle_error(**(opts | {"ankle_abadd": flipped}))) > 1e-3
+
+
+_PELVIS = {"LASI": [0.1, 0.12, 1.0], "RASI": [0.1, -0.12, 1.0], "LPSI": [-0.05, 0.05, 1.0], "RPSI": [-0.05, -0.05, 1.0]}
+
+
+@pytest.mark.parametrize("value, widths, match", [
+    ({"left": 8.9}, True, "expected .v. <= 1.5708 rad"),
+    ({"left": "8.9deg"}, True, "expected a number"),
+    ({"middle": 0.1}, True, "side 'middle'"),
+    ({"left": 0.1}, False, "without joint_widths"),
+    ({"left": float("nan")}, True, "expected .v. <="),
+])
+def test_ankle_abadd_is_checked(value, widths, match):
+    """Review 2 #10: sagittal_kinematics(ankle_abadd=) refuses degrees (8.9 -> 8.9 rad), non-numbers, unknown sides
+    and a rotation without joint_widths (before: turned by 8.9 rad, a bare ValueError, or ignored silently)."""
+    from gaitlab.kinematics import sagittal_kinematics
+
+    m = {k: np.tile(p, (20, 1)) for k, p in _PELVIS.items()}
+    jw = {"knee": {"left": 0.1}, "ankle": {"left": 0.07}} if widths else None
+    with pytest.raises(InputError, match=match) as exc:
+        sagittal_kinematics(m, 100.0, marker_set="pig", joint_widths=jw, ankle_abadd=value, path="t.c3d")
+    assert exc.value.field == "ankle_abadd"
