@@ -12,7 +12,10 @@ alone.  The technical frame is either
 
 All functions take and return arrays: points ``(n, 3)`` in any one Cartesian frame and unit (the outputs are in
 the same), clusters ``(n, k, 3)`` (frame, marker, xyz), frames as ``origin (n, 3)`` + ``axes (n, 3, 3)`` whose
-*columns* are the frame's unit x, y, z axes.  NaN in an input frame gives NaN in that output frame.
+*columns* are the frame's unit x, y, z axes.  A rigid fit (:func:`rigid_fit`, and what is built on it) uses the
+markers seen in each frame and is NaN where fewer than :data:`MIN_CLUSTER_MARKERS` are seen or they are nearly
+collinear (:data:`MIN_CLUSTER_CONDITIONING`); a three-marker frame (:func:`segment_frame`) is NaN where one of its
+points is.
 """
 
 from __future__ import annotations
@@ -21,6 +24,11 @@ import numpy as np
 
 #: Fewest visible markers a rigid fit needs in a frame (three non-collinear points fix a rigid body).
 MIN_CLUSTER_MARKERS = 3
+#: Smallest ratio of the second to the first singular value of a frame's cross-covariance in :func:`rigid_fit`;
+#: below it the visible markers are nearly collinear and the rotation about their line is ill-posed (NaN).  The
+#: ratio is about the square of the markers' spread off the line over their spread along it: 1e-4 is 1 mm off a
+#: 100 mm line, ten times less than the 10 mm-plus triangles of real clusters (gaitlab's bar).
+MIN_CLUSTER_CONDITIONING = 1e-4
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
@@ -138,7 +146,8 @@ def rigid_fit(reference: np.ndarray, cluster: np.ndarray) -> tuple[np.ndarray, n
 
     Returns
     -------
-    (R (n, 3, 3), t (n, 3)): ``p ≈ R @ r + t``; NaN in frames with fewer than :data:`MIN_CLUSTER_MARKERS` visible.
+    (R (n, 3, 3), t (n, 3)): ``p ≈ R @ r + t``; NaN in frames with fewer than :data:`MIN_CLUSTER_MARKERS` visible
+    or with the visible markers nearly collinear (:data:`MIN_CLUSTER_CONDITIONING`).
     """
     ref = np.asarray(reference, dtype=float)
     pts = np.asarray(cluster, dtype=float)
@@ -152,7 +161,9 @@ def rigid_fit(reference: np.ndarray, cluster: np.ndarray) -> tuple[np.ndarray, n
             continue
         r, p = ref[m], pts[i, m]
         rc, pc = r.mean(axis=0), p.mean(axis=0)
-        u, _, vt = np.linalg.svd((p - pc).T @ (r - rc))
+        u, sv, vt = np.linalg.svd((p - pc).T @ (r - rc))
+        if not sv[1] > MIN_CLUSTER_CONDITIONING * sv[0]:
+            continue
         d = np.sign(np.linalg.det(u @ vt)) or 1.0
         R[i] = u @ np.diag([1.0, 1.0, d]) @ vt
         t[i] = pc - R[i] @ rc
@@ -255,6 +266,59 @@ def project_on_line(point: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarr
     return a + np.sum((p - a) * d, axis=-1, keepdims=True) * d
 
 
+#: Fewest frames a functional joint centre (SCoRE, :func:`score_centre`) is estimated from: gaitlab's floor, not a
+#: paper's (two frames fix the 6 unknowns algebraically, but a gait trial's few-frame stretch moves the joint
+#: through too small an arc to place it); :func:`functional_centre` has used it since it was added.
+MIN_FUNCTIONAL_FRAMES = 10
+#: Singular values below this fraction of the largest are dropped in :func:`score_centre` (numerical rank).
+SCORE_RANK_RTOL = 1e-12
+
+
+def score_centre(rot1: np.ndarray, origin1: np.ndarray, rot2: np.ndarray, origin2: np.ndarray, *,
+                 hinge: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The point fixed in two moving frames (SCoRE; Ehrig, Taylor, Duda & Heller 2006, J. Biomech. 39:2798-2809).
+
+    ``c1`` (in frame 1) and ``c2`` (in frame 2) minimising ``sum_frames |R1 c1 + o1 - (R2 c2 + o2)|²``, by linear
+    least squares (SVD, singular values below :data:`SCORE_RANK_RTOL` of the largest dropped).  ``hinge`` also
+    drops the least-determined direction, the axis of a hinge-like joint (SARA; Ehrig et al. 2007, J. Biomech.
+    40:2150-2157): the solution nearest both frames' origins along it.  Frames with a NaN are left out.
+
+    Parameters
+    ----------
+    rot1, rot2
+        (n, 3, 3) rotations of the two frames, columns the frame axes in the parent (lab) frame.
+    origin1, origin2
+        (n, 3) their origins (any unit; the centre comes in the same).
+    hinge
+        Drop the axis direction (see above).
+
+    Returns
+    -------
+    (c1 (3,), c2 (3,), singular values (6,)): a small ``sv[-1] / sv[0]`` is a motion close to one axis, the centre
+    poorly placed along it.
+
+    Raises
+    ------
+    ValueError
+        Fewer than :data:`MIN_FUNCTIONAL_FRAMES` frames have both frames defined.
+    """
+    r1, r2 = np.asarray(rot1, dtype=float), np.asarray(rot2, dtype=float)
+    o1, o2 = np.asarray(origin1, dtype=float), np.asarray(origin2, dtype=float)
+    ok = (np.isfinite(r1).all(axis=(1, 2)) & np.isfinite(r2).all(axis=(1, 2)) & np.isfinite(o1).all(axis=1)
+          & np.isfinite(o2).all(axis=1))
+    if ok.sum() < MIN_FUNCTIONAL_FRAMES:
+        raise ValueError(f"{int(ok.sum())} frames with both segments' frames defined; expected at least "
+                         f"{MIN_FUNCTIONAL_FRAMES}")
+    a = np.concatenate([r1[ok], -r2[ok]], axis=2).reshape(-1, 6)
+    b = (o2[ok] - o1[ok]).reshape(-1)
+    u, sv, vt = np.linalg.svd(a, full_matrices=False)
+    keep = sv > sv[0] * SCORE_RANK_RTOL
+    if hinge:
+        keep[-1] = False
+    x = vt[keep].T @ ((u[:, keep].T @ b) / sv[keep])
+    return x[:3], x[3:], sv
+
+
 def functional_centre(reference1: np.ndarray, cluster1: np.ndarray, reference2: np.ndarray, cluster2: np.ndarray,
                       *, hinge: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
     """The joint centre of two segments from their clusters' motion (SCoRE; Ehrig et al. 2006, J. Biomech.
@@ -287,23 +351,14 @@ def functional_centre(reference1: np.ndarray, cluster1: np.ndarray, reference2: 
     Raises
     ------
     ValueError
-        Fewer than ten frames show both clusters.
+        Fewer than :data:`MIN_FUNCTIONAL_FRAMES` frames show both clusters.
     """
     ref1, ref2 = np.asarray(reference1, dtype=float), np.asarray(reference2, dtype=float)
     m1, m2 = ref1.mean(axis=0), ref2.mean(axis=0)
     R1, t1 = rigid_fit(ref1 - m1, cluster1)
     R2, t2 = rigid_fit(ref2 - m2, cluster2)
     ok = np.isfinite(R1).all(axis=(1, 2)) & np.isfinite(R2).all(axis=(1, 2))
-    if ok.sum() < 10:
-        raise ValueError(f"{int(ok.sum())} frames show both clusters; expected at least 10")
-    A = np.concatenate([R1[ok], -R2[ok]], axis=2).reshape(-1, 6)
-    b = (t2[ok] - t1[ok]).reshape(-1)
-    u, s, vt = np.linalg.svd(A, full_matrices=False)
-    keep = s > s[0] * 1e-12
-    if hinge:
-        keep[-1] = False
-    x = vt[keep].T @ ((u[:, keep].T @ b) / s[keep])
-    c1, c2 = x[:3], x[3:]
+    c1, c2, _ = score_centre(R1, t1, R2, t2, hinge=hinge)
     p1 = np.einsum("nij,j->ni", R1, c1) + t1
     p2 = np.einsum("nij,j->ni", R2, c2) + t2
     rms = float(np.sqrt(np.mean(np.sum((p1[ok] - p2[ok]) ** 2, axis=1))))

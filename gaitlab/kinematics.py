@@ -80,6 +80,7 @@ from typing import Any
 import numpy as np
 
 from gaitlab import markersets
+from gaitlab.calibration import score_centre
 from gaitlab.errors import InputError
 from gaitlab.model.anthropometry import WINTER_HEIGHT_FRACTIONS, segment_parameters
 from gaitlab.model.presets import MARKER_SLIDING, PIG_SLIDING, Preset
@@ -335,17 +336,18 @@ def hjc_functional(pelvis_rot: np.ndarray, pelvis_origin: np.ndarray, thigh_rot:
     -------
     ``(c_pelvis, c_thigh, singular_values)``: the centre in the pelvis frame (3,) m and in the thigh frame (3,) m,
     and the (6,) singular values of the system (a small last one: a motion close to one axis, the centre poorly
-    placed along it).  Frames with a NaN are left out.
+    placed along it).  Frames with a NaN are left out.  The one SCoRE implementation is
+    :func:`gaitlab.calibration.score_centre` (ball joint: no hinge); this names its inputs for the hip.
+
+    Raises
+    ------
+    InputError
+        Fewer than :data:`gaitlab.calibration.MIN_FUNCTIONAL_FRAMES` frames with both frames defined.
     """
-    ok = (np.isfinite(pelvis_rot).all(axis=(1, 2)) & np.isfinite(thigh_rot).all(axis=(1, 2))
-          & np.isfinite(pelvis_origin).all(axis=1) & np.isfinite(thigh_origin).all(axis=1))
-    if ok.sum() < 2:
-        raise InputError(None, f"{int(ok.sum())} frames with both frames defined; expected at least 2",
-                         field="markers")
-    a = np.concatenate([pelvis_rot[ok], -thigh_rot[ok]], axis=2).reshape(-1, 6)
-    b = (thigh_origin[ok] - pelvis_origin[ok]).reshape(-1)
-    sol, _, _, sv = np.linalg.lstsq(a, b, rcond=None)
-    return sol[:3], sol[3:], sv
+    try:
+        return score_centre(pelvis_rot, pelvis_origin, thigh_rot, thigh_origin, hinge=False)
+    except ValueError as exc:
+        raise InputError(None, str(exc), field="markers") from None
 
 
 def hjc_davis(lasis: np.ndarray, rasis: np.ndarray, mid_psis: np.ndarray, leg_length: Mapping[str, float], *,

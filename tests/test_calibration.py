@@ -359,3 +359,31 @@ def test_uwa_incomplete_xyz_and_one_sided_set():
     assert reltech.uwa_landmarks(params, markers, 1e-3, notes) == {}
     assert notes == ["L UWA static calibration incomplete, the leg's condyles / malleoli not rebuilt: MFC "
                      "(LMFCpointerRelTech / LMFCAnatRelTech X/Y/Z not in PROCESSING)"]
+
+
+def test_rigid_fit_refuses_nearly_collinear_markers():
+    """Review 2 #16: three markers 0.5 mm off a 200 mm line fix no rotation about it: NaN (below
+    MIN_CLUSTER_CONDITIONING), where before a rotation was returned without a word; a 20 mm triangle is fitted."""
+    ref = np.array([[0.0, 0.0, 0.0], [0.1, 0.0005, 0.0], [0.2, 0.0, 0.0]])
+    R, t = cal.rigid_fit(ref, ref[None] + 0.01)
+    assert np.isnan(R).all() and np.isnan(t).all()
+    ref[1, 1] = 0.02
+    R, t = cal.rigid_fit(ref, ref[None] + 0.01)
+    np.testing.assert_allclose(R[0], np.eye(3), atol=1e-12)
+    np.testing.assert_allclose(t[0], 0.01, atol=1e-12)
+
+
+def test_score_is_one_implementation():
+    """Review 2 #5: kinematics.hjc_functional is calibration.score_centre (no hinge) on the same frames."""
+    from gaitlab.kinematics import hjc_functional
+
+    R1, t1 = _rotations(30, seed=1)
+    R2, _ = _rotations(30, seed=2)
+    c1, c2 = np.array([0.01, -0.02, 0.03]), np.array([0.0, 0.05, -0.2])
+    t2 = t1 + np.einsum("nij,j->ni", R1, c1) - np.einsum("nij,j->ni", R2, c2)
+    a = cal.score_centre(R1, t1, R2, t2)
+    b = hjc_functional(R1, t1, R2, t2)
+    for x, y in zip(a, b, strict=True):
+        np.testing.assert_array_equal(x, y)
+    np.testing.assert_allclose(a[0], c1, atol=1e-12)
+    np.testing.assert_allclose(a[1], c2, atol=1e-12)

@@ -55,7 +55,8 @@ def test_chord_geometry_of_the_chord_function():
 def test_functional_centre_recovers_a_ball_joint():
     """A thigh turning about a point fixed in the pelvis (pelvis-local (-0.05, 0.08, -0.08) m, thigh-local
     (0.01, 0.02, 0.25) m) by 3-D rotations: SCoRE recovers both to 1e-9 m (a frame with a NaN is left out); a
-    single frame is refused."""
+    stretch of fewer than MIN_FUNCTIONAL_FRAMES (10) frames is refused (the one SCoRE, calibration.score_centre;
+    before review 2 #5 this copy accepted 2)."""
     la, ra, mp, _ = _pelvis(80)
 
     o, ex, ey, ez = pelvis_frame(la, ra, mp)
@@ -68,8 +69,8 @@ def test_functional_centre_recovers_a_ball_joint():
     got_p, got_t, sv = hjc_functional(rp, o, rt, t_o)
     assert np.allclose(got_p, cp, atol=1e-9) and np.allclose(got_t, ct, atol=1e-9)
     assert sv.shape == (6,) and sv[-1] > 0
-    with pytest.raises(InputError, match="expected at least 2"):
-        hjc_functional(rp[:1], o[:1], rt[:1], t_o[:1])
+    with pytest.raises(InputError, match="expected at least 10"):
+        hjc_functional(rp[:9], o[:9], rt[:9], t_o[:9])
 
 
 def test_rotate_about_known_answer():
