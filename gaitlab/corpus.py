@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import csv
 import html
+import io
 import json
 import math
 import re
@@ -23,6 +24,7 @@ import signal
 import threading
 import time
 import traceback
+import warnings
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -30,12 +32,17 @@ from pathlib import Path
 from typing import Any
 from urllib.parse import quote
 
-from gaitlab import datasets
+import numpy as np
+import pandas as pd
+
+from gaitlab import datasets, markersets
 from gaitlab import events as ev
+from gaitlab.calibration import score_centre, segment_frame
 from gaitlab.errors import DatasetMissing, GaitlabError, InputError
+from gaitlab.id_reference import lab_centres
 from gaitlab.io.atomic import atomic_write_text, write_json
 from gaitlab.io.read import info_dict, read_trial
-from gaitlab.kinematics import detect_marker_set
+from gaitlab.kinematics import chord_geometry, detect_marker_set, pelvis_frame, point_in_pelvis
 from gaitlab.model.anthropometry import WALKING_MASS_RANGE_KG
 from gaitlab.stages import id as id_stage
 from gaitlab.stages import ingest as ingest_stage
@@ -315,9 +322,6 @@ def ingest_equality_check(id_dir: Path, ingest_id_dir: Path) -> dict[str, Any]:
     rad, rad/s, N·m, W); the tolerance is 1e-9 of the column's largest magnitude (both runs do the same
     arithmetic on the same numbers; only the text round trip of the trial directory could differ).
     """
-    import numpy as np
-    import pandas as pd
-
     a = pd.read_csv(id_dir / "joints.csv")
     b = pd.read_csv(ingest_id_dir / "joints.csv")
     same_layout = list(a.columns) == list(b.columns) and a.shape == b.shape
@@ -491,8 +495,6 @@ def score_events(reference: Any, detected: Any, match_ms: float = EVENT_MATCH_MS
     match_ms : float
         Largest |error| (ms) of a match.
     """
-    import numpy as np
-
     tol = match_ms / 1000.0
     out: dict[str, Any] = {"HS_ms": [], "TO_ms": [], "n_ref": 0, "missed": [], "false": []}
     for r in reference.itertuples():
@@ -525,10 +527,8 @@ def marker_event_benchmark(path: Path) -> dict[str, Any]:
     path : Path
         The recording (C3D).
     """
-    import warnings as _w
-
-    with _w.catch_warnings():
-        _w.simplefilter("ignore")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
         trial = read_trial(path)
         ref, warns = (ev.forceplate_events(trial.force_plates, ev._foot_points(trial), trial.point_rate, path=path)
                       if trial.force_plates else (ev.event_table(), []))
@@ -557,8 +557,6 @@ def pig_force_runs(model_outputs: dict[str, Any]) -> dict[str, list[int]]:
     model_outputs : dict
         The recording's model outputs (``Trial.model_outputs``: name -> (frames, 3) array).
     """
-    import numpy as np
-
     out: dict[str, list[int]] = {}
     for side in ("left", "right"):
         g = model_outputs.get(f"{side[0].upper()}GroundReactionForce")
@@ -691,23 +689,27 @@ def centre_miss_reasons(id_results: dict[str, Any]) -> dict[str, str]:
 
 #: Markers taken as the thigh's technical frame in :func:`centre_diagnosis` (the three most rigid with the knee).
 THIGH_FRAME_MARKERS = 3
+#: Smallest ``sv[-1] / sv[0]`` of the SCoRE system (:func:`gaitlab.calibration.score_centre`) at which
+#: :func:`centre_diagnosis` reports a functional hip centre: below it the hip moved about nearly one axis and the
+#: centre is not placed along it (gaitlab's bar; walking's hip flexes mostly about one axis, so the lateral
+#: coordinate is the poorly placed one).
+MIN_SCORE_CONDITIONING = 1e-3
+#: Label endings (after the side letter) of virtual points, never a thigh frame's candidate: the lab's joint
+#: centres and Plug-in Gait's virtual points (:data:`gaitlab.id_reference.VIRTUAL_CENTRES`).
+_VIRTUAL_ENDINGS = ("HJC", "FEP", "KJC", "FEO", "AJC", "TIO")
 
 
-def _frame3(a: Any, b: Any, c: Any) -> tuple[Any, Any]:
-    """Origin (n, 3) and rotation (n, 3, 3) of a technical frame on three markers (n, 3)."""
-    import numpy as np
-
-    x = b - a
-    x = x / np.linalg.norm(x, axis=1, keepdims=True)
-    z = np.cross(x, c - a)
-    z = z / np.linalg.norm(z, axis=1, keepdims=True)
-    return (a + b + c) / 3.0, np.stack([x, np.cross(z, x), z], axis=2)
+def _physical(trial: Any, raw: dict[str, Any]) -> dict[str, Any]:
+    """The trial's physical markers: ``raw`` without the lab's centres (:func:`gaitlab.id_reference.lab_centres`),
+    model outputs, points named like virtual joint centres (``{S}HJC``, ``{S}KJC``, ...) or rebuilt by gaitlab
+    (``*_cast``)."""
+    virtual = {name.upper() for name, _ in lab_centres(trial).values()} | {k.upper() for k in trial.model_outputs}
+    return {k: v for k, v in raw.items() if k.upper() not in virtual and not k.endswith("_cast")
+            and not k.upper()[1:].endswith(_VIRTUAL_ENDINGS)}
 
 
 def _rigid_with(markers: dict[str, Any], points: Sequence[Any], exclude: set[str], k: int) -> list[str]:
     """The ``k`` markers whose distances to ``points`` ((n, 3) m each) vary least (seen on half the frames)."""
-    import numpy as np
-
     score = {}
     for name, v in markers.items():
         if name in exclude:
@@ -724,10 +726,12 @@ def centre_diagnosis(path: Path, id_dir: Path, marker_set: str, missed: Sequence
 
     Hip: the lab's and the model's centre in the pelvis frame of the hip regressions (anterior, up, lateral;
     median and SD over the analysed frames, :func:`gaitlab.kinematics.point_in_pelvis`) and the trial's own
-    functional hip centre (SCoRE, :func:`gaitlab.kinematics.hjc_functional`, thigh frame on the markers most rigid
-    with the knee) and its sagittal distance to both.  Knee / ankle: distance to the lateral marker and the angle
-    proximal centre - centre - lateral marker of the lab's centre and of the model's
-    (:func:`gaitlab.kinematics.chord_geometry`; the chord function gives the offset and 90°).
+    functional hip centre (SCoRE, :func:`gaitlab.calibration.score_centre`, thigh frame on the physical markers most
+    rigid with the knee: never the lab's centres or other virtual points, :func:`_physical`; refused below
+    :data:`MIN_SCORE_CONDITIONING`) and its sagittal distance to both.  Knee / ankle: distance to the lateral
+    marker and the angle proximal centre - centre - lateral marker of the lab's centre and of the model's
+    (:func:`gaitlab.kinematics.chord_geometry`; the chord function gives the offset and 90°); not diagnosed, with the
+    reason, where the set's knee / ankle role is itself a centre or a step fails.
 
     Parameters
     ----------
@@ -740,19 +744,14 @@ def centre_diagnosis(path: Path, id_dir: Path, marker_set: str, missed: Sequence
     missed : sequence of str
         ``"left hip"``, ...
     """
-    import numpy as np
-    import pandas as pd
-
-    from gaitlab import markersets
-    from gaitlab.id_reference import lab_centres
-    from gaitlab.io.read import read_trial
-    from gaitlab.kinematics import chord_geometry, hjc_functional, pelvis_frame, point_in_pelvis
-
     trial = read_trial(path)
     cen = pd.read_csv(id_dir / "centres.csv")
     idx = np.clip(np.round(cen["time"].to_numpy() * trial.point_rate).astype(int), 0, trial.n_frames - 1)
     raw = {k: np.asarray(v, dtype=float) for k, v in trial.markers.items()}
-    canon = raw if marker_set in ("pig", "") else markersets.canonical_markers(raw, marker_set, path)[0]
+    det = None
+    canon = raw
+    if marker_set not in ("pig", ""):
+        canon, det = markersets.canonical_markers(raw, marker_set, path)
     mk = {k: v[idx] for k, v in canon.items()}
     lab = {k: v[idx] for k, (_, v) in lab_centres(trial).items()}
     keys = [c[:-6] for c in cen.columns if c.endswith("_lab_x")]
@@ -773,6 +772,8 @@ def centre_diagnosis(path: Path, id_dir: Path, marker_set: str, missed: Sequence
         s, S = side[0], side[0].upper()
         key = f"{s}_{joint}"
         if key not in lab or f"{key}_lab_x" not in cen:
+            out[item] = ("not diagnosed: " + ("the file has no lab centre for it" if key not in lab
+                                              else "the id output has no lab-frame centre for it (centres.csv)"))
             continue
         try:
             if joint == "hip":
@@ -784,24 +785,35 @@ def centre_diagnosis(path: Path, id_dir: Path, marker_set: str, missed: Sequence
                 text = (f"in the pelvis frame (anterior / up / lateral, mm) the lab's centre is at "
                         f"{mm(np.nanmedian(lab_p, axis=0))} (SD {mm(np.nanstd(lab_p, axis=0))}), the model's at "
                         f"{mm(np.nanmedian(mod_p, axis=0))}")
-                allm = mk | {k: v[idx] for k, v in raw.items()}
-                names = _rigid_with(allm, [mk[f"{S}KNE"], model(f"{s}_knee"), model(key)],
-                                    {f"{S}KNE", f"{S}KNE_2"} | {k for k in raw if k.upper().endswith(("KNE", "FC"))},
+                phys = _physical(trial, {k: v[idx] for k, v in raw.items()})
+                names = _rigid_with(phys, [mk[f"{S}KNE"], model(f"{s}_knee"), model(key)],
+                                    {k for k in phys if k.upper().endswith(("KNE", "KNE_2", "FC"))},
                                     THIGH_FRAME_MARKERS)
                 if len(names) == THIGH_FRAME_MARKERS:
                     o, ex, ey, ez = pelvis_frame(la, ra, psis)
-                    t_o, t_r = _frame3(*(allm[n] for n in names))
-                    c_p, _, sv = hjc_functional(np.stack([ex, ey, ez], axis=2), o, t_r, t_o)
-                    f = o + c_p[0] * ex + c_p[1] * ey + c_p[2] * ez
-                    d_lab = np.nanmedian(np.linalg.norm((f - lab[key]) @ sag, axis=1))
-                    d_mod = np.nanmedian(np.linalg.norm((f - model(key)) @ sag, axis=1))
-                    fp = c_p[[0, 2, 1]] * flip[[0, 2, 1]]
-                    text += (f"; the trial's functional centre (SCoRE, thigh frame {' / '.join(names)}) at {mm(fp)}, "
-                             f"{d_lab * 1e3:.1f} mm from the lab's and {d_mod * 1e3:.1f} mm from the model's "
-                             f"(sagittal, median)")
+                    a, b, c = (phys[n] for n in names)
+                    t_o, t_r = segment_frame((a + b + c) / 3.0, b - a, a - c, "xzy")
+                    c_p, _, sv = score_centre(np.stack([ex, ey, ez], axis=2), o, t_r, t_o)
+                    cond = float(sv[-1] / sv[0])
+                    if cond < MIN_SCORE_CONDITIONING:
+                        text += (f"; no functional centre: the SCoRE system is ill-conditioned (sv ratio {cond:.1e} "
+                                 f"< {MIN_SCORE_CONDITIONING:g}, thigh frame {' / '.join(names)})")
+                    else:
+                        f = o + c_p[0] * ex + c_p[1] * ey + c_p[2] * ez
+                        d_lab = np.nanmedian(np.linalg.norm((f - lab[key]) @ sag, axis=1))
+                        d_mod = np.nanmedian(np.linalg.norm((f - model(key)) @ sag, axis=1))
+                        fp = c_p[[0, 2, 1]] * flip[[0, 2, 1]]
+                        text += (f"; the trial's functional centre (SCoRE, thigh frame {' / '.join(names)}, sv ratio "
+                                 f"{cond:.1e}) at {mm(fp)}, {d_lab * 1e3:.1f} mm from the lab's and "
+                                 f"{d_mod * 1e3:.1f} mm from the model's (sagittal, median)")
                 out[item] = text
             else:
                 prox = {"knee": "hip", "ankle": "knee"}[joint]
+                role = det.used.get(f"{side} {joint}", ()) if det is not None else ()
+                if any(lab_.upper()[1:].endswith(_VIRTUAL_ENDINGS + ("JC_CAST",)) for lab_ in role):
+                    out[item] = (f"not diagnosed: the set's {joint} role is a centre ({' + '.join(role)}), not a "
+                                 "lateral marker, so there is no marker offset or angle to measure")
+                    continue
                 lateral = mk[f"{S}{'KNE' if joint == 'knee' else 'ANK'}"]
                 parts = []
                 for who, c_, p_ in (("lab's", lab[key], lab.get(f"{s}_{prox}")),
@@ -813,8 +825,8 @@ def centre_diagnosis(path: Path, id_dir: Path, marker_set: str, missed: Sequence
                                  f"from the lateral marker, angle proximal centre - centre - marker "
                                  f"{np.rad2deg(np.nanmedian(ang)):.1f}°")
                 out[item] = "; ".join(parts) + " (the chord function: the offset and 90°)"
-        except (KeyError, ValueError, InputError):
-            continue
+        except (KeyError, ValueError, InputError) as exc:
+            out[item] = f"not diagnosed: {type(exc).__name__}: {exc}"
     return out
 
 
@@ -956,8 +968,6 @@ def _bar_detail(idres: dict[str, Any], bench: dict[str, Any], phases_dir: Path,
                 centre_why: dict[str, str] | None = None) -> dict[str, Any]:
     """A trial's numbers against issue 13's bars and, per miss, the reason measured in that trial
     (``centre_why``: :func:`centre_diagnosis` of the centre misses)."""
-    import numpy as np
-
     out: dict[str, Any] = {}
     medians = {}
     for c in idres.get("checks") or []:
@@ -1035,8 +1045,6 @@ def bar_totals(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
     rows : sequence of dict
         The trials' rows (:func:`run_trial`).
     """
-    import numpy as np
-
     cent = [r for r in rows if r.get("joint_centre_n")]
     meds = [v for r in cent for v in (r.get("centre_median_mm") or {}).values()]
     hs = [abs(e) for r in rows for e in r.get("me_hs_ms") or []]
@@ -1086,8 +1094,6 @@ def _cell(v: Any) -> str:
 
 def write_table(rows: Sequence[dict[str, Any]], path: Path) -> list[str]:
     """``table.csv``: one row per trial, columns :data:`TABLE_FIRST` then the rest (sorted); atomic."""
-    import io
-
     cols = [c for c in TABLE_FIRST if any(c in r for r in rows)]
     cols += sorted({k for r in rows for k in r if k not in cols and k != "outcomes"})
     buf = io.StringIO()

@@ -25,7 +25,7 @@ KNOWN: dict[str, dict[str, str]] = {
                                  "names FULLBODY_2009, Nexus 1.8.2 — gives -55 / -70 / +73 mm, 42 / 45 mm above; "
                                  "Davis 1991 with Plug-in Gait's angles and the ASIS - medial malleolus leg length "
                                  "-47 / -97 / +56 mm, still 14 / 17 mm off); the trial's own functional centre "
-                                 "(SCoRE on the thigh clusters) is 30 / 35 mm from the lab's too (corpus "
+                                 "(SCoRE on the thigh clusters) is 31 / 35 mm from the lab's too (corpus "
                                  "miss_reasons); knees and ankles within 5 mm",
     },
     # §4: 204 of 210 joint-sides within the bars (97 %); the trials with a side outside
