@@ -563,17 +563,25 @@ def marker_map(data: Mapping[str, Any], path: Any = None) -> MarkerSet:
     ms = MarkerSet(name.strip(), desc, roles, dict(sides), reg, leg_length)
     if "static" not in data:
         return ms
-    cal = static_calibration(data["static"], ms, path)
+    quality: list[str] = []
+    cal = static_calibration(data["static"], ms, path, quality)
     src = data["static"].get("file")
     return replace(ms, calibration=cal, description=f"{desc}; knee / ankle landmarks of the static trial {src} "
-                   "carried on the thigh / shank clusters (CAST)")
+                   f"carried on the thigh / shank clusters (CAST; rms about the mean / frames: {', '.join(quality)})")
+
+
+#: Largest rms scatter (m) of a static-trial landmark about its mean position in its cluster's reference
+#: configuration that :func:`static_calibration` accepts.  In a static trial the landmark and its cluster are still
+#: and rigid, so the scatter is marker noise (well under 1 mm with optoelectronic systems); above 2 mm the landmark
+#: slid against the cluster (a loose marker, a mislabel, a pointer moved) — gaitlab's bar (review 2 #11).
+MAX_STATIC_LANDMARK_RMS_M = 2e-3
 
 
 #: Marker-map ``[static]`` keys: the static trial and, per segment, the cluster that carries its landmarks.
 STATIC_KEYS = ("file", "thigh", "shank")
 
 
-def static_calibration(table: Any, ms: MarkerSet, path: Any = None
+def static_calibration(table: Any, ms: MarkerSet, path: Any = None, quality: list[str] | None = None
                        ) -> dict[str, tuple[tuple[str, ...], np.ndarray, np.ndarray]]:
     """A marker map's ``[static]`` table calibrated: each knee / ankle landmark of the static trial in the
     reference configuration of the thigh / shank cluster (CAST, Cappozzo et al. 1995).
@@ -587,12 +595,15 @@ def static_calibration(table: Any, ms: MarkerSet, path: Any = None
         The map's set (roles, side prefixes).
     path
         The marker map (for errors and the relative file).
+    quality
+        Appended to, per landmark: ``"LLE 0.4 mm / 120"`` (rms scatter about the mean, calibration frames).
 
     Raises
     ------
     InputError
-        A bad table, an unreadable static trial, a landmark or cluster marker missing from it, or no frame of
-        it showing a landmark with three of its cluster's markers.
+        A bad table, an unreadable static trial, a landmark or cluster marker missing from it, no frame of
+        it showing a landmark with three of its cluster's markers, or a landmark scattering more than
+        :data:`MAX_STATIC_LANDMARK_RMS_M` about its mean in the cluster (it moved against the cluster).
     """
     from gaitlab.io.read import read_trial  # in-function: gaitlab.io.read -> trial -> kinematics -> markersets
 
@@ -631,10 +642,16 @@ def static_calibration(table: Any, ms: MarkerSet, path: Any = None
                 if lab.upper() not in lut:
                     continue
                 try:
-                    ref, local, _, _ = calibrate_landmark(pts, trial.markers[lut[lab.upper()]], ref)
+                    ref, local, rms, frames = calibrate_landmark(pts, trial.markers[lut[lab.upper()]], ref)
                 except ValueError:
                     raise bad(f"no frame of {f.name} shows {lab} with three of {list(cluster)}", segment) from None
+                if not rms <= MAX_STATIC_LANDMARK_RMS_M:
+                    raise bad(f"{lab} moves against the cluster {list(cluster)} in the static trial {f.name} (rms "
+                              f"{rms * 1e3:.1f} mm about its mean over {frames} frames); expected <= "
+                              f"{MAX_STATIC_LANDMARK_RMS_M * 1e3:g} mm (a loose or mislabelled marker?)", segment)
                 out[lab] = (cluster, ref, local)
+                if quality is not None:
+                    quality.append(f"{lab} {rms * 1e3:.1f} mm / {frames}")
     if not out:
         raise bad(f"the static trial {f.name} has none of the knee / ankle landmarks the map names", "file")
     return out

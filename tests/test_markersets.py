@@ -314,6 +314,27 @@ def test_marker_map_static_calibration_rebuilds_knee_and_ankle(tmp_path):
         ms.read_marker_map(tmp_path / "bad.toml")
 
 
+def test_static_landmark_sliding_on_its_cluster_is_refused(tmp_path):
+    """Review 2 #11: a static-trial landmark that moves against its cluster (L_KNEE_LAT drifting 10 mm over the
+    20 frames: rms 3.0 mm about its mean) is refused naming the landmark, the cluster and the file (before: averaged
+    and used without a word); the accepted map's description gives each landmark's rms and frame count."""
+    from gaitlab.io.c3d import write_c3d
+    from gaitlab.trial import Trial
+
+    legs = {"L_": _hybrid_leg(0.1), "R_": _hybrid_leg(-0.1)}
+    pelvis = {"L_ASIS": [0.1, 0.12, 0.95], "R_ASIS": [0.1, -0.12, 0.95], "SACRUM": [-0.08, 0.0, 0.97]}
+    static = {f"{p}{k}": np.tile(v, (20, 1)) for p, leg in legs.items() for k, v in leg.items()}
+    static |= {k: np.tile(v, (20, 1)) for k, v in pelvis.items()}
+    write_c3d(Trial(point_rate=100.0, markers=static), tmp_path / "static.c3d")
+    (tmp_path / "map.toml").write_text(_HYBRID_MAP)
+    assert "L_KNEE_LAT 0.0 mm / 20" in ms.read_marker_map(tmp_path / "map.toml").description
+    static["L_KNEE_LAT"] = static["L_KNEE_LAT"] + np.column_stack([np.linspace(0, 0.01, 20), np.zeros((20, 2))])
+    write_c3d(Trial(point_rate=100.0, markers=static), tmp_path / "static.c3d")
+    with pytest.raises(InputError, match=r"L_KNEE_LAT moves against the cluster .*static.c3d \(rms 3.0 mm") as exc:
+        ms.read_marker_map(tmp_path / "map.toml")
+    assert exc.value.field == "static.thigh" and "map.toml" in str(exc.value)
+
+
 def test_uwa_set_uses_the_labs_hip_knee_and_ankle(shared):
     """motonms__Fast_Walking.c3d through the kinematics route: set 'uwa-reltech'; the hip, knee and ankle centres
     are exactly the UWA model's (rebuilt from PROCESSING by the reader): OptimalHip in the pelvis, the knee on
