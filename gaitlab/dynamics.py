@@ -814,8 +814,8 @@ class Computation:
         return {k: sagittal(v, self.rotation)[self.frames] for k, v in self.centres_3d.items()}
 
 
-def compute(trial: Any, pre: Preset, cutoff: float | None, body_mass: float, src: str | None = None,
-            preset_name: str = "gaitlab") -> Computation:
+def compute(trial: Any, pre: Preset, cutoff: float | None, body_mass: float, src: str | None = None
+            ) -> Computation:
     """The stage's computation on a trial in memory: model kinematics, plate loads per foot, batched ID.
 
     :func:`gaitlab.stages.id.run`, :mod:`gaitlab.io.ankle` and ``bench/bench_id.py`` call this.
@@ -832,8 +832,6 @@ def compute(trial: Any, pre: Preset, cutoff: float | None, body_mass: float, src
         kg.
     src
         The input's path, for messages.
-    preset_name
-        The preset's name (not used by the computation; the id stage passes it).
     """
     mk = model_kinematics(trial, pre, cutoff, body_mass, src)
     t = trial.time[mk.frames]

@@ -116,3 +116,13 @@ def test_pig_body_mass_bounds(mass, expected):
     assert PIG_INFERRED_MASS_RANGE_KG == (20.0, 300.0)
     got = pig_body_mass(_grf_trial(mass))
     assert got == (pytest.approx(expected) if expected is not None else None)
+
+
+def test_compute_has_no_dead_parameter():
+    """Review 2 #17: dynamics.compute takes only what the computation uses (preset_name, documented as unused, gone);
+    the preset is ``pre`` itself."""
+    import inspect
+
+    from gaitlab.dynamics import compute
+
+    assert list(inspect.signature(compute).parameters) == ["trial", "pre", "cutoff", "body_mass", "src"]

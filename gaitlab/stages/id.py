@@ -146,7 +146,7 @@ def _marker_route(path: Path, outdir: Path, cfg: IDConfig) -> IDResult:
         raise InputError(path, f"{trial.n_frames} frames; expected at least {MIN_FRAMES} for filtering and "
                          "differentiation", field="frames")
     with markersets.applied(mm):
-        comp = compute(trial, pre, cfg.cutoff, mass, str(path), preset_name=pre.name)
+        comp = compute(trial, pre, cfg.cutoff, mass, str(path))
     res, t, model = comp.result, comp.time, comp.model
     warnings += comp.notes
     events = list(trial.events) or events_from_contacts(comp.contacts, t)
