@@ -18,9 +18,10 @@ comparisons with reference results :mod:`gaitlab.id_reference`; figures :mod:`ga
 Outputs in ``outdir``: ``joints.csv`` (``time`` s from the first frame — the time base of ``events.csv`` —,
 ``recording_time`` s on the recording's own clock (e.g. leg2d's text starts at 7.00 s), then
 ``{side}_{joint}_{angle,velocity,moment,power}`` — rad, rad/s, N·m internal extensor +, W — for
-the sides present), ``events.csv`` (``time, side, label, source``), ``centres.csv`` (the model's joint
-centres, sagittal and lab frame), ``results.json``, ``moments.png``, ``powers.png``, ``centres.png`` (and
-``prosthesis.png`` with ``prosthesis_side``).
+the sides present), ``events.csv`` (``time, side, label, source``), ``results.json``; with ``figures=True``
+(``--figures``) ``moments.png``, ``powers.png``, ``centres.png`` (and ``prosthesis.png`` with
+``prosthesis_side``); with ``centres=True`` (``--centres``) ``centres.csv`` (the model's joint centres,
+sagittal and lab frame).
 """
 
 from __future__ import annotations
@@ -46,7 +47,7 @@ from gaitlab.id_reference import (
     reference_file,
 )
 from gaitlab.id_result import IDResult
-from gaitlab.io.atomic import write_csv
+from gaitlab.io.atomic import write_csv, write_csv_columns
 from gaitlab.io.id_figures import centres_figure, id_figures
 from gaitlab.io.read import read_trial
 from gaitlab.kinematics import MIN_FRAMES, sagittal
@@ -89,13 +90,14 @@ def _opensim_route(outdir: Path, coordinates: Path, external_loads: Path, osim: 
 # ============================================================================ pieces of run()
 def _write_tables(outdir: Path, res: dynamics.IDResult, t: np.ndarray, events: list[Any], start_time: float) -> None:
     cols: dict[str, np.ndarray] = {"time": t, "recording_time": t + start_time}
+    values = {qty: getattr(res, qty) for qty in QUANTITIES}  # properties computing every joint: once each
     for k in res.keys():
         for qty in QUANTITIES:
-            cols[f"{k}_{qty}"] = getattr(res, qty)[k]
-    write_csv(outdir / "joints.csv", pd.DataFrame(cols))
-    write_csv(outdir / "events.csv", pd.DataFrame([{"time": e.time, "side": e.side, "label": e.label,
-                                                    "source": e.source} for e in events],
-                                                  columns=["time", "side", "label", "source"]))
+            cols[f"{k}_{qty}"] = values[qty][k]
+    write_csv_columns(outdir / "joints.csv", cols)
+    write_csv_columns(outdir / "events.csv", {"time": np.array([e.time for e in events], dtype=float),
+                                              **{k: np.array([getattr(e, k) for e in events], dtype=object)
+                                                 for k in ("side", "label", "source")}})
 
 
 def _write_centres(outdir: Path, comp: Computation) -> None:
@@ -115,7 +117,7 @@ def _write_centres(outdir: Path, comp: Computation) -> None:
             lab = np.column_stack([xz[:, 0], y, xz[:, 1]]) @ R  # sagittal frame -> lab
             for i, ax in enumerate("xyz"):
                 cols[f"{key}_lab_{ax}"] = lab[:, i]
-    write_csv(outdir / "centres.csv", pd.DataFrame(cols))
+    write_csv_columns(outdir / "centres.csv", cols)
 
 
 def _validate(comp: Computation, trial: Any, ref: Path | None, preset_name: str, mass: float
@@ -152,7 +154,8 @@ def _marker_route(path: Path, outdir: Path, cfg: IDConfig) -> IDResult:
     events = list(trial.events) or events_from_contacts(comp.contacts, t)
     events_source = "file" if trial.events else "force plate contacts"
     _write_tables(outdir, res, t, events, float(trial.start_time))
-    _write_centres(outdir, comp)
+    if cfg.centres:
+        _write_centres(outdir, comp)
     joints = joint_summary(res, events)
     residual = dynamics.residual_summary(res, model)
     if residual is None:
@@ -178,8 +181,8 @@ def _marker_route(path: Path, outdir: Path, cfg: IDConfig) -> IDResult:
         tables_=[{"file": "joints.csv", "caption": "time (s from the first frame), recording_time (s, the "
                                                    "recording's clock), joint angles (rad), velocities (rad/s), "
                                                    "internal moments (N·m, extensor +) and powers (W) per side."},
-                 {"file": "events.csv", "caption": f"Gait events ({events_source})."},
-                 {"file": "centres.csv", "caption": CENTRES_CAPTION}])
+                 {"file": "events.csv", "caption": f"Gait events ({events_source})."}]
+        + ([{"file": "centres.csv", "caption": CENTRES_CAPTION}] if cfg.centres else []))
 
 
 # ============================================================================ stage
@@ -188,22 +191,22 @@ def run(input: str | Path | None, outdir: str | Path, *, mass: float | None = No
         prosthesis_inertia: tuple[float, float] | None = None, preset: str | None = None,
         format: str | None = None, coordinates: str | Path | None = None,  # noqa: A002
         external_loads: str | Path | None = None, osim: str | Path | None = None,
-        reference: str | Path | None = None, figures: bool = True, marker_map: str | Path | None = None,
-        config: IDConfig | None = None) -> dict[str, Any]:
-    """Inverse dynamics of one recording; writes joints.csv, events.csv, results.json, figures.
+        reference: str | Path | None = None, figures: bool = False, marker_map: str | Path | None = None,
+        centres: bool = False, config: IDConfig | None = None) -> dict[str, Any]:
+    """Inverse dynamics of one recording; writes joints.csv, events.csv, results.json (figures on request).
 
     ``input`` recording / trial directory / leg2d text (``None`` with the OpenSim route: ``coordinates``,
     ``external_loads``, ``osim`` together); ``outdir`` created.  Settings (:class:`gaitlab.id_config.IDConfig`,
     where each is described): ``mass`` kg, ``cutoff`` Hz, ``prosthesis_side`` / ``_mass`` kg / ``_inertia``
     kg·m², ``preset``, ``format``, ``reference``, ``figures``, ``marker_map`` (a TOML, recorded as results.json
-    ``marker_map`` when a map is in effect); or ``config`` (then the
+    ``marker_map`` when a map is in effect), ``centres`` (also write centres.csv); or ``config`` (then the
     keywords must be left at their defaults).  Returns the results.json object
     (:class:`gaitlab.id_result.IDResult`, schema-checked).
     """
     given: dict[str, Any] = dict(mass=mass, cutoff=cutoff, prosthesis_side=prosthesis_side,
                                  prosthesis_mass=prosthesis_mass, prosthesis_inertia=prosthesis_inertia,
                                  preset=preset or "gaitlab", format=format, reference=reference, figures=figures,
-                                 marker_map=marker_map)
+                                 marker_map=marker_map, centres=centres)
     if config is None:
         config = IDConfig(**given)
     elif IDConfig(**given) != IDConfig():
@@ -219,5 +222,4 @@ def run(input: str | Path | None, outdir: str | Path, *, mass: float | None = No
         raise InputError(None, "no input; expected a recording, a trial directory or the OpenSim route options")
     else:
         result = _marker_route(Path(input), outdir, config)
-    result.write(outdir / "results.json")
-    return result.to_dict()
+    return result.write_dict(outdir / "results.json")
