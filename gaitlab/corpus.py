@@ -1174,7 +1174,7 @@ def run(files: Sequence[str | Path], outdir: str | Path, *, stages: Sequence[str
     progress
         Called with one line per trial when given.
     marker_map
-        Marker-map TOML passed to id, phases and stiffness (:func:`gaitlab.markersets.read_marker_map`).
+        Marker-map TOML passed to id, phases and stiffness (:func:`gaitlab.io.marker_map.read_marker_map`).
 
     Returns
     -------

@@ -51,7 +51,7 @@ class IDConfig:
     prosthesis_inertia
         (shank, foot) moments of inertia about their COM, kg·m²; ``None``: Robotica Table VII's.
     marker_map
-        A marker-map TOML (:func:`gaitlab.markersets.read_marker_map`) for a marker set gaitlab does not know.
+        A marker-map TOML (:func:`gaitlab.io.marker_map.read_marker_map`) for a marker set gaitlab does not know.
     format
         The reader when the extension is ambiguous (``leg2d``, ``c3d`` ...).
     reference

@@ -2,7 +2,8 @@
 
 :mod:`gaitlab.kinematics` knows Plug-in Gait, ISB, leg2d and Winter labels.  This module adds the other
 sets the real-trial corpus holds (tables :data:`SETS`) and any other set through a *marker map* (a TOML
-file naming which labels play which anatomical role, :func:`read_marker_map`).  A set is turned into the
+file naming which labels play which anatomical role, :func:`marker_map`; read by
+:func:`gaitlab.io.marker_map.read_marker_map`).  A set is turned into the
 Plug-in Gait labels the kinematics route reads (:func:`canonical_markers`): each role's point is one
 marker or the mean of several (knee = midpoint of the lateral and medial epicondyle markers where both
 exist), so the route, its hip regression and its checks are the same for every set.
@@ -19,7 +20,6 @@ from __future__ import annotations
 
 import contextlib
 import contextvars
-import tomllib
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -442,20 +442,6 @@ def active_map() -> MarkerSet | None:
     return _ACTIVE.get()
 
 
-def load(marker_map: str | Path | MarkerSet | None) -> MarkerSet | None:
-    """A stage's ``marker_map`` argument as a :class:`MarkerSet`: a TOML path is read
-    (:func:`read_marker_map`), a set is returned as is, ``None`` stays ``None``.
-
-    Parameters
-    ----------
-    marker_map : str, Path, MarkerSet or None
-        The marker map (file or set).
-    """
-    if marker_map is None or isinstance(marker_map, MarkerSet):
-        return marker_map
-    return read_marker_map(marker_map)
-
-
 @contextlib.contextmanager
 def applied(marker_map: MarkerSet | None) -> Iterator[None]:
     """Within this context detection uses ``marker_map``; ``None`` leaves the map in effect (if any) as it is.
@@ -497,8 +483,20 @@ MAP_ROLE_KEYS = ("asis", "psis", "sacrum", "knee_lateral", "knee_medial", "ankle
                  "heel", "toe", "trunk")
 
 
-def marker_map(data: Mapping[str, Any], path: Any = None) -> MarkerSet:
-    """A :class:`MarkerSet` from a marker map's parsed TOML (see :func:`read_marker_map`)."""
+def marker_map(data: Mapping[str, Any], path: Any = None,
+               static_markers: Mapping[str, np.ndarray] | None = None) -> MarkerSet:
+    """A :class:`MarkerSet` from a marker map's parsed TOML (see :func:`gaitlab.io.marker_map.read_marker_map`,
+    which reads the file and its ``[static]`` trial).
+
+    Parameters
+    ----------
+    data
+        The parsed TOML.
+    path
+        The marker map, named in errors.
+    static_markers
+        The ``[static]`` trial's markers, label -> (n, 3) m (required when ``data`` has a ``[static]`` table).
+    """
     def bad(msg: str, fld: str) -> InputError:
         return InputError(path, msg, field=fld)
 
@@ -564,7 +562,10 @@ def marker_map(data: Mapping[str, Any], path: Any = None) -> MarkerSet:
     if "static" not in data:
         return ms
     quality: list[str] = []
-    cal = static_calibration(data["static"], ms, path, quality)
+    if static_markers is None:
+        raise InputError(path, "a [static] table needs its static trial's markers (read the map with "
+                         "gaitlab.io.marker_map.read_marker_map)", field="static.file")
+    cal = static_calibration(data["static"], ms, static_markers, path, quality)
     src = data["static"].get("file")
     return replace(ms, calibration=cal, description=f"{desc}; knee / ankle landmarks of the static trial {src} "
                    f"carried on the thigh / shank clusters (CAST; rms about the mean / frames: {', '.join(quality)})")
@@ -581,8 +582,27 @@ MAX_STATIC_LANDMARK_RMS_M = 2e-3
 STATIC_KEYS = ("file", "thigh", "shank")
 
 
-def static_calibration(table: Any, ms: MarkerSet, path: Any = None, quality: list[str] | None = None
-                       ) -> dict[str, tuple[tuple[str, ...], np.ndarray, np.ndarray]]:
+def check_static_table(table: Any, path: Any = None) -> None:
+    """A marker map's ``[static]`` table has a ``file`` string and only :data:`STATIC_KEYS` (else InputError).
+
+    Parameters
+    ----------
+    table
+        The parsed ``[static]`` table.
+    path
+        The marker map, named in errors.
+    """
+    if not isinstance(table, Mapping) or not isinstance(table.get("file"), str):
+        raise InputError(path, "missing; expected [static] file = \"STATIC.c3d\" with thigh = [...] and shank = "
+                         "[...]", field="static.file")
+    unknown = sorted(set(table) - set(STATIC_KEYS))
+    if unknown:
+        raise InputError(path, f"{unknown} not understood; expected some of {list(STATIC_KEYS)}",
+                         field=f"static.{unknown[0]}")
+
+
+def static_calibration(table: Any, ms: MarkerSet, static_markers: Mapping[str, np.ndarray], path: Any = None,
+                       quality: list[str] | None = None) -> dict[str, tuple[tuple[str, ...], np.ndarray, np.ndarray]]:
     """A marker map's ``[static]`` table calibrated: each knee / ankle landmark of the static trial in the
     reference configuration of the thigh / shank cluster (CAST, Cappozzo et al. 1995).
 
@@ -593,8 +613,11 @@ def static_calibration(table: Any, ms: MarkerSet, path: Any = None, quality: lis
         (``{s}`` for the side prefix).
     ms
         The map's set (roles, side prefixes).
+    static_markers
+        The static trial's markers, label -> (n, 3) m, lab frame (:func:`gaitlab.io.marker_map.read_marker_map`
+        reads them).
     path
-        The marker map (for errors and the relative file).
+        The marker map (for errors).
     quality
         Appended to, per landmark: ``"LLE 0.4 mm / 120"`` (rms scatter about the mean, calibration frames).
 
@@ -605,21 +628,12 @@ def static_calibration(table: Any, ms: MarkerSet, path: Any = None, quality: lis
         it showing a landmark with three of its cluster's markers, or a landmark scattering more than
         :data:`MAX_STATIC_LANDMARK_RMS_M` about its mean in the cluster (it moved against the cluster).
     """
-    from gaitlab.io.read import read_trial  # in-function: gaitlab.io.read -> trial -> kinematics -> markersets
-
     def bad(msg: str, fld: str) -> InputError:
         return InputError(path, msg, field=f"static.{fld}")
 
-    if not isinstance(table, Mapping) or not isinstance(table.get("file"), str):
-        raise bad("missing; expected [static] file = \"STATIC.c3d\" with thigh = [...] and shank = [...]", "file")
-    unknown = sorted(set(table) - set(STATIC_KEYS))
-    if unknown:
-        raise bad(f"{unknown} not understood; expected some of {list(STATIC_KEYS)}", unknown[0])
+    check_static_table(table, path)
     f = Path(table["file"])
-    if not f.is_absolute() and path is not None:
-        f = Path(path).parent / f
-    trial = read_trial(f)
-    lut = _lookup(trial.markers)
+    lut = _lookup(static_markers)
     out: dict[str, tuple[tuple[str, ...], np.ndarray, np.ndarray]] = {}
     for segment, joint in (("thigh", "knee"), ("shank", "ankle")):
         cl = table.get(segment)
@@ -633,7 +647,7 @@ def static_calibration(table: Any, ms: MarkerSet, path: Any = None, quality: lis
             lost = [c for c in cluster if c.upper() not in lut]
             if lost:
                 raise bad(f"cluster markers {lost} not in the static trial {f.name}", segment)
-            pts = np.stack([trial.markers[lut[c.upper()]] for c in cluster], axis=1)
+            pts = np.stack([np.asarray(static_markers[lut[c.upper()]], dtype=float) for c in cluster], axis=1)
             try:
                 ref = reference_configuration(pts)
             except ValueError:
@@ -642,7 +656,8 @@ def static_calibration(table: Any, ms: MarkerSet, path: Any = None, quality: lis
                 if lab.upper() not in lut:
                     continue
                 try:
-                    ref, local, rms, frames = calibrate_landmark(pts, trial.markers[lut[lab.upper()]], ref)
+                    landmark = np.asarray(static_markers[lut[lab.upper()]], dtype=float)
+                    ref, local, rms, frames = calibrate_landmark(pts, landmark, ref)
                 except ValueError:
                     raise bad(f"no frame of {f.name} shows {lab} with three of {list(cluster)}", segment) from None
                 if not rms <= MAX_STATIC_LANDMARK_RMS_M:
@@ -655,40 +670,3 @@ def static_calibration(table: Any, ms: MarkerSet, path: Any = None, quality: lis
     if not out:
         raise bad(f"the static trial {f.name} has none of the knee / ankle landmarks the map names", "file")
     return out
-
-
-def read_marker_map(path: str | Path) -> MarkerSet:
-    """Read a marker map (TOML): which labels play which anatomical role.
-
-    Example::
-
-        name = "my-lab"
-        [sides]                  # what {s} stands for
-        left = "L"
-        right = "R"
-        [roles]
-        asis = "{s}ASIS"
-        psis = "{s}PSIS"         # or: sacrum = "SACR"
-        knee_lateral = "{s}LE"
-        knee_medial = "{s}ME"    # optional; knee centre = midpoint of the two
-        ankle_lateral = "{s}LM"
-        ankle_medial = "{s}MM"
-        heel = "{s}CA"
-        toe = ["{s}FM1", "{s}FM5"]   # a list is averaged
-        trunk = "C7"             # optional
-        [hip]
-        regression = "harrington"    # or "davis" with leg_length = {left = 0.9, right = 0.9} (m)
-
-    Raises
-    ------
-    InputError
-        Unreadable TOML, an unknown role, a required role missing, a bad regression or leg length.
-    """
-    p = Path(path)
-    try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise InputError(p, "marker map not found; expected a TOML file", field="--marker-map") from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise InputError(p, f"not valid TOML ({exc}); expected a marker map", field="--marker-map") from None
-    return marker_map(data, p)

@@ -7,6 +7,7 @@ import pytest
 
 from gaitlab import markersets as ms
 from gaitlab.errors import InputError
+from gaitlab.io.marker_map import read_marker_map
 
 IOR = ["LASIS", "RASIS", "LPSIS", "RPSIS", "LLE", "LME", "LLM", "LMM", "LCA", "LIMH", "LVMH",
        "RLE", "RLM", "RMM", "RCA", "RVMH", "C7", "LGT", "LHF"]
@@ -94,7 +95,7 @@ def test_read_marker_map_and_use_it(tmp_path):
     would match)."""
     p = tmp_path / "map.toml"
     p.write_text(MAP)
-    mm = ms.read_marker_map(p)
+    mm = read_marker_map(p)
     assert mm.name == "uwa" and mm.hip_regression == "davis" and mm.leg_length == {"left": 0.91, "right": 0.92}
     assert mm.roles["knee"] == (("{s}LE", "{s}ME"), ("{s}LE",), ("{s}ME",))
     assert mm.roles["toe"] == (("{s}IMH", "{s}VMH"),)
@@ -123,16 +124,16 @@ def test_marker_map_errors_name_the_field(tmp_path, text, field):
     p = tmp_path / "map.toml"
     p.write_text(text)
     with pytest.raises(InputError) as e:
-        ms.read_marker_map(p)
+        read_marker_map(p)
     assert e.value.field == field and e.value.path == p
 
 
 def test_marker_map_unreadable(tmp_path):
     with pytest.raises(InputError, match="not found"):
-        ms.read_marker_map(tmp_path / "none.toml")
+        read_marker_map(tmp_path / "none.toml")
     (tmp_path / "bad.toml").write_text("[roles\n")
     with pytest.raises(InputError, match="not valid TOML"):
-        ms.read_marker_map(tmp_path / "bad.toml")
+        read_marker_map(tmp_path / "bad.toml")
 
 
 def test_corpus_sets_detected(shared):
@@ -185,7 +186,7 @@ def test_marker_map_wins_and_davis_hip(shared, tmp_path):
     p.write_text('name = "pig-map"\n[roles]\nasis = "{s}ASI"\npsis = "{s}PSI"\nknee_lateral = "{s}KNE"\n'
                  'ankle_lateral = "{s}ANK"\nheel = "{s}HEE"\ntoe = "{s}TOE"\n'
                  '[hip]\nregression = "davis"\nleg_length = {left = 0.94, right = 0.95}\n')
-    with ms.using(ms.read_marker_map(p)):
+    with ms.using(read_marker_map(p)):
         assert detect_marker_set(list(pig)) == "pig-map"
         b = sagittal_kinematics(pig, rate)
     a = sagittal_kinematics(pig, rate, marker_set="pig", hjc="davis",
@@ -277,7 +278,7 @@ def test_marker_map_static_calibration_rebuilds_knee_and_ankle(tmp_path):
     static |= {k: np.tile(v, (20, 1)) for k, v in pelvis.items()}
     write_c3d(Trial(point_rate=100.0, markers=static), tmp_path / "static.c3d")
     (tmp_path / "map.toml").write_text(_HYBRID_MAP)
-    mm = ms.read_marker_map(tmp_path / "map.toml")
+    mm = read_marker_map(tmp_path / "map.toml")
     assert sorted(mm.calibration) == sorted(f"{p}{k}" for p in legs for k in ("KNEE_LAT", "KNEE_MED", "ANK_LAT",
                                                                                   "ANK_MED"))
     assert "static trial static.c3d" in mm.description
@@ -311,7 +312,7 @@ def test_marker_map_static_calibration_rebuilds_knee_and_ankle(tmp_path):
                                atol=1e-6)
     with pytest.raises(InputError, match="cluster markers"):  # a cluster marker the static trial lacks
         (tmp_path / "bad.toml").write_text(_HYBRID_MAP.replace("{s}THIGH_4", "{s}THIGH_9"))
-        ms.read_marker_map(tmp_path / "bad.toml")
+        read_marker_map(tmp_path / "bad.toml")
 
 
 def test_static_landmark_sliding_on_its_cluster_is_refused(tmp_path):
@@ -327,11 +328,11 @@ def test_static_landmark_sliding_on_its_cluster_is_refused(tmp_path):
     static |= {k: np.tile(v, (20, 1)) for k, v in pelvis.items()}
     write_c3d(Trial(point_rate=100.0, markers=static), tmp_path / "static.c3d")
     (tmp_path / "map.toml").write_text(_HYBRID_MAP)
-    assert "L_KNEE_LAT 0.0 mm / 20" in ms.read_marker_map(tmp_path / "map.toml").description
+    assert "L_KNEE_LAT 0.0 mm / 20" in read_marker_map(tmp_path / "map.toml").description
     static["L_KNEE_LAT"] = static["L_KNEE_LAT"] + np.column_stack([np.linspace(0, 0.01, 20), np.zeros((20, 2))])
     write_c3d(Trial(point_rate=100.0, markers=static), tmp_path / "static.c3d")
     with pytest.raises(InputError, match=r"L_KNEE_LAT moves against the cluster .*static.c3d \(rms 3.0 mm") as exc:
-        ms.read_marker_map(tmp_path / "map.toml")
+        read_marker_map(tmp_path / "map.toml")
     assert exc.value.field == "static.thigh" and "map.toml" in str(exc.value)
 
 
@@ -369,3 +370,15 @@ def test_nih_kgc_walking_trial_names_the_static_landmarks():
     full = names + [f"{s}{m}" for s in "LR" for m in ("KneeLateral", "KneeMedial", "AnkleLateral", "AnkleMedial")]
     det = ms.detect(full)
     assert det.name == "nih-kgc" and det.used["left knee"] == ("LKneeLateral", "LKneeMedial")
+
+
+def test_markersets_is_pure():
+    """Review 2 #2: gaitlab.markersets reads no file (the marker map and its static trial are read by
+    gaitlab.io.marker_map): importing it loads no reader, and it has no read_marker_map / load of its own."""
+    import subprocess
+    import sys
+
+    code = "import sys, gaitlab.markersets; print(sorted(m for m in sys.modules if m.startswith('gaitlab.io')))"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]"
+    assert not hasattr(ms, "read_marker_map") and not hasattr(ms, "load")

@@ -15,7 +15,7 @@ import click
 @click.option("--time-limit", type=float, default=None, help="Time limit per trial (s); default 120.")
 @click.option("--mass", type=float, default=None, help="Body mass (kg) for every trial; default: each file's.")
 @click.option("--marker-map", "marker_map", default=None, type=click.Path(dir_okay=False),
-              help="Marker-map TOML for id, phases and stiffness (see gaitlab.markersets.read_marker_map).")
+              help="Marker-map TOML for id, phases and stiffness (see gaitlab.io.marker_map.read_marker_map).")
 @click.pass_context
 def corpus(ctx: click.Context, files: tuple[str, ...], out: str, quick: bool, stages: str | None,
            time_limit: float | None, mass: float | None, marker_map: str | None) -> None:

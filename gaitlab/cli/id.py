@@ -34,7 +34,7 @@ import click
               help="Reference results to validate against (leg2d refresults, synth truth.csv, OpenSim ID .sto).")
 @click.option("--marker-map", type=click.Path(dir_okay=False), default=None,
               help="TOML naming which labels play which anatomical role, for a marker set gaitlab does not know "
-                   "(see gaitlab.markersets.read_marker_map).")
+                   "(see gaitlab.io.marker_map.read_marker_map).")
 @click.option("--figures/--no-figures", default=False, show_default=True,
               help="Draw the PNG figures (moments, powers, joint centres); off by default: they take about ten "
                    "times the rest of the stage.")

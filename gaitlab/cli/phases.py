@@ -19,7 +19,7 @@ def _common(f):
     f = click.option("--json", "as_json", is_flag=True, help="Print results.json to stdout.")(f)
     f = click.option("--marker-map", "marker_map", default=None, type=click.Path(dir_okay=False),
                      help="TOML naming which labels play which anatomical role, for a marker set gaitlab does not "
-                          "know (see gaitlab.markersets.read_marker_map); recorded in results.json.")(f)
+                          "know (see gaitlab.io.marker_map.read_marker_map); recorded in results.json.")(f)
     f = click.option("--max-stride", default=3.0, show_default=True, type=float,
                      help="Longest plausible stride (s); longer strides are dropped as a missed heel strike.")(f)
     f = click.option("--mass", default=None, type=float, help="Body mass (kg); overrides the file's.")(f)

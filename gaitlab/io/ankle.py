@@ -270,7 +270,7 @@ def read_strides(input: Path, side: str | None = None, events_from: str = "auto"
     max_stride
         Longest plausible stride, s.
     marker_map
-        The marker map detection uses while reading (:func:`gaitlab.markersets.load`), or None.
+        The marker map detection uses while reading (:func:`gaitlab.io.marker_map.load_marker_map`), or None.
     """
     with markersets.applied(marker_map):
         kin = load_input(Path(input), mass)

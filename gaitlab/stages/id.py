@@ -49,6 +49,7 @@ from gaitlab.id_reference import (
 from gaitlab.id_result import IDResult
 from gaitlab.io.atomic import write_csv, write_csv_columns
 from gaitlab.io.id_figures import centres_figure, id_figures
+from gaitlab.io.marker_map import load_marker_map
 from gaitlab.io.read import read_trial
 from gaitlab.kinematics import MIN_FRAMES, sagittal
 from gaitlab.model.presets import PRESETS
@@ -140,7 +141,7 @@ def _figures(outdir: Path, comp: Computation, trial: Any, events: list[Any], pro
 
 def _marker_route(path: Path, outdir: Path, cfg: IDConfig) -> IDResult:
     """Read -> compute -> write of one recording (the marker route)."""
-    mm = markersets.load(cfg.marker_map)  # a bad map is reported before the recording is read
+    mm = load_marker_map(cfg.marker_map)  # a bad map is reported before the recording is read
     trial = read_trial(path, format=cfg.format)
     pre = cfg.preset_object()
     mass, mass_source, warnings = body_mass(trial, cfg.mass, path)

@@ -30,6 +30,7 @@ from gaitlab import phases as ph
 from gaitlab.io.ankle import EVENTS_FROM, read_strides
 from gaitlab.io.atomic import write_csv
 from gaitlab.io.events import write_events_csv
+from gaitlab.io.marker_map import load_marker_map
 from gaitlab.phases_result import PhasesResult
 from gaitlab.report.phases_figures import events_figure
 from gaitlab.results import OMIT
@@ -41,11 +42,11 @@ def run(input: Path, outdir: Path, side: str | None = None, events_from: str = "
         mass: float | None = None, max_stride: float = 3.0, marker_map: str | Path | None = None) -> dict:
     """Detect events and phases of ``input``; write events.csv, phases.csv, the figure and results.json.
 
-    ``marker_map``: a marker-map TOML (:func:`gaitlab.markersets.read_marker_map`) for the kinematics of a
+    ``marker_map``: a marker-map TOML (:func:`gaitlab.io.marker_map.read_marker_map`) for the kinematics of a
     marker set gaitlab does not know; recorded as ``marker_map`` in results.json."""
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
-    mm = markersets.load(marker_map)
+    mm = load_marker_map(marker_map)
     kin, sides, ev_tab, table, method, warnings, agreement = read_strides(input, side, events_from, imu, mass,
                                                                           max_stride, mm)
     write_events_csv(outdir / "events.csv", ph.stance_events(ev_tab, table))

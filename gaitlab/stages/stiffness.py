@@ -26,6 +26,7 @@ from gaitlab.errors import InputError
 from gaitlab.io.ankle import read_phases_table, read_strides
 from gaitlab.io.atomic import write_csv
 from gaitlab.io.events import write_events_csv
+from gaitlab.io.marker_map import load_marker_map
 from gaitlab.phases import agreement_checks, stance_events
 from gaitlab.report.phases_figures import events_figure
 from gaitlab.report.stiffness_figures import loop_figure, spectrum_figure
@@ -41,7 +42,7 @@ def run(input: Path, outdir: Path, side: str | None = None, events_from: str = "
     ``marker_map``: as :func:`gaitlab.stages.phases.run` (recorded in results.json)."""
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
-    mm = markersets.load(marker_map)
+    mm = load_marker_map(marker_map)
     kin, sides, ev_tab, table, method, warnings, agreement = read_strides(input, side, events_from, imu, mass,
                                                                           max_stride, mm)
     if phases is not None:
