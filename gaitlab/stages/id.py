@@ -48,6 +48,7 @@ from gaitlab.id_reference import (
 )
 from gaitlab.io.atomic import write_csv, write_csv_columns
 from gaitlab.io.id_figures import centres_figure, id_figures
+from gaitlab.io.marker_map import load_marker_map
 from gaitlab.io.read import read_trial
 from gaitlab.kinematics import MIN_FRAMES, sagittal
 from gaitlab.model.presets import PRESETS
@@ -140,7 +141,7 @@ def _figures(outdir: Path, comp: Computation, trial: Any, events: list[Any], pro
 
 def _marker_route(path: Path, outdir: Path, cfg: IDConfig) -> IDResult:
     """Read -> compute -> write of one recording (the marker route)."""
-    mm = markersets.load(cfg.marker_map)  # a bad map is reported before the recording is read
+    mm = load_marker_map(cfg.marker_map)  # a bad map is reported before the recording is read
     trial = read_trial(path, format=cfg.format)
     pre = cfg.preset_object()
     mass, mass_source, warnings = body_mass(trial, cfg.mass, path)
@@ -148,7 +149,7 @@ def _marker_route(path: Path, outdir: Path, cfg: IDConfig) -> IDResult:
         raise InputError(path, f"{trial.n_frames} frames; expected at least {MIN_FRAMES} for filtering and "
                          "differentiation", field="frames")
     with markersets.applied(mm):
-        comp = compute(trial, pre, cfg.cutoff, mass, str(path), preset_name=pre.name)
+        comp = compute(trial, pre, cfg.cutoff, mass, str(path))
     res, t, model = comp.result, comp.time, comp.model
     warnings += comp.notes
     events = list(trial.events) or events_from_contacts(comp.contacts, t)
