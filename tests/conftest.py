@@ -61,3 +61,26 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
     for item in items:
         if item.get_closest_marker("corpus") is not None:
             item.add_marker(skip)
+
+
+@pytest.fixture(scope="session")
+def reference_runs(tmp_path_factory) -> tuple[Path, Path]:
+    """``pipelines/reference.toml`` run twice (``gaitlab run`` subprocesses, :func:`pipeline_runs.two_runs`), once
+    per session: test_determinism compares the two, test_results_schema validates the first.  The reference
+    pipeline trains the echo ANNs and is the suite's longest job, so it runs once, not three times.
+
+    Skipped when the reference datasets are not available (GAITLAB_DATA unset or a dataset missing).
+    """
+    from pipeline_runs import two_runs
+
+    from gaitlab import pipeline as pl
+    from gaitlab.errors import DatasetMissing
+
+    reference = Path(_ROOT) / "pipelines" / "reference.toml"
+    if not os.environ.get("GAITLAB_DATA"):
+        pytest.skip("GAITLAB_DATA not set: the reference pipeline needs the real datasets")
+    try:
+        pl.load(reference)
+    except DatasetMissing as exc:
+        pytest.skip(f"reference datasets not available: {exc}")
+    return two_runs(reference, tmp_path_factory.mktemp("reference"))

@@ -10,37 +10,15 @@ from __future__ import annotations
 
 import ast
 import json
-import os
 import re
-import subprocess
-import sys
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
-import pytest
+from pipeline_runs import two_runs
 
 ROOT = Path(__file__).resolve().parent.parent
 PIPELINES = ROOT / "pipelines"
 #: ISO-8601 date-times (what a timestamp inside results would look like).
 TIMESTAMP = re.compile(r"\b20\d\d-[01]\d-[0-3]\dT[0-2]\d:[0-5]\d")
-
-
-def _run(pipeline: Path, out: Path, cwd: Path, hashseed: str, blas_threads: str) -> subprocess.CompletedProcess:
-    env = dict(os.environ, MPLBACKEND="Agg", PYTHONHASHSEED=hashseed, OPENBLAS_NUM_THREADS=blas_threads,
-               OMP_NUM_THREADS=blas_threads, MKL_NUM_THREADS=blas_threads)
-    cwd.mkdir(parents=True, exist_ok=True)
-    return subprocess.run([sys.executable, "-m", "gaitlab", "-q", "run", str(pipeline), "-o", str(out)],
-                          cwd=cwd, env=env, capture_output=True, text=True, timeout=600)
-
-
-def two_runs(pipeline: Path, tmp_path: Path) -> tuple[Path, Path]:
-    """The pipeline run twice, concurrently, into two folders under different conditions."""
-    a, b = tmp_path / "first" / "out", tmp_path / "second-run" / "elsewhere"
-    jobs = [(pipeline, a, tmp_path / "cwd1", "1", "1"), (pipeline, b, tmp_path / "cwd2", "4242", "2")]
-    with ThreadPoolExecutor(2) as ex:
-        for res in ex.map(lambda j: _run(*j), jobs):
-            assert res.returncode == 0, res.stderr
-    return a, b
 
 
 def files(out: Path) -> dict[str, Path]:
@@ -98,19 +76,13 @@ def test_demo_pipeline_byte_identical(tmp_path):
     assert set(combined["stages"]) >= {"ingest", "id", "phases", "stiffness", "echo", "prosthesis", "report"}
 
 
-def test_reference_pipeline_byte_identical(tmp_path):
+def test_reference_pipeline_byte_identical(reference_runs):
     """``pipelines/reference.toml`` (real public data) twice: byte-identical except provenance.json.
 
-    Skipped when the reference datasets are not available (GAITLAB_DATA unset).
+    Skipped when the reference datasets are not available (GAITLAB_DATA unset).  The two runs are the
+    session's ``reference_runs`` (conftest), which test_results_schema validates too.
     """
-    from gaitlab import pipeline as pl
-    from gaitlab.errors import DatasetMissing
-
-    try:
-        pl.load(PIPELINES / "reference.toml")
-    except DatasetMissing as exc:
-        pytest.skip(f"reference datasets not available: {exc}")
-    a, b = two_runs(PIPELINES / "reference.toml", tmp_path)
+    a, b = reference_runs
     counts = assert_identical(a, b)
     print(f"reference: identical files by kind {counts}")
     assert counts.get(".png", 0) >= 5

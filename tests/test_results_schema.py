@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import copy
 import json
-import os
 from pathlib import Path
 from typing import Any
 
@@ -222,18 +221,12 @@ def test_report_summary_matches_results(demo):
 
 
 # ----------------------------------------------------------------------------------- reference run
-def test_reference_results_validate(schema, tmp_path):
-    """pipelines/reference.toml on the real datasets (needs GAITLAB_DATA): every stage validates
-    against its kind's definition."""
-    if not os.environ.get("GAITLAB_DATA"):
-        pytest.skip("GAITLAB_DATA not set: the reference pipeline needs the real datasets")
-    from gaitlab.errors import DatasetMissing
-
-    try:
-        res = _run(ROOT / "pipelines" / "reference.toml", tmp_path / "ref")
-    except DatasetMissing as exc:
-        pytest.skip(f"reference dataset missing: {exc}")
+def test_reference_results_validate(schema, reference_runs):
+    """pipelines/reference.toml on the real datasets (needs GAITLAB_DATA; the session's ``reference_runs``, which
+    test_determinism compares): every stage validates against its kind's definition."""
+    out = reference_runs[0]
+    res = json.loads((out / "results.json").read_text(encoding="utf-8"))
     assert validate(res, schema) == []
-    for name, kind in _kinds(tmp_path / "ref", res).items():
+    for name, kind in _kinds(out, res).items():
         errs = validate(res["stages"][name], schema["$defs"][kind], schema, f"$.stages.{name}")
         assert errs == [], errs
