@@ -1,7 +1,8 @@
-"""Corrupt-file battery (issue 2 §3, §7): every broken C3D is a clean InputError, in < 2 s and < 1 GB.
+"""Corrupt-file battery (issue 2 §3, §7): every broken C3D is a clean InputError (issue 2 §3's budget: < 2 s, < 1 GB).
 
-The CLI's time and memory on the battery are measured by bench/bench_corrupt.py (ratios to a plain ezc3d
-process in the same run); the 2 s bounds left here are generous guards that a read does not hang.
+How long a bad file takes and how much memory it uses are measured by bench/bench_corrupt.py (ratios to a plain
+ezc3d process in the same run), not asserted here; the only time bounds left are those of the two tests of the
+reader child's kill (memory limit, wall-clock limit), where a missing kill would otherwise hang.
 
 Hazards measured on ezc3d 1.7.2 that motivate it: a truncated data block is read silently
 (ezc3d rewrites its header to the shorter length); 50 random bytes in the parameter section
@@ -73,18 +74,18 @@ def sources(tmp_path_factory) -> list[Path]:
 
 
 def _expect_error(path: Path) -> InputError:
-    t0 = time.perf_counter()
+    """The read's InputError (one line naming the file).  How long a bad file takes is a benchmark
+    (bench/bench_corrupt.py, issue 2 §3's 2 s), not asserted here."""
     with pytest.raises(InputError) as exc:
         read_c3d(path)
-    assert time.perf_counter() - t0 < MAX_SECONDS
     msg = str(exc.value)
     assert "\n" not in msg and str(path) in msg and "expected" in msg.lower()
     return exc.value
 
 
 def _error_or_read(path: Path) -> tuple[str, Trial | None]:
-    """('error', None) or ('read', trial) -- anything else (another exception type) fails the test."""
-    t0 = time.perf_counter()
+    """('error', None) or ('read', trial) -- anything else (another exception type) fails the test (timing: see
+    :func:`_expect_error`)."""
     tr = None
     try:
         tr = read_c3d(path)
@@ -95,7 +96,6 @@ def _error_or_read(path: Path) -> tuple[str, Trial | None]:
         for m in tr.markers.values():
             assert m.shape == (tr.n_frames, 3)
         outcome = "read"
-    assert time.perf_counter() - t0 < MAX_SECONDS
     return outcome, tr
 
 
@@ -135,7 +135,7 @@ def test_random_bytes_in_used_header_words(sources, tmp_path):
 
 def test_random_bytes_anywhere(sources, tmp_path):
     """50 random bytes at random places in the header, parameter section and data block (6 seeds each):
-    a clean InputError or a successful read, never a traceback, each < 2 s.
+    a clean InputError or a successful read, never a traceback.
 
     Measured outcomes (e = InputError, r = read), seeds 100-105:
     header      synthetic rrrrrr, Eb015pr rrrrrr, Eb015pi rrrrrr, PlugInC3D rrrrrr (bytes 24-512 are unused
