@@ -443,22 +443,33 @@ def joint_work(time: np.ndarray, power: np.ndarray, intervals: Sequence[tuple[fl
     """
     t = np.asarray(time, dtype=float)
     intervals = intervals or [(float(t[0]), float(t[-1]))]
-    return _work_on_grid(_WorkGrid.build(t, intervals), t, np.asarray(power, dtype=float))
+    g = _WorkGrid.build(t, intervals, float(np.median(np.diff(t))))
+    pos, neg = _work_on_grid(g, t, [np.asarray(power, dtype=float)])
+    return [{"t0": float(t0), "t1": float(t1), "positive": float(a), "negative": float(b), "net": float(a + b)}
+            for (t0, t1), a, b in zip(g.intervals, pos[0], neg[0], strict=True)]
 
 
 @dataclass(frozen=True)
 class _WorkGrid:
-    """The resampled times of :func:`joint_work`'s intervals (s), built once for every joint of a side."""
+    """The resampled times of :func:`joint_work`'s intervals (s), built once for every joint of a side.
+
+    ``tt`` (m,) s: every interval's ``np.linspace`` one after the other (``starts`` / ``nums``: each one's first
+    sample and length); ``d`` (m - 1,) s: their steps (a step from one interval into the next is not summed);
+    ``groups``: the intervals by number of steps ``L`` (``(which, offsets)``: their indices and the (k, L) offsets
+    of their steps in ``d``), so that each length's sums are one numpy reduction over rows.
+    """
 
     intervals: list[tuple[float, float]]
     tt: np.ndarray
     d: np.ndarray
-    starts: list[int]
-    nums: list[int]
+    starts: np.ndarray
+    nums: np.ndarray
+    groups: list[tuple[np.ndarray, np.ndarray]]
 
     @classmethod
-    def build(cls, t: np.ndarray, intervals: Sequence[tuple[float, float]]) -> _WorkGrid:
-        dt = float(np.median(np.diff(t)))  # once, not per interval (hundreds of strides x joints on long trials)
+    def build(cls, t: np.ndarray, intervals: Sequence[tuple[float, float]], dt: float) -> _WorkGrid:
+        """The grid of ``intervals`` (s) on ``t`` (s) at a quarter of the median sample interval ``dt`` (s; computed
+        once by the caller, not per interval set)."""
         # every interval's np.linspace, in one pass over all intervals' samples with numpy's own arithmetic
         # (bitwise equal to the per-interval calls; the sums stay per interval)
         nums = np.array([max(3, int(round((t1 - t0) / dt * 4)) + 1) for t0, t1 in intervals])
@@ -473,21 +484,30 @@ class _WorkGrid:
                       k * np.repeat(step, nums))
         tt += np.repeat(t0s, nums)
         tt[starts + nums - 1] = t1s
-        return cls(list(intervals), tt, np.diff(tt), starts.tolist(), nums.tolist())
+        steps = nums - 1
+        groups = []
+        for n in np.unique(steps).tolist():
+            which = np.flatnonzero(steps == n)
+            groups.append((which, starts[which][:, None] + np.arange(n)))
+        return cls(list(intervals), tt, np.diff(tt), starts, nums, groups)
 
 
-def _work_on_grid(g: _WorkGrid, t: np.ndarray, p: np.ndarray) -> list[dict[str, float]]:
-    """:func:`joint_work` of the power ``p`` (W on ``t`` s) over the intervals of ``g``."""
-    pp = np.interp(g.tt, t, p)
-    pos_terms = g.d * (np.clip(pp[1:], 0, None) + np.clip(pp[:-1], 0, None)) / 2.0
-    neg_terms = g.d * (np.clip(pp[1:], None, 0) + np.clip(pp[:-1], None, 0)) / 2.0
-    out = []
-    for (t0, t1), a, n in zip(g.intervals, g.starts, g.nums, strict=True):
-        pos = pos_terms[a:a + n - 1].sum()
-        neg = neg_terms[a:a + n - 1].sum()
-        out.append({"t0": float(t0), "t1": float(t1), "positive": float(pos), "negative": float(neg),
-                    "net": float(pos + neg)})
-    return out
+def _work_on_grid(g: _WorkGrid, t: np.ndarray, powers: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """Positive and negative work (J), each (len(powers), n_intervals), of powers (W on ``t`` s) over ``g``'s
+    intervals.
+
+    Each interval's sum is numpy's own (pairwise) sum of its trapezoids, as ``terms[a:b].sum()`` gives it: the
+    intervals of one length are reduced together as the rows of a C-contiguous array, which numpy sums row by row
+    with the same pairwise summation as a 1-D array (checked bitwise in ``tests/test_dynamics.py``).
+    """
+    pp = np.stack([np.interp(g.tt, t, p) for p in powers])
+    up, down = np.clip(pp, 0, None), np.clip(pp, None, 0)  # once: each trapezoid takes a sample and the next
+    terms = np.concatenate([g.d * (up[:, 1:] + up[:, :-1]) / 2.0, g.d * (down[:, 1:] + down[:, :-1]) / 2.0])
+    sums = np.empty((terms.shape[0], len(g.intervals)))
+    for which, offsets in g.groups:
+        sums[:, which] = np.take(terms, offsets, axis=1).sum(axis=-1)  # (rows, k, L), C-contiguous
+    k = len(powers)
+    return sums[:k], sums[k:]
 
 
 def time_normalise_cycles(time: np.ndarray, x: np.ndarray, heel_strikes: Sequence[float],
@@ -528,7 +548,10 @@ def peak(x: np.ndarray) -> float:
     x = np.asarray(x, dtype=float)
     if x.size == 0 or not np.isfinite(x).any():
         return float("nan")
-    i = int(np.nanargmax(np.abs(x)))
+    a = np.abs(x)
+    i = int(np.argmax(a))  # the first largest, as nanargmax's, unless a NaN (argmax's answer then) is present
+    if np.isnan(a[i]):
+        i = int(np.nanargmax(a))
     return float(x[i])
 
 
@@ -633,11 +656,13 @@ def phase_intervals(events: Sequence[Any], side: str, start: str, stop: str) -> 
     """[start event, next stop event) intervals of one side, s (e.g. Foot Off -> Foot Strike = swing)."""
     ev = sorted((e.time, e.label) for e in events if e.side == side)
     out = []
-    for i, (t0, lab) in enumerate(ev):
-        if lab == start:
-            nxt = [tt for tt, ll in ev[i + 1:] if ll == stop]
-            if nxt:
-                out.append((t0, nxt[0]))
+    nxt = None  # the first stop event after the one at hand (walking backwards: one pass, not one per start)
+    for t0, lab in reversed(ev):
+        if lab == start and nxt is not None:
+            out.append((t0, nxt))
+        if lab == stop:
+            nxt = t0
+    out.reverse()
     return out
 
 
@@ -665,9 +690,12 @@ def prosthesis_effect(intact: IDResult, pros: IDResult, side: str, events: Seque
 
 
 # ====================================================================== summaries of a result
-def _mean_work(t: np.ndarray, power: np.ndarray, grid: _WorkGrid) -> dict[str, float]:
-    w = _work_on_grid(grid, t, np.asarray(power, dtype=float))
-    return {key: float(np.mean([c[key] for c in w])) for key in ("positive", "negative", "net")}
+def _mean_work(t: np.ndarray, powers: Sequence[np.ndarray], grid: _WorkGrid) -> list[dict[str, float]]:
+    """Mean positive / negative / net work (J) over ``grid``'s intervals of each power (W on ``t`` s)."""
+    pos, neg = _work_on_grid(grid, t, powers)
+    net = pos + neg
+    return [{"positive": float(np.mean(pos[j])), "negative": float(np.mean(neg[j])), "net": float(np.mean(net[j]))}
+            for j in range(len(powers))]
 
 
 def joint_peaks(moment_Nm: float, power_W: float, body_mass: float) -> dict[str, float]:
@@ -701,25 +729,26 @@ def joint_summary(res: IDResult, events: Sequence[Any]) -> dict[str, Any]:
     """
     t, body_mass = res.time, res.body_mass
     moment, power = res.moment, res.power  # properties computing every joint: once, not per access
+    dt = float(np.median(np.diff(t)))  # once, not per interval set (hundreds of strides x joints on long trials)
     joints: dict[str, Any] = {}
     for side in res.legs:
         hs = sorted(e.time for e in events if e.side == side and e.label == "Foot Strike" and t[0] <= e.time <= t[-1])
         cycles = list(zip(hs[:-1], hs[1:], strict=True))
-        # the resampled times of each interval set, once for the side's three joints
-        whole = _WorkGrid.build(t, cycles or [(float(t[0]), float(t[-1]))])
+        keys = [f"{side[0]}_{j}" for j in JOINTS]
+        powers = [np.asarray(power[k], dtype=float) for k in keys]
+        # the resampled times of each interval set, once for the side's three joints, whose sums go together
+        whole = _mean_work(t, powers, _WorkGrid.build(t, cycles or [(float(t[0]), float(t[-1]))], dt))
         phases = {}
         for phase, (a, b) in (("stance", ("Foot Strike", "Foot Off")), ("swing", ("Foot Off", "Foot Strike"))):
             iv = [(x, y) for x, y in phase_intervals(events, side, a, b) if t[0] <= x and y <= t[-1]]
             if iv:
-                phases[phase] = _WorkGrid.build(t, iv)
-        for j in JOINTS:
-            k = f"{side[0]}_{j}"
+                phases[phase] = (len(iv), _mean_work(t, powers, _WorkGrid.build(t, iv, dt)))
+        for i, k in enumerate(keys):
             joints[k] = {**joint_peaks(peak(moment[k]), peak(power[k]), body_mass),
-                         "work_per_cycle_J": _mean_work(t, power[k], whole),
+                         "work_per_cycle_J": whole[i],
                          "work_basis": f"{len(cycles)} cycles" if cycles else "whole record"}
-            for phase, grid in phases.items():
-                joints[k][f"work_{phase}_J"] = _mean_work(t, power[k], grid)
-                joints[k][f"work_{phase}_J"]["n"] = len(grid.intervals)
+            for phase, (n, work) in phases.items():
+                joints[k][f"work_{phase}_J"] = {**work[i], "n": n}
     return joints
 
 

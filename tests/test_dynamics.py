@@ -12,6 +12,7 @@ from gaitlab.dynamics import (
     inverse_dynamics,
     joint_work,
     peak,
+    phase_intervals,
     time_normalise_cycles,
 )
 from gaitlab.errors import InputError
@@ -162,6 +163,59 @@ def test_time_normalise_cycles_and_work():
     assert w["net"] == pytest.approx(0.0, abs=1e-6)
     assert peak(np.array([1.0, -3.0, 2.0])) == -3.0
 
+
+
+def _work_per_interval(t, p, intervals):
+    """joint_work as it was written before the summaries were vectorised: one np.linspace, np.interp and pair of
+    numpy sums per interval (the reference the outputs were written with)."""
+    dt = float(np.median(np.diff(t)))
+    out = []
+    for t0, t1 in intervals:
+        tt = np.linspace(t0, t1, max(3, int(round((t1 - t0) / dt * 4)) + 1))
+        pp = np.interp(tt, t, p)
+        d = np.diff(tt)
+        pos = (d * (np.clip(pp[1:], 0, None) + np.clip(pp[:-1], 0, None)) / 2.0).sum()
+        neg = (d * (np.clip(pp[1:], None, 0) + np.clip(pp[:-1], None, 0)) / 2.0).sum()
+        out.append({"t0": float(t0), "t1": float(t1), "positive": float(pos), "negative": float(neg),
+                    "net": float(pos + neg)})
+    return out
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_joint_work_bitwise_equal_to_per_interval_sums(seed):
+    """The vectorised work (intervals of one length summed together as rows) is bitwise the per-interval one:
+    numpy sums each row of a C-contiguous array with the pairwise summation of a 1-D sum (results.json keeps 10
+    digits, so a changed last bit could change a written digit).  Intervals of many lengths, 1 to 2,000 samples,
+    zeros and signed powers."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(5000) / 100.0 + 0.37
+    p = rng.normal(size=t.size) * 80
+    p[rng.random(t.size) < 0.2] = 0.0
+    starts = np.sort(rng.uniform(t[0], t[-1] - 0.5, size=60))
+    lengths = np.concatenate([rng.uniform(0.005, 0.1, 15), rng.uniform(0.9, 1.3, 40), rng.uniform(3, 5, 5)])
+    intervals = [(float(a), float(min(a + b, t[-1]))) for a, b in zip(starts, rng.permutation(lengths), strict=True)]
+    got, want = joint_work(t, p, intervals), _work_per_interval(t, p, intervals)
+    assert len({round((b - a) * 400) for a, b in intervals}) > 10  # many lengths, several intervals per length
+    for g, w in zip(got, want, strict=True):
+        assert [np.float64(g[k]).view(np.uint64) for k in w] == [np.float64(w[k]).view(np.uint64) for k in w]
+
+
+def test_phase_intervals_pairs_each_start_with_the_next_stop():
+    class E:
+        def __init__(self, time, label, side="left"):
+            self.time, self.label, self.side = time, label, side
+
+    ev = [E(0.0, "Foot Strike"), E(0.6, "Foot Off"), E(1.0, "Foot Strike"), E(1.2, "Foot Strike"),
+          E(1.7, "Foot Off"), E(2.0, "Foot Strike"), E(0.3, "Foot Off", "right"), E(2.5, "Foot Off", "right")]
+    assert phase_intervals(ev, "left", "Foot Strike", "Foot Off") == [(0.0, 0.6), (1.0, 1.7), (1.2, 1.7)]
+    assert phase_intervals(ev, "left", "Foot Off", "Foot Strike") == [(0.6, 1.0), (1.7, 2.0)]
+    assert phase_intervals(ev, "right", "Foot Off", "Foot Strike") == []
+
+
+def test_peak_ignores_nan_and_keeps_the_first_largest():
+    assert peak(np.array([np.nan, 2.0, -3.0, 3.0])) == -3.0
+    assert peak(np.array([1.0, -2.0, 2.0])) == -2.0
+    assert np.isnan(peak(np.array([np.nan, np.nan]))) and np.isnan(peak(np.array([])))
 
 def test_assign_loads_nearest_foot():
     n = 10
