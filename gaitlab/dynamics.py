@@ -500,13 +500,21 @@ def _work_on_grid(g: _WorkGrid, t: np.ndarray, powers: Sequence[np.ndarray]) -> 
     intervals of one length are reduced together as the rows of a C-contiguous array, which numpy sums row by row
     with the same pairwise summation as a 1-D array (checked bitwise in ``tests/test_dynamics.py``).
     """
-    pp = np.stack([np.interp(g.tt, t, p) for p in powers])
-    up, down = np.clip(pp, 0, None), np.clip(pp, None, 0)  # once: each trapezoid takes a sample and the next
-    terms = np.concatenate([g.d * (up[:, 1:] + up[:, :-1]) / 2.0, g.d * (down[:, 1:] + down[:, :-1]) / 2.0])
-    sums = np.empty((terms.shape[0], len(g.intervals)))
+    k = len(powers)
+    pp = np.empty((k, g.tt.size))
+    for j, p in enumerate(powers):
+        pp[j] = np.interp(g.tt, t, p)
+    # the trapezoids d * (clip(p[i + 1]) + clip(p[i])) / 2, positive parts in rows :k, negative in k:, in place
+    terms = np.empty((2 * k, g.d.size))
+    up = np.clip(pp, 0, None)  # once: each trapezoid takes a sample and the next
+    np.add(up[:, 1:], up[:, :-1], out=terms[:k])
+    np.clip(pp, None, 0, out=up)
+    np.add(up[:, 1:], up[:, :-1], out=terms[k:])
+    terms *= g.d
+    terms /= 2.0
+    sums = np.empty((2 * k, len(g.intervals)))
     for which, offsets in g.groups:
         sums[:, which] = np.take(terms, offsets, axis=1).sum(axis=-1)  # (rows, k, L), C-contiguous
-    k = len(powers)
     return sums[:k], sums[k:]
 
 
@@ -690,12 +698,19 @@ def prosthesis_effect(intact: IDResult, pros: IDResult, side: str, events: Seque
 
 
 # ====================================================================== summaries of a result
-def _mean_work(t: np.ndarray, powers: Sequence[np.ndarray], grid: _WorkGrid) -> list[dict[str, float]]:
-    """Mean positive / negative / net work (J) over ``grid``'s intervals of each power (W on ``t`` s)."""
-    pos, neg = _work_on_grid(grid, t, powers)
+def _mean_work(t: np.ndarray, powers: Sequence[np.ndarray], dt: float, sets: Sequence[Sequence[tuple[float, float]]]
+               ) -> list[list[dict[str, float]]]:
+    """Mean positive / negative / net work (J) of each power (W on ``t`` s) over each set of intervals (s), per set
+    and power: the sets go through one grid (``dt`` s: the median sample interval), each interval's sum its own."""
+    pos, neg = _work_on_grid(_WorkGrid.build(t, [iv for ivs in sets for iv in ivs], dt), t, powers)
     net = pos + neg
-    return [{"positive": float(np.mean(pos[j])), "negative": float(np.mean(neg[j])), "net": float(np.mean(net[j]))}
-            for j in range(len(powers))]
+    out, a = [], 0
+    for ivs in sets:
+        b = a + len(ivs)
+        out.append([{"positive": float(np.mean(pos[j, a:b])), "negative": float(np.mean(neg[j, a:b])),
+                     "net": float(np.mean(net[j, a:b]))} for j in range(len(powers))])
+        a = b
+    return out
 
 
 def joint_peaks(moment_Nm: float, power_W: float, body_mass: float) -> dict[str, float]:
@@ -736,18 +751,19 @@ def joint_summary(res: IDResult, events: Sequence[Any]) -> dict[str, Any]:
         cycles = list(zip(hs[:-1], hs[1:], strict=True))
         keys = [f"{side[0]}_{j}" for j in JOINTS]
         powers = [np.asarray(power[k], dtype=float) for k in keys]
-        # the resampled times of each interval set, once for the side's three joints, whose sums go together
-        whole = _mean_work(t, powers, _WorkGrid.build(t, cycles or [(float(t[0]), float(t[-1]))], dt))
         phases = {}
         for phase, (a, b) in (("stance", ("Foot Strike", "Foot Off")), ("swing", ("Foot Off", "Foot Strike"))):
             iv = [(x, y) for x, y in phase_intervals(events, side, a, b) if t[0] <= x and y <= t[-1]]
             if iv:
-                phases[phase] = (len(iv), _mean_work(t, powers, _WorkGrid.build(t, iv, dt)))
+                phases[phase] = iv
+        # the cycles' and phases' intervals resampled on one grid, summed together for the side's three joints
+        whole, *works = _mean_work(t, powers, dt, [cycles or [(float(t[0]), float(t[-1]))], *phases.values()])
+        phase_work = {phase: (len(iv), w) for (phase, iv), w in zip(phases.items(), works, strict=True)}
         for i, k in enumerate(keys):
             joints[k] = {**joint_peaks(peak(moment[k]), peak(power[k]), body_mass),
                          "work_per_cycle_J": whole[i],
                          "work_basis": f"{len(cycles)} cycles" if cycles else "whole record"}
-            for phase, (n, work) in phases.items():
+            for phase, (n, work) in phase_work.items():
                 joints[k][f"work_{phase}_J"] = {**work[i], "n": n}
     return joints
 

@@ -81,7 +81,11 @@ _LEN_HI = np.array([(1 << (8 * max(k - 8, 0))) - 1 for k in range(17)], dtype=_U
 #: ASCII of every 4-digit group 0000 ... 9999 (the first digit in the lowest byte) and its significant digits
 #: with trailing zeros dropped (0 for 0000).
 _ASCII4 = np.frombuffer(b"".join(f"{k:04d}".encode() + b"\0" * 4 for k in range(10_000)), dtype=_U)
-_SIG4 = np.array([len(f"{k:04d}".rstrip("0")) for k in range(10_000)], dtype=np.int64)
+_SIG4 = np.array([len(f"{k:04d}".rstrip("0")) for k in range(10_000)], dtype=np.int8)
+#: Significant digits of a 9-digit number whose last five digits are k = 1 ... 99999 (9 minus k's trailing zeros as
+#: five digits; 0 for k = 0, where the first four digits decide): always above the 4 of the first four digits.
+_SIG5 = np.array([0] + [9 - (len(f"{k:05d}") - len(f"{k:05d}".rstrip("0"))) for k in range(1, 100_000)],
+                 dtype=np.int8)
 
 
 def _digits(m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -92,7 +96,7 @@ def _digits(m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     mid = tail // 10  # digits 5-8
     last = tail - mid * 10  # digit 9
     lo = _ASCII4[head] | (_ASCII4[mid] << _U(32))
-    nsig = np.where(last != 0, 9, np.where(mid != 0, 4 + _SIG4[mid], _SIG4[head]))
+    nsig = np.maximum(_SIG5[tail], _SIG4[head]).astype(np.int64)  # the last five digits' count unless all zero
     return lo, last.astype(_U) + _U(0x30), nsig
 
 
@@ -130,7 +134,7 @@ def g9_csv_body(table: np.ndarray) -> bytes | None:
     return b"".join(parts)
 
 
-def _body(v: np.ndarray, m: int) -> bytes | None:
+def _body(v: np.ndarray, m: int) -> bytes | memoryview | None:
     """The fields of ``v`` (whole rows of ``m`` values, flattened), separators and line ends included."""
     if v.size == 0:
         return b""
@@ -183,7 +187,7 @@ def _body(v: np.ndarray, m: int) -> bytes | None:
     view[ends - width] = slots.view(field).ravel()
     out[ends - 1] = 0x2C
     out[ends[m - 1::m] - 1] = 0x0A
-    text = out[:total].tobytes()
-    if b"\0" in text:  # a field not written last over its bytes (an ordered copy cannot leave one)
+    text = out[:total]
+    if not text.all():  # a zero byte: a field not written last over its bytes (an ordered copy cannot leave one)
         return None
-    return text
+    return memoryview(text)  # joined into the table's bytes by the caller: one copy, not two
