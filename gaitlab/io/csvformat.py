@@ -149,8 +149,8 @@ def _body(v: np.ndarray, m: int) -> bytes | memoryview | None:
     # the head (point, or "0." and zeros) | the digits before the point | the digits after it, shifted up
     shift, rshift = _T["shift"][i], _T["rshift"][i]
     u_lo, u_hi = s_lo & _T["nm_lo"][i], s_hi & _T["nm_hi"][i]
-    f_lo = _T["h_lo"][i] | (s_lo & _T["m_lo"][i]) | (u_lo << shift)
-    f_hi = _T["h_hi"][i] | (s_hi & _T["m_hi"][i]) | (u_hi << shift) | (u_lo >> rshift)
+    f_lo = _T["h_lo"][i] | (s_lo ^ u_lo) | (u_lo << shift)  # s ^ u: the digits before the point
+    f_hi = _T["h_hi"][i] | (s_hi ^ u_hi) | (u_hi << shift) | (u_lo >> rshift)
     before = _T["before"][i]
     length = np.where(nsig > before, nsig + _T["extra"][i], before)
     neg = (v.view(_U) >> _U(63)).astype(np.int64)  # the sign bit (so -0.0 -> "-0", as %g)
@@ -169,22 +169,20 @@ def _body(v: np.ndarray, m: int) -> bytes | memoryview | None:
             raw = np.frombuffer(b"".join(s.ljust(_SLOT, b"\0") for s in texts), dtype=_U).reshape(-1, 2)
             f_lo[rest], f_hi[rest] = raw[:, 0], raw[:, 1]
             length[rest] = [len(s) for s in texts]
-    f_lo &= _LEN_LO[length]
-    f_hi &= _LEN_HI[length]
-    # the minus sign in front: the field shifted up one byte (8 bits; 0 without a sign)
-    sign = neg.astype(_U)
-    k = sign * _U(8)
     slots = np.empty((v.size, 2), dtype=_U)
-    slots[:, 1] = (f_hi << k) | (f_lo >> (_U(64) - k))
-    slots[:, 0] = (f_lo << k) | (sign * _U(0x2D))
+    np.bitwise_and(f_lo, _LEN_LO[length], out=slots[:, 0])
+    np.bitwise_and(f_hi, _LEN_HI[length], out=slots[:, 1])
     width = length + neg + 1
     ends = np.cumsum(width)
+    starts = ends - width
     total = int(ends[-1])
     out = np.zeros(total + _SLOT, dtype=np.uint8)
     field = np.dtype((np.void, _SLOT))
-    # each field's 16 bytes at its offset, in order: a later field overwrites the zero tail of the one before
+    # each field's 16 bytes at its offset (after its minus sign), in order: a later field overwrites the zero tail
+    # of the one before; the signs and separators go in after them
     view = np.ndarray(shape=(total + 1,), dtype=field, buffer=out, strides=(1,))
-    view[ends - width] = slots.view(field).ravel()
+    view[starts + neg] = slots.view(field).ravel()
+    out[starts[np.flatnonzero(neg)]] = 0x2D
     out[ends - 1] = 0x2C
     out[ends[m - 1::m] - 1] = 0x0A
     text = out[:total]
