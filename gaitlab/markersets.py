@@ -2,7 +2,8 @@
 
 :mod:`gaitlab.kinematics` knows Plug-in Gait, ISB, leg2d and Winter labels.  This module adds the other
 sets the real-trial corpus holds (tables :data:`SETS`) and any other set through a *marker map* (a TOML
-file naming which labels play which anatomical role, :func:`read_marker_map`).  A set is turned into the
+file naming which labels play which anatomical role, :func:`marker_map`; read by
+:func:`gaitlab.io.marker_map.read_marker_map`).  A set is turned into the
 Plug-in Gait labels the kinematics route reads (:func:`canonical_markers`): each role's point is one
 marker or the mean of several (knee = midpoint of the lateral and medial epicondyle markers where both
 exist), so the route, its hip regression and its checks are the same for every set.
@@ -19,7 +20,6 @@ from __future__ import annotations
 
 import contextlib
 import contextvars
-import tomllib
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -157,6 +157,8 @@ class Detection:
     set: MarkerSet
     legs: tuple[str, ...]
     used: Mapping[str, tuple[str, ...]]  # "left knee" -> ("LLE", "LME")
+    #: Roles that do not use their first alternative: which they use and why (:func:`canonical_markers`).
+    choices: tuple[str, ...] = ()
 
     @property
     def name(self) -> str:
@@ -364,30 +366,65 @@ def canonical_markers(markers: Mapping[str, np.ndarray], name: str, path: Any = 
     return out, det
 
 
-def _seen_frames(markers: Mapping[str, np.ndarray], labels: Sequence[str]) -> int:
-    """Frames on which every marker of ``labels`` is seen (finite)."""
-    ok = np.all([np.isfinite(np.asarray(markers[lab], dtype=float)).all(axis=1) for lab in labels], axis=0)
-    return int(np.count_nonzero(ok))
+def _seen(markers: Mapping[str, np.ndarray], labels: Sequence[str]) -> np.ndarray:
+    """(n,) bool: the frames on which every marker of ``labels`` is seen (finite)."""
+    return np.all([np.isfinite(np.asarray(markers[lab], dtype=float)).all(axis=1) for lab in labels], axis=0)
+
+
+def _longest_run(ok: np.ndarray) -> tuple[int, int]:
+    """``[start, stop)`` of the longest run of True in ``ok`` (the earlier on a tie; (0, 0) without one)."""
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], ok.astype(np.int8), [0]])))
+    runs = list(zip(edges[::2], edges[1::2], strict=True))
+    if not runs:
+        return 0, 0
+    a, b = max(runs, key=lambda r: r[1] - r[0])
+    return int(a), int(b)
 
 
 def _best_seen(det: Detection, markers: Mapping[str, np.ndarray]) -> Detection:
-    """The detection with each role's alternative (of those the file names) chosen as the one seen on the most
-    frames, the earlier on a tie: a landmark's first alternative, when its markers drop out where another's are
-    seen, does not cut the analysed frames to where it is seen (motonms Walking1: right IMH + VMH seen together
-    on 41 of 288 frames, the forefoot marker RIIT on 119, the right plate stance wholly among them)."""
+    """The detection with each role's alternative chosen as the richest (the earliest of the set's table, e.g.
+    lateral + medial before lateral alone) whose markers are seen on every frame of the *usable window*: the
+    longest run of frames on which every role the route needs (pelvis, legs, the set's hip) is seen through at
+    least one of its alternatives.  Without one that covers the window, the alternative seen on most of its
+    frames (the earlier on a tie).  One alternative for the whole trial: a joint centre never jumps between
+    constructions.  A role that does not get its first alternative says which and why in
+    :attr:`Detection.choices` (the kinematics route writes it into results.json).
+
+    The route counts after its <= 0.1 s gap fill, so a short medial-marker gap keeps the midpoint; a gap outside
+    the window (where another role is unseen anyway) does too.  motonms Walking1: right IMH + VMH seen together
+    on 41 of 288 frames, the forefoot marker RIIT on the whole window: RIIT, the right plate stance in it.
+    """
     lut = _lookup(markers)
-    used = dict(det.used)
-    for key in det.used:
+    options: dict[str, list[tuple[str, ...]]] = {}
+    for key, labels in det.used.items():
         parts = key.split(" ")
-        if parts[0] not in SIDES:
+        alts = [labels]
+        if parts[0] in SIDES:
+            alts = [tuple(lut[lab.upper()] for lab in alt) for alt in det.set.labels(parts[1], parts[0])
+                    if alt and all(lab.upper() in lut for lab in alt)] or [labels]
+        options[key] = alts
+    if all(len(alts) == 1 for alts in options.values()):
+        return det
+    seen = {key: [_seen(markers, alt) for alt in alts] for key, alts in options.items()}
+    needed = [np.any(masks, axis=0) for key, masks in seen.items() if key != "trunk"]
+    a, b = _longest_run(np.all(needed, axis=0))
+    used = dict(det.used)
+    choices: list[str] = []
+    for key, alts in options.items():
+        if len(alts) == 1:
             continue
-        side, role = parts[0], parts[1]
-        alts = [tuple(lut[lab.upper()] for lab in alt) for alt in det.set.labels(role, side)
-                if alt and all(lab.upper() in lut for lab in alt)]
-        if len(alts) > 1:
-            seen = [_seen_frames(markers, alt) for alt in alts]
-            used[key] = alts[int(np.argmax(seen))]
-    return det if used == dict(det.used) else Detection(det.set, det.legs, used)
+        cover = [int(np.count_nonzero(m[a:b])) for m in seen[key]]
+        full = [i for i, c in enumerate(cover) if c == b - a]
+        pick = full[0] if full else int(np.argmax(cover))
+        used[key] = alts[pick]
+        if pick:
+            first = alts[0]
+            unseen = [lab for lab in first if not np.isfinite(np.asarray(markers[lab], float)[a:b]).all()]
+            choices.append(f"{key} = {' + '.join(alts[pick])}, not {' + '.join(first)}: {', '.join(unseen)} "
+                           f"unseen on {b - a - cover[0]} of the frames {a}-{b} where every role is seen "
+                           f"(after the gap fill); {' + '.join(alts[pick])} "
+                           f"{'is seen on all of them' if full else f'on {cover[pick]}'}")
+    return replace(det, used=used, choices=tuple(choices))
 
 
 @contextlib.contextmanager
@@ -403,20 +440,6 @@ def using(marker_map: MarkerSet | None) -> Iterator[None]:
 def active_map() -> MarkerSet | None:
     """The marker map in effect (:func:`using`), or ``None``."""
     return _ACTIVE.get()
-
-
-def load(marker_map: str | Path | MarkerSet | None) -> MarkerSet | None:
-    """A stage's ``marker_map`` argument as a :class:`MarkerSet`: a TOML path is read
-    (:func:`read_marker_map`), a set is returned as is, ``None`` stays ``None``.
-
-    Parameters
-    ----------
-    marker_map : str, Path, MarkerSet or None
-        The marker map (file or set).
-    """
-    if marker_map is None or isinstance(marker_map, MarkerSet):
-        return marker_map
-    return read_marker_map(marker_map)
 
 
 @contextlib.contextmanager
@@ -460,8 +483,20 @@ MAP_ROLE_KEYS = ("asis", "psis", "sacrum", "knee_lateral", "knee_medial", "ankle
                  "heel", "toe", "trunk")
 
 
-def marker_map(data: Mapping[str, Any], path: Any = None) -> MarkerSet:
-    """A :class:`MarkerSet` from a marker map's parsed TOML (see :func:`read_marker_map`)."""
+def marker_map(data: Mapping[str, Any], path: Any = None,
+               static_markers: Mapping[str, np.ndarray] | None = None) -> MarkerSet:
+    """A :class:`MarkerSet` from a marker map's parsed TOML (see :func:`gaitlab.io.marker_map.read_marker_map`,
+    which reads the file and its ``[static]`` trial).
+
+    Parameters
+    ----------
+    data
+        The parsed TOML.
+    path
+        The marker map, named in errors.
+    static_markers
+        The ``[static]`` trial's markers, label -> (n, 3) m (required when ``data`` has a ``[static]`` table).
+    """
     def bad(msg: str, fld: str) -> InputError:
         return InputError(path, msg, field=fld)
 
@@ -526,18 +561,48 @@ def marker_map(data: Mapping[str, Any], path: Any = None) -> MarkerSet:
     ms = MarkerSet(name.strip(), desc, roles, dict(sides), reg, leg_length)
     if "static" not in data:
         return ms
-    cal = static_calibration(data["static"], ms, path)
+    quality: list[str] = []
+    if static_markers is None:
+        raise InputError(path, "a [static] table needs its static trial's markers (read the map with "
+                         "gaitlab.io.marker_map.read_marker_map)", field="static.file")
+    cal = static_calibration(data["static"], ms, static_markers, path, quality)
     src = data["static"].get("file")
     return replace(ms, calibration=cal, description=f"{desc}; knee / ankle landmarks of the static trial {src} "
-                   "carried on the thigh / shank clusters (CAST)")
+                   f"carried on the thigh / shank clusters (CAST; rms about the mean / frames: {', '.join(quality)})")
+
+
+#: Largest rms scatter (m) of a static-trial landmark about its mean position in its cluster's reference
+#: configuration that :func:`static_calibration` accepts.  In a static trial the landmark and its cluster are still
+#: and rigid, so the scatter is marker noise (well under 1 mm with optoelectronic systems); above 2 mm the landmark
+#: slid against the cluster (a loose marker, a mislabel, a pointer moved) — gaitlab's bar (review 2 #11).
+MAX_STATIC_LANDMARK_RMS_M = 2e-3
 
 
 #: Marker-map ``[static]`` keys: the static trial and, per segment, the cluster that carries its landmarks.
 STATIC_KEYS = ("file", "thigh", "shank")
 
 
-def static_calibration(table: Any, ms: MarkerSet, path: Any = None
-                       ) -> dict[str, tuple[tuple[str, ...], np.ndarray, np.ndarray]]:
+def check_static_table(table: Any, path: Any = None) -> None:
+    """A marker map's ``[static]`` table has a ``file`` string and only :data:`STATIC_KEYS` (else InputError).
+
+    Parameters
+    ----------
+    table
+        The parsed ``[static]`` table.
+    path
+        The marker map, named in errors.
+    """
+    if not isinstance(table, Mapping) or not isinstance(table.get("file"), str):
+        raise InputError(path, "missing; expected [static] file = \"STATIC.c3d\" with thigh = [...] and shank = "
+                         "[...]", field="static.file")
+    unknown = sorted(set(table) - set(STATIC_KEYS))
+    if unknown:
+        raise InputError(path, f"{unknown} not understood; expected some of {list(STATIC_KEYS)}",
+                         field=f"static.{unknown[0]}")
+
+
+def static_calibration(table: Any, ms: MarkerSet, static_markers: Mapping[str, np.ndarray], path: Any = None,
+                       quality: list[str] | None = None) -> dict[str, tuple[tuple[str, ...], np.ndarray, np.ndarray]]:
     """A marker map's ``[static]`` table calibrated: each knee / ankle landmark of the static trial in the
     reference configuration of the thigh / shank cluster (CAST, Cappozzo et al. 1995).
 
@@ -548,30 +613,27 @@ def static_calibration(table: Any, ms: MarkerSet, path: Any = None
         (``{s}`` for the side prefix).
     ms
         The map's set (roles, side prefixes).
+    static_markers
+        The static trial's markers, label -> (n, 3) m, lab frame (:func:`gaitlab.io.marker_map.read_marker_map`
+        reads them).
     path
-        The marker map (for errors and the relative file).
+        The marker map (for errors).
+    quality
+        Appended to, per landmark: ``"LLE 0.4 mm / 120"`` (rms scatter about the mean, calibration frames).
 
     Raises
     ------
     InputError
-        A bad table, an unreadable static trial, a landmark or cluster marker missing from it, or no frame of
-        it showing a landmark with three of its cluster's markers.
+        A bad table, an unreadable static trial, a landmark or cluster marker missing from it, no frame of
+        it showing a landmark with three of its cluster's markers, or a landmark scattering more than
+        :data:`MAX_STATIC_LANDMARK_RMS_M` about its mean in the cluster (it moved against the cluster).
     """
-    from gaitlab.io.read import read_trial  # in-function: gaitlab.io.read -> trial -> kinematics -> markersets
-
     def bad(msg: str, fld: str) -> InputError:
         return InputError(path, msg, field=f"static.{fld}")
 
-    if not isinstance(table, Mapping) or not isinstance(table.get("file"), str):
-        raise bad("missing; expected [static] file = \"STATIC.c3d\" with thigh = [...] and shank = [...]", "file")
-    unknown = sorted(set(table) - set(STATIC_KEYS))
-    if unknown:
-        raise bad(f"{unknown} not understood; expected some of {list(STATIC_KEYS)}", unknown[0])
+    check_static_table(table, path)
     f = Path(table["file"])
-    if not f.is_absolute() and path is not None:
-        f = Path(path).parent / f
-    trial = read_trial(f)
-    lut = _lookup(trial.markers)
+    lut = _lookup(static_markers)
     out: dict[str, tuple[tuple[str, ...], np.ndarray, np.ndarray]] = {}
     for segment, joint in (("thigh", "knee"), ("shank", "ankle")):
         cl = table.get(segment)
@@ -585,7 +647,7 @@ def static_calibration(table: Any, ms: MarkerSet, path: Any = None
             lost = [c for c in cluster if c.upper() not in lut]
             if lost:
                 raise bad(f"cluster markers {lost} not in the static trial {f.name}", segment)
-            pts = np.stack([trial.markers[lut[c.upper()]] for c in cluster], axis=1)
+            pts = np.stack([np.asarray(static_markers[lut[c.upper()]], dtype=float) for c in cluster], axis=1)
             try:
                 ref = reference_configuration(pts)
             except ValueError:
@@ -594,47 +656,17 @@ def static_calibration(table: Any, ms: MarkerSet, path: Any = None
                 if lab.upper() not in lut:
                     continue
                 try:
-                    ref, local, _, _ = calibrate_landmark(pts, trial.markers[lut[lab.upper()]], ref)
+                    landmark = np.asarray(static_markers[lut[lab.upper()]], dtype=float)
+                    ref, local, rms, frames = calibrate_landmark(pts, landmark, ref)
                 except ValueError:
                     raise bad(f"no frame of {f.name} shows {lab} with three of {list(cluster)}", segment) from None
+                if not rms <= MAX_STATIC_LANDMARK_RMS_M:
+                    raise bad(f"{lab} moves against the cluster {list(cluster)} in the static trial {f.name} (rms "
+                              f"{rms * 1e3:.1f} mm about its mean over {frames} frames); expected <= "
+                              f"{MAX_STATIC_LANDMARK_RMS_M * 1e3:g} mm (a loose or mislabelled marker?)", segment)
                 out[lab] = (cluster, ref, local)
+                if quality is not None:
+                    quality.append(f"{lab} {rms * 1e3:.1f} mm / {frames}")
     if not out:
         raise bad(f"the static trial {f.name} has none of the knee / ankle landmarks the map names", "file")
     return out
-
-
-def read_marker_map(path: str | Path) -> MarkerSet:
-    """Read a marker map (TOML): which labels play which anatomical role.
-
-    Example::
-
-        name = "my-lab"
-        [sides]                  # what {s} stands for
-        left = "L"
-        right = "R"
-        [roles]
-        asis = "{s}ASIS"
-        psis = "{s}PSIS"         # or: sacrum = "SACR"
-        knee_lateral = "{s}LE"
-        knee_medial = "{s}ME"    # optional; knee centre = midpoint of the two
-        ankle_lateral = "{s}LM"
-        ankle_medial = "{s}MM"
-        heel = "{s}CA"
-        toe = ["{s}FM1", "{s}FM5"]   # a list is averaged
-        trunk = "C7"             # optional
-        [hip]
-        regression = "harrington"    # or "davis" with leg_length = {left = 0.9, right = 0.9} (m)
-
-    Raises
-    ------
-    InputError
-        Unreadable TOML, an unknown role, a required role missing, a bad regression or leg length.
-    """
-    p = Path(path)
-    try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise InputError(p, "marker map not found; expected a TOML file", field="--marker-map") from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise InputError(p, f"not valid TOML ({exc}); expected a marker map", field="--marker-map") from None
-    return marker_map(data, p)

@@ -3,7 +3,7 @@
 ``run(input, outdir, *, mass=None, cutoff=None, prosthesis_side=None, preset=None, format=None,
 coordinates=None, external_loads=None, osim=None, reference=None, marker_map=None, config=None)``: the
 settings are one :class:`gaitlab.id_config.IDConfig` (built from the keywords unless ``config`` is given),
-written to results.json ``parameters``; results.json is a :class:`gaitlab.id_result.IDResult`.
+written to results.json ``parameters``; results.json is a :class:`gaitlab.results.id.IDResult`.
 
 Input: a C3D, a gaitlab trial directory, a leg2d text file (anything
 :func:`gaitlab.io.read.read_trial` reads) with a marker set :mod:`gaitlab.kinematics` knows (at least
@@ -46,15 +46,16 @@ from gaitlab.id_reference import (
     reference_checks,
     reference_file,
 )
-from gaitlab.id_result import IDResult
 from gaitlab.io.atomic import write_csv, write_csv_columns
 from gaitlab.io.id_figures import centres_figure, id_figures
+from gaitlab.io.marker_map import load_marker_map
 from gaitlab.io.read import read_trial
 from gaitlab.kinematics import MIN_FRAMES, sagittal
 from gaitlab.model.presets import PRESETS
 from gaitlab.model.prosthesis import PROSTHESIS_EXTRA_MASS_KG
 from gaitlab.opensim_id import OPENSIM_SETUP_CUTOFF_HZ, run_opensim_id
 from gaitlab.results import OMIT
+from gaitlab.results.id import IDResult
 
 __all__ = ["LEG2D_RMS_TOLERANCE", "PIG_ANKLE_R_MIN", "PIG_ANKLE_RMS_MAX_NM_KG", "PRESETS", "PROSTHESIS_EXTRA_MASS_KG",
            "Computation", "IDConfig", "IDResult", "compute", "run"]
@@ -140,7 +141,7 @@ def _figures(outdir: Path, comp: Computation, trial: Any, events: list[Any], pro
 
 def _marker_route(path: Path, outdir: Path, cfg: IDConfig) -> IDResult:
     """Read -> compute -> write of one recording (the marker route)."""
-    mm = markersets.load(cfg.marker_map)  # a bad map is reported before the recording is read
+    mm = load_marker_map(cfg.marker_map)  # a bad map is reported before the recording is read
     trial = read_trial(path, format=cfg.format)
     pre = cfg.preset_object()
     mass, mass_source, warnings = body_mass(trial, cfg.mass, path)
@@ -148,7 +149,7 @@ def _marker_route(path: Path, outdir: Path, cfg: IDConfig) -> IDResult:
         raise InputError(path, f"{trial.n_frames} frames; expected at least {MIN_FRAMES} for filtering and "
                          "differentiation", field="frames")
     with markersets.applied(mm):
-        comp = compute(trial, pre, cfg.cutoff, mass, str(path), preset_name=pre.name)
+        comp = compute(trial, pre, cfg.cutoff, mass, str(path))
     res, t, model = comp.result, comp.time, comp.model
     warnings += comp.notes
     events = list(trial.events) or events_from_contacts(comp.contacts, t)
@@ -201,7 +202,7 @@ def run(input: str | Path | None, outdir: str | Path, *, mass: float | None = No
     kg·m², ``preset``, ``format``, ``reference``, ``figures``, ``marker_map`` (a TOML, recorded as results.json
     ``marker_map`` when a map is in effect), ``centres`` (also write centres.csv); or ``config`` (then the
     keywords must be left at their defaults).  Returns the results.json object
-    (:class:`gaitlab.id_result.IDResult`, schema-checked).
+    (:class:`gaitlab.results.id.IDResult`, schema-checked).
     """
     given: dict[str, Any] = dict(mass=mass, cutoff=cutoff, prosthesis_side=prosthesis_side,
                                  prosthesis_mass=prosthesis_mass, prosthesis_inertia=prosthesis_inertia,
