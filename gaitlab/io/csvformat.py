@@ -81,7 +81,11 @@ _LEN_HI = np.array([(1 << (8 * max(k - 8, 0))) - 1 for k in range(17)], dtype=_U
 #: ASCII of every 4-digit group 0000 ... 9999 (the first digit in the lowest byte) and its significant digits
 #: with trailing zeros dropped (0 for 0000).
 _ASCII4 = np.frombuffer(b"".join(f"{k:04d}".encode() + b"\0" * 4 for k in range(10_000)), dtype=_U)
-_SIG4 = np.array([len(f"{k:04d}".rstrip("0")) for k in range(10_000)], dtype=np.int64)
+_SIG4 = np.array([len(f"{k:04d}".rstrip("0")) for k in range(10_000)], dtype=np.int8)
+#: Significant digits of a 9-digit number whose last five digits are k = 1 ... 99999 (9 minus k's trailing zeros as
+#: five digits; 0 for k = 0, where the first four digits decide): always above the 4 of the first four digits.
+_SIG5 = np.array([0] + [9 - (len(f"{k:05d}") - len(f"{k:05d}".rstrip("0"))) for k in range(1, 100_000)],
+                 dtype=np.int8)
 
 
 def _digits(m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -92,7 +96,7 @@ def _digits(m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     mid = tail // 10  # digits 5-8
     last = tail - mid * 10  # digit 9
     lo = _ASCII4[head] | (_ASCII4[mid] << _U(32))
-    nsig = np.where(last != 0, 9, np.where(mid != 0, 4 + _SIG4[mid], _SIG4[head]))
+    nsig = np.maximum(_SIG5[tail], _SIG4[head]).astype(np.int64)  # the last five digits' count unless all zero
     return lo, last.astype(_U) + _U(0x30), nsig
 
 
@@ -130,7 +134,7 @@ def g9_csv_body(table: np.ndarray) -> bytes | None:
     return b"".join(parts)
 
 
-def _body(v: np.ndarray, m: int) -> bytes | None:
+def _body(v: np.ndarray, m: int) -> bytes | memoryview | None:
     """The fields of ``v`` (whole rows of ``m`` values, flattened), separators and line ends included."""
     if v.size == 0:
         return b""
@@ -145,8 +149,8 @@ def _body(v: np.ndarray, m: int) -> bytes | None:
     # the head (point, or "0." and zeros) | the digits before the point | the digits after it, shifted up
     shift, rshift = _T["shift"][i], _T["rshift"][i]
     u_lo, u_hi = s_lo & _T["nm_lo"][i], s_hi & _T["nm_hi"][i]
-    f_lo = _T["h_lo"][i] | (s_lo & _T["m_lo"][i]) | (u_lo << shift)
-    f_hi = _T["h_hi"][i] | (s_hi & _T["m_hi"][i]) | (u_hi << shift) | (u_lo >> rshift)
+    f_lo = _T["h_lo"][i] | (s_lo ^ u_lo) | (u_lo << shift)  # s ^ u: the digits before the point
+    f_hi = _T["h_hi"][i] | (s_hi ^ u_hi) | (u_hi << shift) | (u_lo >> rshift)
     before = _T["before"][i]
     length = np.where(nsig > before, nsig + _T["extra"][i], before)
     neg = (v.view(_U) >> _U(63)).astype(np.int64)  # the sign bit (so -0.0 -> "-0", as %g)
@@ -165,25 +169,23 @@ def _body(v: np.ndarray, m: int) -> bytes | None:
             raw = np.frombuffer(b"".join(s.ljust(_SLOT, b"\0") for s in texts), dtype=_U).reshape(-1, 2)
             f_lo[rest], f_hi[rest] = raw[:, 0], raw[:, 1]
             length[rest] = [len(s) for s in texts]
-    f_lo &= _LEN_LO[length]
-    f_hi &= _LEN_HI[length]
-    # the minus sign in front: the field shifted up one byte (8 bits; 0 without a sign)
-    sign = neg.astype(_U)
-    k = sign * _U(8)
     slots = np.empty((v.size, 2), dtype=_U)
-    slots[:, 1] = (f_hi << k) | (f_lo >> (_U(64) - k))
-    slots[:, 0] = (f_lo << k) | (sign * _U(0x2D))
+    np.bitwise_and(f_lo, _LEN_LO[length], out=slots[:, 0])
+    np.bitwise_and(f_hi, _LEN_HI[length], out=slots[:, 1])
     width = length + neg + 1
     ends = np.cumsum(width)
+    starts = ends - width
     total = int(ends[-1])
     out = np.zeros(total + _SLOT, dtype=np.uint8)
     field = np.dtype((np.void, _SLOT))
-    # each field's 16 bytes at its offset, in order: a later field overwrites the zero tail of the one before
+    # each field's 16 bytes at its offset (after its minus sign), in order: a later field overwrites the zero tail
+    # of the one before; the signs and separators go in after them
     view = np.ndarray(shape=(total + 1,), dtype=field, buffer=out, strides=(1,))
-    view[ends - width] = slots.view(field).ravel()
+    view[starts + neg] = slots.view(field).ravel()
+    out[starts[np.flatnonzero(neg)]] = 0x2D
     out[ends - 1] = 0x2C
     out[ends[m - 1::m] - 1] = 0x0A
-    text = out[:total].tobytes()
-    if b"\0" in text:  # a field not written last over its bytes (an ordered copy cannot leave one)
+    text = out[:total]
+    if not text.all():  # a zero byte: a field not written last over its bytes (an ordered copy cannot leave one)
         return None
-    return text
+    return memoryview(text)  # joined into the table's bytes by the caller: one copy, not two
