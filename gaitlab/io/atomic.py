@@ -325,6 +325,8 @@ def _plain_text(a: Any) -> bool:
 def _numeric_csv(cols: dict[str, Any], float_format: str) -> bytes | None:
     """CSV bytes of float / integer / plain-text columns (1-D, one length) with plain names, or None (use
     pandas)."""
+    # Imported here, not at module level: a cached pipeline rerun imports this module and must import no numerics
+    # (tests/test_pipeline.py::test_cached_rerun_imports_no_numerics; issue 16 §2).
     import numpy as np
 
     from gaitlab.io.csvformat import g9_csv_body
