@@ -308,18 +308,22 @@ def test_pipeline_run_writes_only_under_out(tmp_path, monkeypatch):
     """A run over a pipeline whose options try to point elsewhere (absolute paths, ``..``) writes files only
     under OUT: every file created or changed anywhere under the test's directory is inside OUT, and the
     stage folders are exactly OUT/<stage name>."""
-    from gaitlab import pipeline as pl
-    from gaitlab.io.atomic import write_json
+    from test_pipeline import _fake_result
 
-    def fake_run(input, outdir, *, target: str = "", scale: float = 1.0):
-        value = float(Path(input).read_text() if Path(input).is_file() else (Path(input) / "v.txt").read_text())
-        (Path(outdir) / "v.txt").write_text(str(value * scale))
-        write_json(Path(outdir) / "results.json", {"value": value * scale, "target": target, "checks": [],
-                                                   "warnings": [], "figures": []})
-        return {}
+    from gaitlab import pipeline as pl
+
+    def fake_stage(kind: str):
+        def fake_run(input, outdir, *, target: str = "", scale: float = 1.0):
+            value = float(Path(input).read_text() if Path(input).is_file() else (Path(input) / "v.txt").read_text())
+            (Path(outdir) / "v.txt").write_text(str(value * scale))
+            # a schema-valid result of the stage's kind: the pipeline reads every results.json through its class
+            _fake_result(kind, str(input), value * scale, target).write(Path(outdir) / "results.json")
+            return {}
+
+        return fake_run
 
     real = pl.stage_function
-    monkeypatch.setattr(pl, "stage_function", lambda kind: real(kind) if kind == "report" else fake_run)
+    monkeypatch.setattr(pl, "stage_function", lambda kind: real(kind) if kind == "report" else fake_stage(kind))
     work = tmp_path / "work"
     (work / "in").mkdir(parents=True)
     (work / "in" / "x.txt").write_text("2.0")
