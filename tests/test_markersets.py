@@ -264,20 +264,29 @@ def _hybrid_leg(side_y):
            "HEEL": [-0.05, y, 0.05], "MT_1": [0.15, y - 0.03, 0.02], "MT_5": [0.14, y + 0.03, 0.02]}
     return {k: np.asarray(v, dtype=float) for k, v in pts.items()}
 
+#: The hybrid test pelvis (m, lab frame).
+_HYBRID_PELVIS = {"L_ASIS": [0.1, 0.12, 0.95], "R_ASIS": [0.1, -0.12, 0.95], "SACRUM": [-0.08, 0.0, 0.97]}
+
+
+def _write_hybrid_static(tmp_path, n: int = 20) -> tuple[dict, dict[str, np.ndarray]]:
+    """Both hybrid legs and the pelvis standing still for ``n`` frames, written to ``tmp_path/static.c3d`` with
+    the marker map ``tmp_path/map.toml``; returns (legs, the static markers)."""
+    from gaitlab.io.c3d import write_c3d
+    from gaitlab.trial import Trial
+
+    legs = {"L_": _hybrid_leg(0.1), "R_": _hybrid_leg(-0.1)}
+    static = {f"{p}{k}": np.tile(v, (n, 1)) for p, leg in legs.items() for k, v in leg.items()}
+    static |= {k: np.tile(v, (n, 1)) for k, v in _HYBRID_PELVIS.items()}
+    write_c3d(Trial(point_rate=100.0, markers=static), tmp_path / "static.c3d")
+    (tmp_path / "map.toml").write_text(_HYBRID_MAP)
+    return legs, static
+
 
 def test_marker_map_static_calibration_rebuilds_knee_and_ankle(tmp_path):
     """Known answer (CAST through a marker map's [static] table): the static trial holds the clusters and the
     epicondyle / malleolus markers; the walking trial only the clusters, each leg moved by known rigid motions.
     With the map, detection is complete and the knee / ankle points are the true landmarks in every frame."""
-    from gaitlab.io.c3d import write_c3d
-    from gaitlab.trial import Trial
-
-    legs = {"L_": _hybrid_leg(0.1), "R_": _hybrid_leg(-0.1)}
-    pelvis = {"L_ASIS": [0.1, 0.12, 0.95], "R_ASIS": [0.1, -0.12, 0.95], "SACRUM": [-0.08, 0.0, 0.97]}
-    static = {f"{p}{k}": np.tile(v, (20, 1)) for p, leg in legs.items() for k, v in leg.items()}
-    static |= {k: np.tile(v, (20, 1)) for k, v in pelvis.items()}
-    write_c3d(Trial(point_rate=100.0, markers=static), tmp_path / "static.c3d")
-    (tmp_path / "map.toml").write_text(_HYBRID_MAP)
+    legs, _ = _write_hybrid_static(tmp_path)
     mm = read_marker_map(tmp_path / "map.toml")
     assert sorted(mm.calibration) == sorted(f"{p}{k}" for p in legs for k in ("KNEE_LAT", "KNEE_MED", "ANK_LAT",
                                                                                   "ANK_MED"))
@@ -294,7 +303,7 @@ def test_marker_map_static_calibration_rebuilds_knee_and_ankle(tmp_path):
             traj = np.column_stack([x, np.full(n, v[1]), z])
             (truth if k in ("KNEE_LAT", "KNEE_MED", "ANK_LAT", "ANK_MED") else walk)[f"{p}{k}"] = traj
     walk |= {k: np.tile(v, (n, 1)) + np.column_stack([np.linspace(0, 1, n), np.zeros((n, 2))])
-             for k, v in pelvis.items()}
+             for k, v in _HYBRID_PELVIS.items()}
     with ms.using(mm):
         det = ms.detect(list(walk))
         assert det.name == "hybrid" and det.legs == ("left", "right")
@@ -322,12 +331,7 @@ def test_static_landmark_sliding_on_its_cluster_is_refused(tmp_path):
     from gaitlab.io.c3d import write_c3d
     from gaitlab.trial import Trial
 
-    legs = {"L_": _hybrid_leg(0.1), "R_": _hybrid_leg(-0.1)}
-    pelvis = {"L_ASIS": [0.1, 0.12, 0.95], "R_ASIS": [0.1, -0.12, 0.95], "SACRUM": [-0.08, 0.0, 0.97]}
-    static = {f"{p}{k}": np.tile(v, (20, 1)) for p, leg in legs.items() for k, v in leg.items()}
-    static |= {k: np.tile(v, (20, 1)) for k, v in pelvis.items()}
-    write_c3d(Trial(point_rate=100.0, markers=static), tmp_path / "static.c3d")
-    (tmp_path / "map.toml").write_text(_HYBRID_MAP)
+    _, static = _write_hybrid_static(tmp_path)
     assert "L_KNEE_LAT 0.0 mm / 20" in read_marker_map(tmp_path / "map.toml").description
     static["L_KNEE_LAT"] = static["L_KNEE_LAT"] + np.column_stack([np.linspace(0, 0.01, 20), np.zeros((20, 2))])
     write_c3d(Trial(point_rate=100.0, markers=static), tmp_path / "static.c3d")
