@@ -62,6 +62,8 @@ def _stage_split(p: Path, out: Path, log: list[tuple[float, float, float]], **kw
     try:
         t0 = time.perf_counter()
         sid.run(p, out, **kw)
+        # a stage that stopped calling these two by these names would time everything as writing
+        assert spent["read_trial"] > 0 and spent["compute"] > 0, f"stages.id.run did not call {sorted(spent)}"
         log.append((time.perf_counter() - t0, spent["read_trial"], spent["compute"]))
     finally:
         for k, f in orig.items():
@@ -180,7 +182,6 @@ def run() -> dict:
     t_files_us = t_files * 1e6 / ns
     t_write_in = min(total - rd - cp for total, rd, cp in split)  # the writing of each call, best of them
     t_compute_in = min(cp for _, _, cp in split)
-    t_rest = t_files - t_read - t_compute_s
 
     note = f"{n} frames, 2 legs, synthetic walk; 1 core"
     return {
@@ -236,12 +237,6 @@ def run() -> dict:
             "note": "of which everything but reading and computing: per-stride summaries, work per phase, CSV (26 "
                     "columns of %.9g text per frame, gaitlab.io.csvformat), events.csv, lab checks and results.json, "
                     "vs the computation, both timed inside the same stage calls (best of 5; issue 16 target <= 1)"},
-        "id_stage_writing_vs_separate_compute": {
-            "value": t_rest * 1e6 / ns, "unit": "us/frame", "baseline": t_compute_s * 1e6 / ns,
-            "ratio": t_rest / t_compute_s,
-            "note": "the writing as best stage call minus best separate read minus best separate in-memory "
-                    "computation (the previous estimate: it charges the read's scheduling noise to the writing) vs "
-                    "that computation"},
     }
 
 

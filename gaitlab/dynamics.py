@@ -453,8 +453,8 @@ def joint_work(time: np.ndarray, power: np.ndarray, intervals: Sequence[tuple[fl
 class _WorkGrid:
     """The resampled times of :func:`joint_work`'s intervals (s), built once for every joint of a side.
 
-    ``tt`` (m,) s: every interval's ``np.linspace`` one after the other (``starts`` / ``nums``: each one's first
-    sample and length); ``d`` (m - 1,) s: their steps (a step from one interval into the next is not summed);
+    ``tt`` (m,) s: every interval's ``np.linspace`` one after the other; ``d`` (m - 1,) s: their steps (a step
+    from one interval into the next is not summed);
     ``groups``: the intervals by number of steps ``L`` (``(which, offsets)``: their indices and the (k, L) offsets
     of their steps in ``d``), so that each length's sums are one numpy reduction over rows.
     """
@@ -462,8 +462,6 @@ class _WorkGrid:
     intervals: list[tuple[float, float]]
     tt: np.ndarray
     d: np.ndarray
-    starts: np.ndarray
-    nums: np.ndarray
     groups: list[tuple[np.ndarray, np.ndarray]]
 
     @classmethod
@@ -489,7 +487,7 @@ class _WorkGrid:
         for n in np.unique(steps).tolist():
             which = np.flatnonzero(steps == n)
             groups.append((which, starts[which][:, None] + np.arange(n)))
-        return cls(list(intervals), tt, np.diff(tt), starts, nums, groups)
+        return cls(list(intervals), tt, np.diff(tt), groups)
 
 
 def _work_on_grid(g: _WorkGrid, t: np.ndarray, powers: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:

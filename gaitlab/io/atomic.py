@@ -4,8 +4,9 @@ A run killed at any point leaves either the old file or the complete new one und
 the final name, never a partial file (lesson of opensim-core#2564).
 
 Durability against a power loss or an OS crash (``fsync`` of every file before its rename) is opt-in:
-``GAITLAB_FSYNC=1``.  On this project's machines an fsync costs 5-10 ms per file -- more than the whole
-inverse-dynamics computation of a 7,000-frame trial, four times per id stage -- while a killed run, the case
+``GAITLAB_FSYNC=1``.  On this project's machines an fsync cost 5-10 ms per file (a 1.5 MB file, measured when
+the default changed; see the CHANGELOG) -- more than the whole inverse-dynamics computation of a 7,000-frame
+trial, three times per id stage (four with ``--centres``) -- while a killed run, the case
 the temporary-and-rename protects against, needs none (the rename is atomic; the written data are in the
 page cache).  Without it, a file written just before a power loss may come back empty on file systems
 that do not flush a file renamed over another (ext4 does: ``auto_da_alloc``).

@@ -2,8 +2,8 @@
 
 :func:`g9_csv_body` gives, byte for byte, ``"".join(",".join("%.9g" % x for x in row) + "\\n" for row in
 table)`` with NaN written as an empty field (pandas' ``na_rep``) -- the text :func:`gaitlab.io.atomic.write_csv`
-writes -- several times faster than Python's per-value formatting (the id stage writes 57 columns per frame;
-formatting them was most of the stage's time).
+writes -- several times faster than Python's per-value formatting (the id stage's joints.csv has 26 columns per frame,
+57 with ``--centres``; formatting them was most of the stage's time).
 
 How: a value whose ``%.9g`` form is plain decimal notation (decimal exponent X = -4 ... 8, the values of gait
 tables) gets its 9 significant digits as the correctly rounded ``|x| * 10**(8 - X)``: a product by an exact
