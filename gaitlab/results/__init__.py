@@ -316,30 +316,33 @@ class StageResult:
         return _json_text(self.to_dict(check=check))
 
     def write(self, path: str | os.PathLike) -> Path:
-        """Write :meth:`to_json` atomically to ``path``.
+        """Write :meth:`to_json` atomically to ``path``; returns the file (:meth:`write_dict` returns the object).
 
         Parameters
         ----------
         path
             The results.json to write (its folder must exist).
         """
-        return atomic_write_text(path, self.to_json())
+        return self._write(path)[0]
 
     def write_dict(self, path: str | os.PathLike) -> dict[str, Any]:
-        """:meth:`write`, returning :meth:`to_dict`'s object: encoded and schema-checked once, not twice.
+        """:meth:`write`, returning :meth:`to_dict`'s object (what a stage returns): encoded and schema-checked
+        once.
 
         Parameters
         ----------
         path
             The results.json to write (its folder must exist).
         """
+        return self._write(path)[1]
+
+    def _write(self, path: str | os.PathLike) -> tuple[Path, dict[str, Any]]:
         out = self.to_dict(check=False)
         text = _json_text(out)
         errors = self.schema_errors(json.loads(text))
         if errors:
             raise ResultSchemaError(f"{type(self).__name__}: " + "; ".join(errors[:5]))
-        atomic_write_text(path, text)
-        return out
+        return atomic_write_text(path, text), out
 
     @classmethod
     def schema_errors(cls, data: Any) -> list[str]:

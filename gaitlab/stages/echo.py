@@ -243,8 +243,7 @@ def run(input: Path | list, outdir: Path, **options: Any) -> dict[str, Any]:
         tables_=tables, recordings_=rows if several else OMIT, pooled_=res["pooled"] if several else OMIT,
         unseen_pooled_=echo.pooled_scores(unseen) if several and unseen else OMIT,
         learning_curve_=curve["rows"] if curve else OMIT)
-    result.write(outdir / "results.json")
-    return result.to_dict(check=False)
+    return result.write_dict(outdir / "results.json")
 
 
 def predict(model_path: str | os.PathLike, input: str | os.PathLike, outdir: str | os.PathLike, *,
@@ -260,5 +259,4 @@ def predict(model_path: str | os.PathLike, input: str | os.PathLike, outdir: str
         **{f"{k}_": v for k, v in summary(res).items()},
         figures_=[{"file": png.name, "caption": "True vs estimated contralateral angle, stiffness command."}],
         tables_=[{"file": csv.name, "caption": "Estimates (rad) and stiffness command (N·m/rad)."}])
-    out.write(outdir / "results.json")
-    return out.to_dict()
+    return out.write_dict(outdir / "results.json")

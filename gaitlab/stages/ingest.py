@@ -154,5 +154,4 @@ def run(input: Path | str, outdir: Path | str, *, mass: float | None = None, hei
         trial.summary(), input=str(src), notes_=trial.provenance.get("notes", []),
         sha256_=trial.provenance.get("sha256"), consistency_checks_=checks, warnings_=warnings,
         figures_=[dict(OVERVIEW_FIGURE)] if figures else [], tables_=[dict(GAPS_TABLE)])
-    result.write(outdir / "results.json")
-    return result.to_dict(check=False)
+    return result.write_dict(outdir / "results.json")

@@ -65,5 +65,4 @@ def run(input: Path, outdir: Path, side: str | None = None, events_from: str = "
                   "(s) and % cycle where the next HS exists; dropped rows with the reason."}],
         # only with a map: outputs without one stay as they were
         marker_map_=OMIT if mm is None else markersets.record(mm, marker_map))
-    result.write(outdir / "results.json")
-    return result.to_dict(check=False)
+    return result.write_dict(outdir / "results.json")

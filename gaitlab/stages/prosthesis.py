@@ -242,5 +242,4 @@ def run(input: Path | str | None, outdir: Path | str, *, model: str = "all", mod
         res.figures_ += f
         res.tables_ += t
         res.warnings_ += w
-    res.write(outdir / "results.json")
-    return res.to_dict(check=False)
+    return res.write_dict(outdir / "results.json")

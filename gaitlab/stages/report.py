@@ -39,5 +39,4 @@ def run(input: Path | None, outdir: Path, *, stage_dirs: dict[str, str] | None =
     html_text = build_report(stage_dirs, f"gaitlab report — {pipeline_name}", prov)
     atomic_write_text(outdir / "report.html", html_text)
     res = ReportResult(stages=list(stage_dirs), report_="report.html")
-    res.write(outdir / "results.json")
-    return res.to_dict()
+    return res.write_dict(outdir / "results.json")

@@ -248,8 +248,7 @@ def run(input: Path, outdir: Path, *, analysis: str = "lyapunov", lyapunov: Lyap
     if analysis in ("mos", "both"):
         parameters["mos"] = mcfg.to_json()
     result = StabilityResult.from_sections(sections, input=str(source), analysis=analysis, parameters=parameters)
-    result.write(outdir / "results.json")
-    return result.to_dict(check=False)
+    return result.write_dict(outdir / "results.json")
 
 
 # ------------------------------------------------------------------------------------------ compare

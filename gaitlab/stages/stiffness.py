@@ -99,5 +99,4 @@ def run(input: Path, outdir: Path, side: str | None = None, events_from: str = "
          "accepted stance."}]
     if mm is not None:  # only with a map: outputs without one stay as they were
         result.marker_map_ = markersets.record(mm, marker_map)
-    result.write(outdir / "results.json")
-    return result.to_dict(check=False)
+    return result.write_dict(outdir / "results.json")
