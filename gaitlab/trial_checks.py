@@ -20,8 +20,6 @@ from gaitlab.gravity import GRAVITY
 
 #: Markers with a gap longer than this (s) get a warning.
 LONG_GAP_S = 0.1
-#: A plate is loaded where the vertical force exceeds this (N): gaitlab's one contact threshold.
-LOADED_FZ_N = CONTACT_THRESHOLD_N
 #: Smallest plausible peak of the summed vertical plate force in walking, in body weights: a full
 #: foot contact loads the plate to about 1.0-1.2 body weights (Perry & Burnfield, *Gait Analysis*,
 #: 2nd ed. 2010, ch. 20: vertical force peaks ≈ 110 % of body weight).  Below half, no foot landed
@@ -64,7 +62,7 @@ def subject_value(value: float | None, rng: tuple[float, float], name: str, unit
 def plate_load_warnings(trial: Any) -> list[str]:
     """Warnings for force plates that carry no usable ground reaction (never or barely loaded).
 
-    Every plate whose vertical force never exceeds :data:`LOADED_FZ_N` is named; when no plate
+    Every plate whose vertical force never exceeds :data:`gaitlab.events.CONTACT_THRESHOLD_N` is named; when no plate
     is loaded, or the subject's mass is known and the peak of the summed vertical force is
     below :data:`MIN_PEAK_BODY_WEIGHTS` body weights, the ground reaction is unusable for
     kinetics.
@@ -82,10 +80,10 @@ def plate_load_warnings(trial: Any) -> list[str]:
         fz = np.asarray(fp.force[:, 2], dtype=float)
         peak = float(np.nanmax(fz)) if np.isfinite(fz).any() else float("nan")
         peaks.append(peak)
-        if not peak > LOADED_FZ_N:
+        if not peak > CONTACT_THRESHOLD_N:
             out.append(f"force plate {fp.name or '?'} never loaded: peak vertical force {peak:.3g} N "
-                       f"<= {LOADED_FZ_N:g} N")
-    if all(not p > LOADED_FZ_N for p in peaks):
+                       f"<= {CONTACT_THRESHOLD_N:g} N")
+    if all(not p > CONTACT_THRESHOLD_N for p in peaks):
         out.append("no force plate is ever loaded: no ground reaction, kinetics (joint moments) are not valid")
         return out
     mass = trial.subject.mass
@@ -178,6 +176,6 @@ def gap_warnings(gaps: dict[str, dict[str, int]], n_frames: int, rate: float) ->
     return out
 
 
-__all__ = ["COP_INSIDE_FRACTION", "COP_MARGIN_M", "LOADED_FZ_N", "LONG_GAP_S", "MIN_PEAK_BODY_WEIGHTS",
+__all__ = ["COP_INSIDE_FRACTION", "COP_MARGIN_M", "LONG_GAP_S", "MIN_PEAK_BODY_WEIGHTS",
            "event_warnings", "gap_warnings", "plate_checks", "plate_load_warnings",
            "subject_value"]

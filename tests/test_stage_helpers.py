@@ -34,7 +34,13 @@ def _trial(plates: list[ForcePlate], mass: float | None = 70.0) -> Trial:
 
 
 def test_loaded_threshold_is_the_contact_threshold():
-    assert trial_checks.LOADED_FZ_N == CONTACT_THRESHOLD_N == 20.0
+    """A plate counts as loaded above the contact threshold (20 N), not at it."""
+    assert CONTACT_THRESHOLD_N == 20.0
+    at, above = np.full(500, CONTACT_THRESHOLD_N), np.full(500, CONTACT_THRESHOLD_N + 1.0)
+    w_at = trial_checks.plate_load_warnings(_trial([_plate(above), _plate(at, name="FP2")], mass=None))
+    assert "FP2 never loaded" in " ".join(w_at)
+    w_above = trial_checks.plate_load_warnings(_trial([_plate(above, name="FP1")], mass=None))
+    assert not any("FP1" in w for w in w_above)
 
 
 def test_plate_load_warnings_known_answers():
