@@ -1166,9 +1166,10 @@ def oracle_estimates(y: np.ndarray, t: np.ndarray, rate: float, period_s: float,
         template[ok] = _at_phase(tm, phase[ok])
     grid = np.linspace(0.0, 1.0, 2 * ORACLE_POINTS, endpoint=False)
     previous = np.full(t.shape, np.nan)
-    for i in np.flatnonzero(ok & (k >= 1)):
-        j = k[i] - 1
-        previous[i] = np.interp(phase[i], grid, _normalised_stride(y, mins[j], maxs[j], mins[j + 1]))
+    has_previous = ok & (k >= 1)
+    for j in np.unique(k[has_previous] - 1).tolist():  # each previous stride resampled once, not per sample
+        sel = has_previous & (k - 1 == j)
+        previous[sel] = np.interp(phase[sel], grid, _normalised_stride(y, mins[j], maxs[j], mins[j + 1]))
     return {"previous_stride": previous, "template": template}
 
 
@@ -1303,7 +1304,7 @@ class EchoController:
         self._W, self._b = self._members[0]
         self._h = [np.empty(w.shape[1]) for w in self._W[:-1]]
         self._out = np.empty(1)
-        k = len(self._members)
+        self._k = k = len(self._members)
         if k > 1:  # stacked ensemble (see the class docstring)
             Ws = [[m[0][j] for m in self._members] for j in range(len(self._W))]
             bs = [[m[1][j] for m in self._members] for j in range(len(self._W))]
@@ -1340,19 +1341,16 @@ class EchoController:
         self._i = i + 1 if i + 1 < w else 0
         self._n += 1
         x = buf[self._i:self._i + w]  # oldest ... newest
-        if len(self._members) > 1:
+        if self._k > 1:
             return self._stacked(x) * self._y_std + self._y_mean
-        acc = 0.0
-        for Ws, bs in self._members:
-            h = x
-            for W, b, out in zip(Ws[:-1], bs[:-1], self._h, strict=True):
-                np.dot(h, W, out=out)
-                out += b
-                np.maximum(out, 0.0, out=out)
-                h = out
-            np.dot(h, Ws[-1], out=self._out)
-            acc += self._out[0] + bs[-1][0]
-        return acc / len(self._members) * self._y_std + self._y_mean
+        h = x  # one network: self._W / self._b are its layers
+        for W, b, out in zip(self._W[:-1], self._b[:-1], self._h, strict=True):
+            np.dot(h, W, out=out)
+            out += b
+            np.maximum(out, 0.0, out=out)
+            h = out
+        np.dot(h, self._W[-1], out=self._out)
+        return (self._out[0] + self._b[-1][0]) * self._y_std + self._y_mean
 
     def _stacked(self, x: np.ndarray) -> float:
         """Mean standardised output of the ensemble members for the standardised window ``x``."""
@@ -1360,13 +1358,13 @@ class EchoController:
         np.dot(x, self._W0, out=h)
         h += self._b0
         np.maximum(h, 0.0, out=h)
-        hk = h.reshape(len(self._members), 1, -1)
+        hk = h.reshape(self._k, 1, -1)
         for W, b, out in zip(self._Wm, self._bm, self._hm, strict=True):
             np.matmul(hk, W, out=out)
             out += b
             np.maximum(out, 0.0, out=out)
             hk = out
-        return float(np.dot(hk.reshape(-1), self._Wout)) / len(self._members) + self._bout
+        return float(np.dot(hk.reshape(-1), self._Wout)) / self._k + self._bout
 
     def stiffness(self, estimate: float) -> float:
         """Stiffness command (N·m/rad) for an estimate (rad)."""
