@@ -220,7 +220,7 @@ def calibrate_landmark(cluster: np.ndarray, landmark: np.ndarray, reference: np.
     ref = reference_configuration(cluster) if reference is None else np.asarray(reference, dtype=float)
     R, t = rigid_fit(ref, cluster)
     lm = np.asarray(landmark, dtype=float)
-    local = np.einsum("nji,nj->ni", R, lm - t)
+    local = to_local(t, R, lm)
     ok = np.isfinite(local).all(axis=1)
     if not ok.any():
         raise ValueError("no frame shows the landmark together with at least three cluster markers")
